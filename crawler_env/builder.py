@@ -1,0 +1,108 @@
+"""Build the ``MjModel`` from the MJCF files and a ``RobotParams`` (via ``mujoco.MjSpec``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import mujoco
+from crawler_env import consts
+from crawler_env.params import RobotParams
+
+# Fraction of a link's mass in element 4 (outer tube carrying the linear drive).
+ELEMENT_4_MASS_FRACTION = 2.0 / 3.0
+# Height of the link axis above the support centres (keeps the links clear of the floor).
+LINK_AXIS_HEIGHT_M = 0.006
+ZERO_STROKE_SLACK_M = 1e-9
+
+
+def build_spec(params: RobotParams | None = None) -> mujoco.MjSpec:
+    """Return the scene's ``MjSpec`` with every parameter of ``params`` applied."""
+    p = RobotParams() if params is None else params
+    spec = mujoco.MjSpec.from_file(str(consts.SCENE_XML))
+
+    spec.option.timestep = p.timestep_s
+    spec.option.impratio = p.impratio
+    spec.option.noslip_iterations = int(p.noslip_iterations)
+
+    r = p.support_radius_m
+    spec.body(consts.LINK_BODIES[0]).pos = [0.0, 0.0, r]
+    # A link's far end O_{i+1} sits at l_i^0 in its element-5 frame: l_i = l_i^0 + slide_i.
+    for i, l0 in enumerate(p.l0_m):
+        end = [l0, 0.0, 0.0]
+        if i < 2:
+            spec.body(consts.LINK_BODIES[i + 1]).pos = end
+        else:
+            spec.body(consts.PAD_BODIES[3]).pos = end
+            spec.site(consts.SUPPORT_SITES[3]).pos = end
+            spec.geom(consts.SUPPORT_VISUAL_GEOMS[3]).pos = end
+        _place_elements(spec, i, l0, p.l_max_m[i], r)
+        spec.geom(consts.ELEMENT_4_GEOMS[i]).mass = ELEMENT_4_MASS_FRACTION * p.link_mass_kg[i]
+        spec.geom(consts.ELEMENT_5_GEOMS[i]).mass = (1 - ELEMENT_4_MASS_FRACTION) * p.link_mass_kg[i]
+
+        # MjSpec rejects an empty range; a zero stroke gets ZERO_STROKE_SLACK_M here and its
+        # exact (empty) range in build_model, which MuJoCo accepts at run time.
+        lo = -p.dl_min_m[i] - (ZERO_STROKE_SLACK_M if p.dl_min_m[i] + p.dl_max_m[i] == 0 else 0)
+        hi = p.dl_max_m[i]
+        joint = spec.joint(consts.SLIDE_JOINTS[i])
+        joint.range = [lo, hi]
+        joint.armature = p.slide_armature_kg
+        joint.damping = [p.slide_damping_ns_per_m, 0.0, 0.0]
+        act = spec.actuator(consts.ACTUATORS[i])
+        act.ctrlrange = [lo, hi]
+        _set_position_gains(act, p.slide_kp_n_per_m, p.slide_kv_ns_per_m, p.slide_force_limit_n)
+
+    for name, act_name in zip(consts.HINGE_JOINTS, consts.ACTUATORS[3:], strict=True):
+        joint = spec.joint(name)
+        joint.range = [-p.hinge_range_rad, p.hinge_range_rad]
+        joint.armature = p.hinge_armature_kgm2
+        joint.damping = [p.hinge_damping_nms_per_rad, 0.0, 0.0]
+        act = spec.actuator(act_name)
+        act.ctrlrange = [-p.hinge_range_rad, p.hinge_range_rad]
+        _set_position_gains(act, p.hinge_kp_nm_per_rad, p.hinge_kv_nms_per_rad,
+                            p.hinge_torque_limit_nm)
+
+    for i, name in enumerate(consts.SUPPORT_GEOMS):
+        geom = spec.geom(name)
+        geom.size = [r, 0.0, 0.0]
+        geom.mass = p.support_mass_kg[i]
+        geom.friction = [p.f_max, 0.0, 0.0]
+        spec.geom(consts.SUPPORT_VISUAL_GEOMS[i]).size = [1.05 * r, 0.0, 0.0]
+        pad = spec.joint(consts.PAD_JOINTS[i])
+        pad.stiffness = [p.pad_stiffness_n_per_m, 0.0, 0.0]
+        pad.damping = [p.pad_damping_ns_per_m, 0.0, 0.0]
+
+    spec.add_numeric(name=consts.NUMERIC_F_MAX, data=[p.f_max])
+    spec.add_numeric(name=consts.NUMERIC_F_MIN, data=[p.f_min])
+    spec.add_numeric(name=consts.NUMERIC_L0, data=list(p.l0_m))
+    return spec
+
+
+def build_model(params: RobotParams | None = None) -> mujoco.MjModel:
+    """Compile the scene for ``params`` (defaults if ``None``); supports start fixed (f_max)."""
+    p = RobotParams() if params is None else params
+    model = build_spec(p).compile()
+    for i in range(3):
+        exact = (-p.dl_min_m[i], p.dl_max_m[i])
+        model.jnt_range[model.joint(consts.SLIDE_JOINTS[i]).id] = exact
+        model.actuator_ctrlrange[model.actuator(consts.ACTUATORS[i]).id] = exact
+    return model
+
+
+def _place_elements(spec: mujoco.MjSpec, i: int, l0: float, l_max: float, r: float) -> None:
+    """Size the two telescopic elements of link i so that they overlap at every length."""
+    z = LINK_AXIS_HEIGHT_M
+    outer_len = 0.55 * l0
+    inner_len = max(0.5 * l0, l_max - outer_len + 0.05 * l0)
+    spec.geom(consts.ELEMENT_4_GEOMS[i]).fromto = [r, 0.0, z, outer_len, 0.0, z]
+    spec.geom(consts.ELEMENT_5_GEOMS[i]).fromto = [l0 - inner_len, 0.0, z, l0 - r, 0.0, z]
+
+
+def _set_position_gains(act: mujoco.MjsActuator, kp: float, kv: float, limit: float) -> None:
+    """Position servo: force = kp·(ctrl − q) − kv·q', clamped to ±limit (PD part of eq. 41)."""
+    gain = np.zeros(10)
+    gain[0] = kp
+    bias = np.zeros(10)
+    bias[1], bias[2] = -kp, -kv
+    act.gainprm = gain
+    act.biasprm = bias
+    act.forcerange = [-limit, limit]

@@ -1,0 +1,65 @@
+"""The ``crawler`` command: one entry point, one module per subcommand.
+
+Each subcommand module defines ``add_parser(subparsers)`` and sets ``func`` on its parser.
+Heavy imports (MuJoCo, matplotlib, torch, rerun) happen inside ``func`` so that
+``crawler --help`` stays fast.  Errors in user input surface as ``ValueError`` (or
+``FileNotFoundError``/``PermissionError`` for paths) and are printed as one line with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# Order is the order shown by ``crawler --help``.
+_SUBCOMMANDS: tuple[str, ...] = (
+    "corrector_cmd",
+    "regions_cmd",
+    "figures_cmd",
+    "model_cmd",
+)
+
+USAGE_ERROR = 2
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose usage errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(USAGE_ERROR, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the top-level parser with every subcommand registered."""
+    parser = OneLineParser(
+        prog="crawler",
+        description=(
+            "Simulator and controllers for the three-link crawling robot with telescopic links "
+            "and switchable-friction supports (Vorochaeva & Savin, 2020)."
+        ),
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                parser_class=OneLineParser)
+    for name in _SUBCOMMANDS:
+        importlib.import_module(f"{__name__}.{name}").add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``crawler`` command; return its exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileNotFoundError, PermissionError, IsADirectoryError) as exc:
+        print(f"crawler {args.command}: error: {exc}", file=sys.stderr)
+        return USAGE_ERROR
+    except KeyboardInterrupt:
+        print(f"crawler {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

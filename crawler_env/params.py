@@ -1,0 +1,129 @@
+"""Physical parameters of the robot, validated on construction.
+
+The paper is dimensionless (l_i^0 = 1). This project picks a bench-top scale: 0.2 m links of
+0.3 kg, 50 g supports, rubber pads (f_max = 0.6) and PTFE pads (f_min = 0.1), drives sized like
+small hobby servos and lead-screw actuators. models/README.md says where each number comes from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from crawler_env.validation import check_scalar, check_vector
+
+# Issue #4: a shortening limit may not leave a link shorter than this fraction of l^0.
+MIN_LENGTH_FRACTION = 0.1
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Robot geometry, inertia, friction, drives and simulation options (SI units).
+
+    Attributes:
+        l0_m: Initial (nominal) link lengths l_i^0.
+        dl_max_m: Elongation limits Δl_i,max; l_i,max = l_i^0 + Δl_i,max (eq. 18).
+        dl_min_m: Shortening limits Δl_i,min; l_i,min = l_i^0 − Δl_i,min (eq. 18), < l_i^0.
+        link_mass_kg: Mass of each link; 2/3 in element 4 (outer tube with the drive),
+            1/3 in element 5 (inner rod).
+        support_mass_kg: Mass of each support O1..O4 (pads and the pad drive).
+        f_max: Friction coefficient of pad 9 (support fixed), eq. (2).
+        f_min: Friction coefficient of pad 10 (support free), eq. (2).
+        slide_kp_n_per_m, slide_kv_ns_per_m: PD gains k_p, k_d of the linear drives (eq. 41).
+        slide_force_limit_n: Force limit of each linear drive.
+        slide_armature_kg, slide_damping_ns_per_m: Reflected rotor inertia and viscous
+            friction μ of the linear drives (eq. 40).
+        hinge_kp_nm_per_rad, hinge_kv_nms_per_rad: PD gains of the rotary drives at O2, O3.
+        hinge_torque_limit_nm: Torque limit of each rotary drive.
+        hinge_armature_kgm2, hinge_damping_nms_per_rad: J and μ of the rotary drives.
+        hinge_range_rad: Symmetric range of the relative angle at O2 and O3.
+        pad_stiffness_n_per_m, pad_damping_ns_per_m: Compliance of the pad drive that presses a
+            pad onto the floor; equal pads share the weight equally.
+        support_radius_m: Radius of the (spherical) support pads.
+        timestep_s: Physics time step.
+        impratio: Ratio of frictional to normal constraint impedance (elliptic cone).
+        noslip_iterations: Iterations of MuJoCo's no-slip post-solver (0 = off).
+    """
+
+    l0_m: tuple[float, float, float] = (0.2, 0.2, 0.2)
+    dl_max_m: tuple[float, float, float] = (0.05, 0.05, 0.05)
+    dl_min_m: tuple[float, float, float] = (0.05, 0.05, 0.05)
+    link_mass_kg: tuple[float, float, float] = (0.3, 0.3, 0.3)
+    support_mass_kg: tuple[float, float, float, float] = (0.05, 0.05, 0.05, 0.05)
+    f_max: float = 0.6
+    f_min: float = 0.1
+    slide_kp_n_per_m: float = 400.0
+    slide_kv_ns_per_m: float = 30.0
+    slide_force_limit_n: float = 20.0
+    slide_armature_kg: float = 0.02
+    slide_damping_ns_per_m: float = 1.0
+    hinge_kp_nm_per_rad: float = 10.0
+    hinge_kv_nms_per_rad: float = 0.8
+    hinge_torque_limit_nm: float = 2.0
+    hinge_armature_kgm2: float = 2e-4
+    hinge_damping_nms_per_rad: float = 0.005
+    hinge_range_rad: float = 3.05
+    pad_stiffness_n_per_m: float = 3000.0
+    pad_damping_ns_per_m: float = 40.0
+    support_radius_m: float = 0.01
+    timestep_s: float = 0.002
+    impratio: float = 10.0
+    noslip_iterations: int = 10
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        l0 = check_vector("l0_m", self.l0_m, 3, 0.0, None, lo_open=True)
+        set_(self, "l0_m", l0)
+        set_(self, "dl_max_m", check_vector("dl_max_m", self.dl_max_m, 3, 0.0, None))
+        dl_min = check_vector("dl_min_m", self.dl_min_m, 3, 0.0, None)
+        for i, (d, l) in enumerate(zip(dl_min, l0, strict=True)):
+            check_scalar(f"dl_min_m[{i}]", d, 0.0, l, hi_open=True)
+        set_(self, "dl_min_m", dl_min)
+        set_(self, "link_mass_kg",
+             check_vector("link_mass_kg", self.link_mass_kg, 3, 0.0, None, lo_open=True))
+        set_(self, "support_mass_kg",
+             check_vector("support_mass_kg", self.support_mass_kg, 4, 0.0, None, lo_open=True))
+        f_max = check_scalar("f_max", self.f_max, 0.0, 10.0, lo_open=True)
+        check_scalar("f_min", self.f_min, 0.0, f_max)
+        positive = ("slide_kp_n_per_m", "slide_kv_ns_per_m", "slide_force_limit_n",
+                    "hinge_kp_nm_per_rad", "hinge_kv_nms_per_rad", "hinge_torque_limit_nm",
+                    "pad_stiffness_n_per_m", "pad_damping_ns_per_m", "support_radius_m",
+                    "impratio")
+        for name in positive:
+            check_scalar(name, getattr(self, name), 0.0, None, lo_open=True)
+        for name in ("slide_armature_kg", "slide_damping_ns_per_m", "hinge_armature_kgm2",
+                     "hinge_damping_nms_per_rad"):
+            check_scalar(name, getattr(self, name), 0.0, None)
+        check_scalar("hinge_range_rad", self.hinge_range_rad, 0.0, 3.14159, lo_open=True)
+        check_scalar("timestep_s", self.timestep_s, 0.0, 0.01, lo_open=True)
+        check_scalar("noslip_iterations", self.noslip_iterations, 0, 1000)
+        if int(self.noslip_iterations) != self.noslip_iterations:
+            raise ValueError(f"noslip_iterations must be an integer, got {self.noslip_iterations!r}")
+
+    @property
+    def l_max_m(self) -> tuple[float, float, float]:
+        """l_i,max = l_i^0 + Δl_i,max, eq. (18)."""
+        return tuple(l + d for l, d in zip(self.l0_m, self.dl_max_m, strict=True))
+
+    @property
+    def l_min_m(self) -> tuple[float, float, float]:
+        """l_i,min = l_i^0 − Δl_i,min, eq. (18)."""
+        return tuple(l - d for l, d in zip(self.l0_m, self.dl_min_m, strict=True))
+
+    def replace(self, **changes) -> RobotParams:
+        """Return a copy with ``changes`` applied (and validated)."""
+        return dataclasses.replace(self, **changes)
+
+    def with_paper_limits(self, dl1m: float, p: float) -> RobotParams:
+        """Set the limits of the paper's experiment (section 8), scaled by l^0.
+
+        Symmetric limits Δl_i,max = Δl_i,min = Δl_im with Δl_1m = Δl_3m = ``dl1m`` · l^0 and
+        Δl_2m = Δl_1m / p (eq. 47). A shortening limit that would leave a link shorter than
+        ``MIN_LENGTH_FRACTION`` · l^0 is capped there (the paper's sweep allows Δl_2m > l^0).
+        """
+        dl1m = check_scalar("dl1m", dl1m, 0.0, None)
+        p = check_scalar("p", p, 0.0, None, lo_open=True)
+        dl = tuple(l * f for l, f in zip(self.l0_m, (dl1m, dl1m / p, dl1m), strict=True))
+        dl_min = tuple(min(d, (1.0 - MIN_LENGTH_FRACTION) * l)
+                       for d, l in zip(dl, self.l0_m, strict=True))
+        return self.replace(dl_max_m=dl, dl_min_m=dl_min)

@@ -1,0 +1,184 @@
+"""Pure helpers of ``(model, data)``: kinematics (eq. 6-11) and per-support friction (eq. 2-3).
+
+Used alike by the environment, the controllers' adapters, the recorder and the tests.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+import mujoco
+from crawler_env import consts
+
+
+class SupportMode(enum.StrEnum):
+    """Friction mode of one support, eq. (2)."""
+
+    FIXED = "fixed"  # pad 9 on the floor: f = f_max, the support is meant to stay put (eq. 3)
+    FREE = "free"  # pad 10 on the floor: f = f_min, the support slides
+
+
+# The paper's maneuver (eq. 5): end supports fixed, middle supports free.
+PAPER_MODES: tuple[SupportMode, ...] = (SupportMode.FIXED, SupportMode.FREE, SupportMode.FREE,
+                                        SupportMode.FIXED)
+
+
+@dataclass(frozen=True)
+class Indices:
+    """Addresses of the named elements of one compiled model, looked up once."""
+
+    root_qpos: np.ndarray  # x, y, z, yaw
+    root_dof: np.ndarray
+    slide_qpos: np.ndarray
+    slide_dof: np.ndarray
+    hinge_qpos: np.ndarray
+    hinge_dof: np.ndarray
+    driven_qpos: np.ndarray  # l1, l2, l3, hinge_2, hinge_3
+    driven_dof: np.ndarray
+    support_geoms: np.ndarray
+    support_visual_geoms: np.ndarray
+    support_sites: np.ndarray
+    actuators: np.ndarray
+    f_max: float
+    f_min: float
+    l0_m: np.ndarray
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel) -> Indices:
+        """Look up every element by name (cached on the model object)."""
+        cached = _CACHE.get(id(model))
+        if cached is not None and cached[0] is model:
+            return cached[1]
+
+        def joints(names: Sequence[str], field: str) -> np.ndarray:
+            return np.array([getattr(model.joint(n), field)[0] for n in names], dtype=np.intp)
+
+        def ids(obj: mujoco.mjtObj, names: Sequence[str]) -> np.ndarray:
+            out = np.array([mujoco.mj_name2id(model, obj, n) for n in names], dtype=np.intp)
+            if np.any(out < 0):
+                missing = [n for n, i in zip(names, out, strict=True) if i < 0]
+                raise ValueError(f"model has no element named {missing}")
+            return out
+
+        idx = cls(
+            root_qpos=joints(consts.ROOT_JOINTS, "qposadr"),
+            root_dof=joints(consts.ROOT_JOINTS, "dofadr"),
+            slide_qpos=joints(consts.SLIDE_JOINTS, "qposadr"),
+            slide_dof=joints(consts.SLIDE_JOINTS, "dofadr"),
+            hinge_qpos=joints(consts.HINGE_JOINTS, "qposadr"),
+            hinge_dof=joints(consts.HINGE_JOINTS, "dofadr"),
+            driven_qpos=joints(consts.DRIVEN_JOINTS, "qposadr"),
+            driven_dof=joints(consts.DRIVEN_JOINTS, "dofadr"),
+            support_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, consts.SUPPORT_GEOMS),
+            support_visual_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, consts.SUPPORT_VISUAL_GEOMS),
+            support_sites=ids(mujoco.mjtObj.mjOBJ_SITE, consts.SUPPORT_SITES),
+            actuators=ids(mujoco.mjtObj.mjOBJ_ACTUATOR, consts.ACTUATORS),
+            f_max=float(model.numeric(consts.NUMERIC_F_MAX).data[0]),
+            f_min=float(model.numeric(consts.NUMERIC_F_MIN).data[0]),
+            l0_m=np.array(model.numeric(consts.NUMERIC_L0).data, dtype=float),
+        )
+        _CACHE[id(model)] = (model, idx)
+        return idx
+
+
+_CACHE: dict[int, tuple[mujoco.MjModel, Indices]] = {}
+
+
+# --- kinematics --------------------------------------------------------------------------------
+
+def unit(angle_rad: np.ndarray) -> np.ndarray:
+    """u(a) = (cos a, sin a), stacked on a new last axis."""
+    a = np.asarray(angle_rad, dtype=float)
+    return np.stack((np.cos(a), np.sin(a)), axis=-1)
+
+
+def chain_points(o1: np.ndarray, l: np.ndarray, phi_rad: np.ndarray) -> np.ndarray:
+    """O1..O4 of the chain from O1, lengths and absolute angles, eq. (6)-(11). Shape (..., 4, 2)."""
+    steps = np.asarray(l, dtype=float)[..., None] * unit(phi_rad)
+    o1 = np.asarray(o1, dtype=float)
+    return np.concatenate((o1[..., None, :], o1[..., None, :] + np.cumsum(steps, axis=-2)),
+                          axis=-2)
+
+
+def link_lengths(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Link lengths l_i = l_i^0 + slide_i [m], shape (3,)."""
+    idx = Indices.of(model)
+    return idx.l0_m + data.qpos[idx.slide_qpos]
+
+
+def link_angles(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Absolute link angles φ_i from +x, counter-clockwise [rad], shape (3,)."""
+    idx = Indices.of(model)
+    yaw = data.qpos[idx.root_qpos[3]]
+    return yaw + np.concatenate(([0.0], np.cumsum(data.qpos[idx.hinge_qpos])))
+
+
+def link_length_rates(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """dl_i/dt [m/s], shape (3,)."""
+    return data.qvel[Indices.of(model).slide_dof].copy()
+
+
+def link_angle_rates(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """dφ_i/dt [rad/s], shape (3,)."""
+    idx = Indices.of(model)
+    yaw_rate = data.qvel[idx.root_dof[3]]
+    return yaw_rate + np.concatenate(([0.0], np.cumsum(data.qvel[idx.hinge_dof])))
+
+
+def support_positions(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Horizontal positions of O1..O4 [m], shape (4, 2) (from the kinematic tree)."""
+    return data.site_xpos[Indices.of(model).support_sites, :2].copy()
+
+
+def support_normal_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Normal force on each support from the floor [N], shape (4,) (0 when not in contact)."""
+    idx = Indices.of(model)
+    out = np.zeros(4)
+    wrench = np.zeros(6)
+    geom_to_support = {int(g): k for k, g in enumerate(idx.support_geoms)}
+    for i in range(data.ncon):
+        con = data.contact[i]
+        k = geom_to_support.get(int(con.geom1), geom_to_support.get(int(con.geom2)))
+        if k is not None:
+            mujoco.mj_contactForce(model, data, i, wrench)
+            out[k] += wrench[0]
+    return out
+
+
+# --- friction switching, eq. (2)-(3) -----------------------------------------------------------
+
+def parse_modes(modes: Sequence[SupportMode | str]) -> tuple[SupportMode, ...]:
+    """Validate four support modes ("fixed"/"free") and return them as ``SupportMode``."""
+    if isinstance(modes, str) or len(modes) != 4:
+        raise ValueError(f"support modes must be 4 values for O1..O4, got {modes!r}")
+    try:
+        return tuple(SupportMode(m) for m in modes)
+    except ValueError:
+        raise ValueError(f"support modes must each be 'fixed' or 'free', got {list(modes)!r}") from None
+
+
+def set_support_modes(model: mujoco.MjModel, modes: Sequence[SupportMode | str]) -> None:
+    """Switch each support's friction to f_max ("fixed") or f_min ("free").
+
+    The contact friction is taken from the support geoms (they have higher priority than the
+    floor), and MuJoCo reads ``geom_friction`` at every collision pass, so the change takes
+    effect on the next physics step. The visual pad is recoloured to show the mode.
+    """
+    idx = Indices.of(model)
+    parsed = parse_modes(modes)
+    fixed = np.array([m is SupportMode.FIXED for m in parsed])
+    model.geom_friction[idx.support_geoms, 0] = np.where(fixed, idx.f_max, idx.f_min)
+    model.geom_rgba[idx.support_visual_geoms] = np.where(
+        fixed[:, None], consts.RGBA_FIXED, consts.RGBA_FREE)
+
+
+def support_modes(model: mujoco.MjModel) -> tuple[SupportMode, ...]:
+    """The current mode of each support, read back from the model's friction."""
+    idx = Indices.of(model)
+    mu = model.geom_friction[idx.support_geoms, 0]
+    return tuple(SupportMode.FIXED if np.isclose(m, idx.f_max) and m > idx.f_min
+                 else SupportMode.FREE for m in mu)

@@ -1,0 +1,148 @@
+"""The MJCF model: compiles, named, stable, kinematics and limits as documented (issue #2)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mujoco
+from crawler_env import RobotParams, build_model, consts, physics
+
+
+def _step_random(model: mujoco.MjModel, seconds: float, seed: int) -> mujoco.MjData:
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    rng = np.random.default_rng(seed)
+    lo, hi = model.actuator_ctrlrange.T
+    steps_per_cmd = max(1, round(0.1 / model.opt.timestep))
+    for _ in range(round(seconds / model.opt.timestep / steps_per_cmd)):
+        data.ctrl[:] = rng.uniform(lo, hi)
+        mujoco.mj_step(model, data, nstep=steps_per_cmd)
+    return data
+
+
+LIMIT_SPREAD = [
+    ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+    ((0.4, 0.2, 0.1), (0.18, 0.0, 0.1)),
+    ((0.0, 0.4, 0.2), (0.1, 0.05, 0.0)),
+    ((0.2, 0.1, 0.3), (0.02, 0.1, 0.05)),
+]  # metres, l0 = 0.2: elongation 0..2 l0, shortening 0..0.9 l0, different per link
+
+
+@pytest.mark.parametrize("dl_max, dl_min", LIMIT_SPREAD)
+def test_compiles_and_steps_without_warnings(dl_max, dl_min):
+    params = RobotParams(dl_max_m=dl_max, dl_min_m=dl_min)
+    model = build_model(params)
+    data = _step_random(model, seconds=2.0, seed=0)
+    warnings = {mujoco.mjtWarning(i).name: data.warning[i].number
+                for i in range(mujoco.mjtWarning.mjNWARNING) if data.warning[i].number}
+    assert not warnings
+    assert np.all(np.isfinite(data.qpos))
+
+
+def test_default_model_steps_under_random_commands_without_warnings():
+    data = _step_random(build_model(), seconds=2.0, seed=1)
+    assert sum(data.warning[w].number for w in range(len(data.warning))) == 0
+
+
+def test_sizes_match_docs():
+    model = build_model()
+    # root x, y, z, yaw + 3 slides + 2 hinges + 4 pad springs (models/README.md)
+    assert (model.nq, model.nv, model.nu) == (13, 13, 5)
+
+
+def test_every_element_is_named():
+    model = build_model()
+    for obj, count in [(mujoco.mjtObj.mjOBJ_BODY, model.nbody), (mujoco.mjtObj.mjOBJ_JOINT, model.njnt),
+                       (mujoco.mjtObj.mjOBJ_GEOM, model.ngeom), (mujoco.mjtObj.mjOBJ_SITE, model.nsite),
+                       (mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu)]:
+        names = [mujoco.mj_id2name(model, obj, i) for i in range(count)]
+        assert all(names), (obj, names)
+        assert len(set(names)) == len(names)
+
+
+def test_only_supports_touch_the_floor_and_links_stay_clear():
+    model = build_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    support_geoms = {model.geom(n).id for n in consts.SUPPORT_GEOMS}
+    floor = model.geom(consts.FLOOR_GEOM).id
+    links = [model.geom(n).id for n in (*consts.ELEMENT_4_GEOMS, *consts.ELEMENT_5_GEOMS)]
+    rng = np.random.default_rng(2)
+    lo, hi = model.actuator_ctrlrange.T
+    for _ in range(20):  # moderate random poses, 0.1 s each
+        data.ctrl[:] = rng.uniform(lo, hi) * np.array([1, 1, 1, 0.5, 0.5])
+        for _ in range(50):
+            mujoco.mj_step(model, data)
+            for i in range(data.ncon):
+                pair = {int(data.contact[i].geom1), int(data.contact[i].geom2)}
+                assert floor in pair and pair - {floor} <= support_geoms
+            # capsule bottoms (axis height minus radius) stay above the floor
+            assert np.all(data.geom_xpos[links, 2] - model.geom_size[links, 0] > 0.001)
+    mujoco.mj_step(model, data, nstep=250)
+    assert data.ncon == 4  # at rest, all four supports on the floor
+
+
+def test_kinematic_helpers_match_eq_6_to_11():
+    model = build_model(RobotParams(l0_m=(0.2, 0.15, 0.25)))
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(3)
+    idx = physics.Indices.of(model)
+    for _ in range(50):
+        data.qpos[:] = 0.0
+        data.qpos[idx.root_qpos] = [*rng.uniform(-1, 1, 2), 0.0, rng.uniform(-np.pi, np.pi)]
+        data.qpos[idx.slide_qpos] = rng.uniform(-0.05, 0.05, 3)
+        data.qpos[idx.hinge_qpos] = rng.uniform(-3, 3, 2)
+        mujoco.mj_kinematics(model, data)
+        l = physics.link_lengths(model, data)
+        phi = physics.link_angles(model, data)
+        o1 = data.qpos[idx.root_qpos[:2]]
+        expected = physics.chain_points(o1, l, phi)  # eq. (6)-(11)
+        np.testing.assert_allclose(physics.support_positions(model, data), expected, atol=1e-9)
+        np.testing.assert_allclose(l, (0.2, 0.15, 0.25) + data.qpos[idx.slide_qpos], atol=1e-12)
+        np.testing.assert_allclose(np.diff(phi), data.qpos[idx.hinge_qpos], atol=1e-12)
+
+
+def test_slide_ranges_equal_limits_and_hold_under_saturating_commands():
+    params = RobotParams(dl_max_m=(0.08, 0.02, 0.05), dl_min_m=(0.03, 0.1, 0.05))
+    model = build_model(params)
+    idx = physics.Indices.of(model)
+    np.testing.assert_allclose(model.jnt_range[[model.joint(n).id for n in consts.SLIDE_JOINTS]],
+                               np.column_stack((-np.array(params.dl_min_m), params.dl_max_m)))
+    physics.set_support_modes(model, ("free",) * 4)
+    model.geom_friction[idx.support_geoms, 0] = 0.0  # nothing but the limit resists
+    model.actuator_gainprm[:3, 0] = model.actuator_biasprm[:3, 1] = 0.0  # drives off
+    for sign in (+1, -1):
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        # Push every slide with the drive's full force for 2 s: the joint limit holds.
+        limit = np.array(params.l_max_m if sign > 0 else params.l_min_m)
+        for step in range(1000):
+            data.qfrc_applied[:] = 0.0
+            data.qfrc_applied[idx.slide_dof] = sign * params.slide_force_limit_n
+            mujoco.mj_step(model, data)
+            past = sign * (physics.link_lengths(model, data) - limit)
+            assert np.all(past < 1e-2 * 0.2)  # hitting the end stop overshoots < 1 % of l0
+            if step >= 500:
+                assert np.all(np.abs(past) < 1e-3 * 0.2)  # held within 0.1 % of l0
+    # Commands beyond the range are clamped to it (ctrllimited).
+    assert np.all(model.actuator_ctrllimited[:3])
+
+
+def test_invalid_params_name_field_value_and_range():
+    cases = {
+        "l0_m": dict(l0_m=(0.2, -0.1, 0.2)),
+        "l0_m[0]": dict(l0_m=(0.0, 0.2, 0.2)),
+        "dl_min_m[1]": dict(dl_min_m=(0.05, 0.2, 0.05)),
+        "f_min": dict(f_min=0.7),
+        "link_mass_kg[2]": dict(link_mass_kg=(0.3, 0.3, -1.0)),
+        "support_mass_kg": dict(support_mass_kg=(0.05, 0.05, 0.05)),
+        "f_max": dict(f_max=float("nan")),
+        "timestep_s": dict(timestep_s=float("inf")),
+        "dl_max_m[0]": dict(dl_max_m=(-0.01, 0.05, 0.05)),
+    }
+    for field, kwargs in cases.items():
+        with pytest.raises(ValueError, match=field.replace("[", r"\[").replace("]", r"\]")):
+            RobotParams(**kwargs)
+    with pytest.raises(ValueError, match=r"outside the allowed range \[0, 0.6\]"):
+        RobotParams(f_min=0.7)
