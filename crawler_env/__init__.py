@@ -16,7 +16,7 @@ __all__ = [
     "support_modes",
 ]
 
-import gymnasium as _gym  # noqa: E402
+import gymnasium as _gym
 
 ENV_ID = "CrawlerReconfigure-v0"
 if ENV_ID not in _gym.registry:

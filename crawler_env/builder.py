@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
-import mujoco
 from crawler_env import consts
 from crawler_env.params import RobotParams
 
@@ -37,7 +37,8 @@ def build_spec(params: RobotParams | None = None) -> mujoco.MjSpec:
             spec.geom(consts.SUPPORT_VISUAL_GEOMS[3]).pos = end
         _place_elements(spec, i, l0, p.l_max_m[i], r)
         spec.geom(consts.ELEMENT_4_GEOMS[i]).mass = ELEMENT_4_MASS_FRACTION * p.link_mass_kg[i]
-        spec.geom(consts.ELEMENT_5_GEOMS[i]).mass = (1 - ELEMENT_4_MASS_FRACTION) * p.link_mass_kg[i]
+        spec.geom(consts.ELEMENT_5_GEOMS[i]).mass = ((1 - ELEMENT_4_MASS_FRACTION)
+                                                     * p.link_mass_kg[i])
 
         # MjSpec rejects an empty range; a zero stroke gets ZERO_STROKE_SLACK_M here and its
         # exact (empty) range in build_model, which MuJoCo accepts at run time.
@@ -88,13 +89,36 @@ def build_model(params: RobotParams | None = None) -> mujoco.MjModel:
     return model
 
 
+def element_extents(l0: float, l_max: float, r: float) -> tuple[float, float, float, float]:
+    """Axial extents (from, to) of element 4 in its link frame and element 5 in its slide frame.
+
+    Element 4 spans 0.55 l^0 from O_i; element 5 is long enough to overlap it at l_max.
+    """
+    outer_to = 0.55 * l0
+    inner_len = max(0.5 * l0, l_max - outer_to + 0.05 * l0)
+    return r, outer_to, l0 - inner_len, l0 - r
+
+
+def fit_elements(model: mujoco.MjModel, l_max_m: np.ndarray) -> None:
+    """Resize the visual telescopes of a compiled model for new maximum lengths (run time)."""
+    l0 = model.numeric(consts.NUMERIC_L0).data
+    r = model.geom_size[model.geom(consts.SUPPORT_GEOMS[0]).id, 0]
+    for i in range(3):
+        a4, b4, a5, b5 = element_extents(l0[i], l_max_m[i], r)
+        for name, (a, b) in ((consts.ELEMENT_4_GEOMS[i], (a4, b4)),
+                             (consts.ELEMENT_5_GEOMS[i], (a5, b5))):
+            gid = model.geom(name).id
+            model.geom_size[gid, 1] = 0.5 * (b - a)
+            model.geom_pos[gid, 0] = 0.5 * (a + b)
+            model.geom_rbound[gid] = 0.5 * (b - a) + model.geom_size[gid, 0]
+
+
 def _place_elements(spec: mujoco.MjSpec, i: int, l0: float, l_max: float, r: float) -> None:
     """Size the two telescopic elements of link i so that they overlap at every length."""
     z = LINK_AXIS_HEIGHT_M
-    outer_len = 0.55 * l0
-    inner_len = max(0.5 * l0, l_max - outer_len + 0.05 * l0)
-    spec.geom(consts.ELEMENT_4_GEOMS[i]).fromto = [r, 0.0, z, outer_len, 0.0, z]
-    spec.geom(consts.ELEMENT_5_GEOMS[i]).fromto = [l0 - inner_len, 0.0, z, l0 - r, 0.0, z]
+    a4, b4, a5, b5 = element_extents(l0, l_max, r)
+    spec.geom(consts.ELEMENT_4_GEOMS[i]).fromto = [a4, 0.0, z, b4, 0.0, z]
+    spec.geom(consts.ELEMENT_5_GEOMS[i]).fromto = [a5, 0.0, z, b5, 0.0, z]
 
 
 def _set_position_gains(act: mujoco.MjsActuator, kp: float, kv: float, limit: float) -> None:

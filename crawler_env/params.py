@@ -68,7 +68,7 @@ class RobotParams:
     support_radius_m: float = 0.01
     timestep_s: float = 0.002
     impratio: float = 10.0
-    noslip_iterations: int = 10
+    noslip_iterations: int = 3
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -98,7 +98,8 @@ class RobotParams:
         check_scalar("timestep_s", self.timestep_s, 0.0, 0.01, lo_open=True)
         check_scalar("noslip_iterations", self.noslip_iterations, 0, 1000)
         if int(self.noslip_iterations) != self.noslip_iterations:
-            raise ValueError(f"noslip_iterations must be an integer, got {self.noslip_iterations!r}")
+            raise ValueError(
+                f"noslip_iterations must be an integer, got {self.noslip_iterations!r}")
 
     @property
     def l_max_m(self) -> tuple[float, float, float]:

@@ -9,9 +9,9 @@ import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
-import mujoco
 from crawler_env import consts
 
 
@@ -158,7 +158,8 @@ def parse_modes(modes: Sequence[SupportMode | str]) -> tuple[SupportMode, ...]:
     try:
         return tuple(SupportMode(m) for m in modes)
     except ValueError:
-        raise ValueError(f"support modes must each be 'fixed' or 'free', got {list(modes)!r}") from None
+        raise ValueError(
+            f"support modes must each be 'fixed' or 'free', got {list(modes)!r}") from None
 
 
 def set_support_modes(model: mujoco.MjModel, modes: Sequence[SupportMode | str]) -> None:

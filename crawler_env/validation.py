@@ -8,8 +8,8 @@ from collections.abc import Sequence
 import numpy as np
 
 
-def check_scalar(name: str, value: float, lo: float | None = None, hi: float | None = None, *,
-                 lo_open: bool = False, hi_open: bool = False) -> float:
+def check_scalar(name: str, value: float, lo: float | None = None, hi: float | None = None,
+                 *, lo_open: bool = False, hi_open: bool = False) -> float:
     """Return ``value`` as float if finite and within the range, else raise ``ValueError``."""
     try:
         x = float(value)
@@ -19,7 +19,8 @@ def check_scalar(name: str, value: float, lo: float | None = None, hi: float | N
         raise ValueError(f"{name} must be finite, got {x}")
     if (lo is not None and (x < lo or (lo_open and x == lo))) or (
             hi is not None and (x > hi or (hi_open and x == hi))):
-        raise ValueError(f"{name}={x:g} is outside the allowed range {_range(lo, hi, lo_open, hi_open)}")
+        allowed = _range(lo, hi, lo_open, hi_open)
+        raise ValueError(f"{name}={x:g} is outside the allowed range {allowed}")
     return x
 
 
@@ -37,4 +38,6 @@ def check_vector(name: str, value: Sequence[float] | np.ndarray, size: int,
 def _range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
     left = "(" if lo_open or lo is None else "["
     right = ")" if hi_open or hi is None else "]"
-    return f"{left}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{right}"
+    low = "-inf" if lo is None else f"{lo:g}"
+    high = "inf" if hi is None else f"{hi:g}"
+    return f"{left}{low}, {high}{right}"

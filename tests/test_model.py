@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
-import mujoco
 from crawler_env import RobotParams, build_model, consts, physics
 
 
@@ -53,11 +53,12 @@ def test_sizes_match_docs():
 
 def test_every_element_is_named():
     model = build_model()
-    for obj, count in [(mujoco.mjtObj.mjOBJ_BODY, model.nbody), (mujoco.mjtObj.mjOBJ_JOINT, model.njnt),
-                       (mujoco.mjtObj.mjOBJ_GEOM, model.ngeom), (mujoco.mjtObj.mjOBJ_SITE, model.nsite),
-                       (mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu)]:
-        names = [mujoco.mj_id2name(model, obj, i) for i in range(count)]
-        assert all(names), (obj, names)
+    obj = mujoco.mjtObj
+    for kind, count in [(obj.mjOBJ_BODY, model.nbody), (obj.mjOBJ_JOINT, model.njnt),
+                        (obj.mjOBJ_GEOM, model.ngeom), (obj.mjOBJ_SITE, model.nsite),
+                        (obj.mjOBJ_ACTUATOR, model.nu)]:
+        names = [mujoco.mj_id2name(model, kind, i) for i in range(count)]
+        assert all(names), (kind, names)
         assert len(set(names)) == len(names)
 
 

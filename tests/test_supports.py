@@ -1,11 +1,11 @@
-"""Switchable-friction supports, eq. (2)-(3): a fixed support holds, a free one slides (issue #2)."""
+"""Switchable-friction supports, eq. (2)-(3): a fixed support holds, a free one slides."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
-import mujoco
 from crawler_env import RobotParams, build_model, consts, physics
 from crawler_env.physics import SupportMode
 
@@ -26,8 +26,6 @@ def _push_o1(model, data, force_n: float, seconds: float, watch: int = 0) -> flo
     """Push O1 horizontally (along the chain) for ``seconds``; return how far support
     ``watch`` moved [m]. (O1 itself also moves when link 1's servo yields under the load, so
     whole-robot sliding is read at O4.)"""
-    idx = physics.Indices.of(model)
-    site = idx.support_sites[0]
     start = physics.support_positions(model, data)[watch]
     for _ in range(round(seconds / model.opt.timestep)):
         _apply_at_o1(model, data, force_n)
@@ -45,10 +43,11 @@ def _apply_at_o1(model, data, force_n: float) -> None:
 def test_contact_uses_the_configured_coefficient():
     model, data = _settled(RobotParams(f_max=0.7, f_min=0.05), ("fixed", "free", "fixed", "free"))
     mujoco.mj_forward(model, data)
+    floor = model.geom(consts.FLOOR_GEOM).id
     by_geom = {}
     for i in range(data.ncon):
         c = data.contact[i]
-        by_geom[int(c.geom1) if c.geom1 != model.geom(consts.FLOOR_GEOM).id else int(c.geom2)] = c.friction[0]
+        by_geom[int(c.geom2) if c.geom1 == floor else int(c.geom1)] = c.friction[0]
     got = [by_geom[model.geom(n).id] for n in consts.SUPPORT_GEOMS]
     np.testing.assert_allclose(got, [0.7, 0.05, 0.7, 0.05])
     assert physics.support_modes(model) == (SupportMode.FIXED, SupportMode.FREE,

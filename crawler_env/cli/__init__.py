@@ -19,6 +19,7 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "regions_cmd",
     "figures_cmd",
     "model_cmd",
+    "demo_cmd",
 )
 
 USAGE_ERROR = 2

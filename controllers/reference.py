@@ -1,0 +1,192 @@
+"""The paper's three-level control system in closed loop, usable as a policy.
+
+Level 1, the gait block (``ConfigurationChangeGait``), gives the support modes and the angle
+laws. Level 2, the reference-input block (``controllers.corrector``), plans l*(t), φ*(t) before
+the motion and reports "motion impossible" at a singular position; the controller then holds
+the robot still. Level 3, the link control block (``controllers.link_control``), runs five
+loops, l1, l2, l3 and the rotary drives at O2 and O3, with PD plus feed-forward (eq. 41).
+
+The rotary drives of the robot turn relative angles (hinge_2 = φ2 − φ1, hinge_3 = φ3 − φ2), so
+the loops for φ1 and φ3 track the references θ2* = φ2* − φ1*, θ3* = φ3* − φ2*; with O1 and O4
+held by friction these fix the absolute angles. J, μ and f_ext of eq. (41) come from the
+controller's own MuJoCo model of the robot (built from the same ``RobotParams``): J q*'' − f_ext
+is the driven rows of M(q) q*'' + c(q, q') with the reference accelerations of the driven joints
+and of link 1, μ is the joint damping. Unmodelled: the drag of the free supports.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from controllers.angle_laws import AngleLaw
+from controllers.corrector import ReferenceTrajectory, evaluate
+from controllers.gait import ConfigurationChangeGait
+from controllers.link_control import servo_setpoint
+from crawler_env import build_model
+from crawler_env.params import RobotParams
+from crawler_env.physics import Indices, unit
+
+# Observation layout of CrawlerReconfigure-v0 (see its docstring).
+_OBS_L, _OBS_PHI, _OBS_DL, _OBS_DPHI = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
+_OBS_TARGET, _OBS_DLMAX, _OBS_DLMIN, _OBS_TIME = slice(12, 15), slice(15, 18), slice(18, 21), 21
+
+
+@dataclass(frozen=True)
+class ControllerStatus:
+    """What the controller knows after its last step."""
+
+    stage: int  # corrector stage of the reference at this time (2, 1, 3; 4 = singular)
+    motion_impossible: bool  # message module: the plan met a singular position
+    message: str
+    phi2_actual_rad: float  # actual-angle module, eq. (34)-(37) with (17)
+    target_reached: bool  # final comparison, eq. (38)-(39)
+
+
+class ReferenceController:
+    """Closed-loop reference controller with an SB3-style ``predict``.
+
+    Args:
+        params: The robot's parameters (the controller's model of the plant).
+        maneuver_time_s: Duration T of the planned maneuver.
+        episode_time_s: Episode length, to read absolute time from the observation.
+        control_dt_s: Control period (the env's ``dt``).
+        law: Angle law of the side links (``"linear"`` is the paper's eq. 46).
+        feedforward: Include J q*'' + μ q*' − f_ext of eq. (41); ``False`` leaves plain PD.
+        eps_phi_rad: ε of the final comparison, eq. (39).
+    """
+
+    def __init__(self, params: RobotParams | None = None, *, maneuver_time_s: float = 8.0,
+                 episode_time_s: float = 10.0, control_dt_s: float = 0.02,
+                 law: str | AngleLaw = "linear", feedforward: bool = True,
+                 eps_phi_rad: float = np.deg2rad(0.5)) -> None:
+        if not 0 < maneuver_time_s <= episode_time_s:
+            raise ValueError(f"maneuver_time_s={maneuver_time_s} must be in (0, episode_time_s="
+                             f"{episode_time_s}]")
+        if not control_dt_s > 0:
+            raise ValueError(f"control_dt_s must be > 0, got {control_dt_s}")
+        self.params = RobotParams() if params is None else params
+        self.gait = ConfigurationChangeGait(law=law)
+        self.maneuver_time_s = float(maneuver_time_s)
+        self.episode_time_s = float(episode_time_s)
+        self.dt = float(control_dt_s)
+        self.feedforward = bool(feedforward)
+        self.eps_phi_rad = float(eps_phi_rad)
+        self.model = build_model(self.params)
+        self.data = mujoco.MjData(self.model)
+        self.idx = Indices.of(self.model)
+        self.l0 = self.idx.l0_m.copy()
+        p = self.params
+        self.kp = np.array([p.slide_kp_n_per_m] * 3 + [p.hinge_kp_nm_per_rad] * 2)
+        self.kv = np.array([p.slide_kv_ns_per_m] * 3 + [p.hinge_kv_nms_per_rad] * 2)
+        self.damping = self.model.dof_damping[self.idx.driven_dof].copy()
+        self._mass = np.zeros((self.model.nv, self.model.nv))
+        self._bias = np.zeros(self.model.nv)
+        self.trajectory: ReferenceTrajectory | None = None
+        self._last: tuple[np.ndarray, int] | None = None
+
+    @classmethod
+    def for_env(cls, env, **kwargs) -> ReferenceController:
+        """A controller matched to a ``CrawlerReconfigure`` env's public settings."""
+        u = env.unwrapped
+        return cls(u.params, maneuver_time_s=u.maneuver_time_s, episode_time_s=u.episode_time_s,
+                   control_dt_s=u.dt, **kwargs)
+
+    # --- level 2: plan before the motion ------------------------------------------------------
+
+    def plan(self, obs: np.ndarray) -> ReferenceTrajectory:
+        """Plan the references from an observation taken at t = 0 (start of an episode)."""
+        obs = np.asarray(obs, dtype=float)
+        dl_max = obs[_OBS_DLMAX] * self.l0
+        dl_min = obs[_OBS_DLMIN] * self.l0
+        task = self.gait.task(obs[_OBS_PHI], obs[_OBS_TARGET], self.l0, dl_max, dl_min)
+        n = int(np.ceil(self.episode_time_s / self.dt)) + 3
+        t = (np.arange(n) - 1) * self.dt  # one sample before t = 0 for the differences
+        tau = np.clip(t / self.maneuver_time_s, 0.0, 1.0)
+        traj = evaluate(task, tau, self.gait.law)
+        self.trajectory = traj
+        self._phi_target = obs[_OBS_TARGET].copy()
+        self._o4 = task.o4
+        self._ctrl_lo = np.concatenate((-dl_min, [-self.params.hinge_range_rad] * 2))
+        self._ctrl_hi = np.concatenate((dl_max, [self.params.hinge_range_rad] * 2))
+        if not traj.feasible:  # message module: do not move at all
+            q = np.concatenate((obs[_OBS_L] * self.l0, np.diff(obs[_OBS_PHI])))
+            self._q_ref = np.tile(q, (n, 1))
+            self._yaw_ref = np.full(n, obs[_OBS_PHI][0])
+        else:
+            self._q_ref = np.concatenate((traj.l - self.l0, np.diff(traj.phi, axis=1)), axis=1)
+            self._yaw_ref = traj.phi[:, 0]
+        self._dq_ref = np.gradient(self._q_ref, self.dt, axis=0)
+        self._ddq_ref = np.gradient(self._dq_ref, self.dt, axis=0)
+        self._ddyaw_ref = np.gradient(np.gradient(self._yaw_ref, self.dt), self.dt)
+        return traj
+
+    # --- level 3: link control block ----------------------------------------------------------
+
+    def predict(self, obs: np.ndarray, state=None, episode_start=None,
+                deterministic: bool = True) -> tuple[np.ndarray, None]:
+        """Return the normalised drive setpoints for ``obs`` (SB3 ``predict`` signature)."""
+        obs = np.asarray(obs, dtype=float)
+        if obs.ndim != 1:
+            raise ValueError(f"ReferenceController.predict takes one observation, got {obs.shape}")
+        k = round(obs[_OBS_TIME] * self.episode_time_s / self.dt)
+        if self.trajectory is None or k == 0 or bool(np.any(episode_start)):
+            self.plan(obs)
+        j = min(k + 1, len(self._q_ref) - 1)  # row 0 is t = -dt
+        q_ref, dq_ref = self._q_ref[j], self._dq_ref[j]
+        ff = self._feedforward(obs, j) if self.feedforward and self.trajectory.feasible else 0.0
+        ctrl = servo_setpoint(q_ref, dq_ref, ff, self.kp, self.kv)
+        ctrl = np.clip(ctrl, self._ctrl_lo, self._ctrl_hi)
+        span = self._ctrl_hi - self._ctrl_lo
+        action = np.where(span > 0, 2.0 * (ctrl - self._ctrl_lo) / np.where(span > 0, span, 1.0)
+                          - 1.0, 0.0)
+        self._last = (obs, j)
+        return action.astype(np.float32), None
+
+    @property
+    def status(self) -> ControllerStatus | None:
+        """Stage, message module, actual φ2 (eq. 34-37) and final comparison for the last step."""
+        return None if self._last is None else self._status(*self._last)
+
+    def _feedforward(self, obs: np.ndarray, j: int) -> np.ndarray:
+        """J q*'' + μ q*' − f_ext from the controller's model at the measured state."""
+        m, d, idx = self.model, self.data, self.idx
+        phi, dphi = obs[_OBS_PHI], obs[_OBS_DPHI]
+        d.qpos[:] = 0.0
+        d.qvel[:] = 0.0
+        d.qpos[idx.root_qpos[3]] = phi[0]
+        d.qpos[idx.slide_qpos] = obs[_OBS_L] * self.l0
+        d.qpos[idx.hinge_qpos] = np.diff(phi)
+        d.qvel[idx.root_dof[3]] = dphi[0]
+        d.qvel[idx.slide_dof] = obs[_OBS_DL] * self.l0
+        d.qvel[idx.hinge_dof] = np.diff(dphi)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_crb(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_rne(m, d, 0, self._bias)  # c(q, q'): Coriolis and centrifugal terms
+        mujoco.mj_fullM(m, d, self._mass)
+        qdd = np.zeros(m.nv)
+        qdd[idx.driven_dof] = self._ddq_ref[j]
+        qdd[idx.root_dof[3]] = self._ddyaw_ref[j]
+        rows = idx.driven_dof
+        return self._mass[rows] @ qdd + self._bias[rows] + self.damping * self._dq_ref[j]
+
+    def _status(self, obs: np.ndarray, j: int) -> ControllerStatus:
+        traj = self.trajectory
+        l = (1.0 + obs[_OBS_L]) * self.l0
+        phi = obs[_OBS_PHI]
+        o2 = l[0] * unit(phi[0])  # eq. (34)-(35), O1 at the origin
+        o3 = self._o4 - l[2] * unit(phi[2])  # eq. (36)-(37)
+        phi2 = float(np.arctan2(*(o3 - o2)[::-1]))  # eq. (17)
+        phi_f = np.array([phi[0], phi2, phi[2]])
+        err = np.angle(np.exp(1j * (phi_f - self._phi_target)))  # eq. (38)
+        return ControllerStatus(
+            stage=int(traj.stage[min(j, len(traj.stage) - 1)]),
+            motion_impossible=not traj.feasible,
+            message=traj.message,
+            phi2_actual_rad=phi2,
+            target_reached=bool(np.all(np.abs(err) <= self.eps_phi_rad)),  # eq. (39)
+        )

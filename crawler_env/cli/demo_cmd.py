@@ -1,0 +1,85 @@
+"""``crawler demo``: the paper's maneuver in MuJoCo with the reference controller."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "demo", help="run the paper's maneuver in MuJoCo with the reference controller",
+        description=(
+            "Change the configuration with O1 and O4 fixed (the paper's section 8 task) in "
+            "closed-loop MuJoCo physics: the gait block, the three-stage length corrector and the "
+            "link control block (PD + feed-forward, eq. 41). Prints target vs final angles, final "
+            "lengths, support slip, tracking errors and the corrector's stage sequence, and writes "
+            "a PNG of simulated l_i(t), φ_i(t) over the analytic references. Exit code 0 when the "
+            "maneuver succeeds, 1 when it fails or the corrector declares it impossible."))
+    p.add_argument("--phi-star", type=float, default=30.0, metavar="DEG",
+                   help="φ*, the angle between links 1 and 2 at the start, in (0, 180) deg "
+                        "(default 30)")
+    p.add_argument("--dl1", type=float, default=0.25, metavar="X",
+                   help="Δl_1m = Δl_3m as a fraction of l^0, in [0, 0.9] (default 0.25)")
+    p.add_argument("--p", type=float, default=1.0,
+                   help="p = Δl_1m / Δl_2m, > 0 (eq. 47; default 1)")
+    p.add_argument("--time", type=float, default=8.0, metavar="T",
+                   help="maneuver time T in simulated seconds, > 0 (default 8)")
+    p.add_argument("--settle", type=float, default=2.0, metavar="S",
+                   help="simulated seconds held at the target after T, >= 0 (default 2)")
+    p.add_argument("--law", choices=("linear", "quintic"), default="linear",
+                   help="angle law of links 1 and 3: the paper's linear law (eq. 46) or a "
+                        "rest-to-rest quintic (default linear)")
+    p.add_argument("--out", type=Path, default=Path("out/demo"), metavar="DIR",
+                   help="folder for demo.png and demo.json, created if missing (default out/demo)")
+    p.add_argument("--no-plot", action="store_true", help="do not write the PNG")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from crawler_env.io import atomic_open
+    from crawler_env.maneuver import plot_maneuver, run_maneuver
+    from crawler_env.tasks import ReconfigurationTask
+    from crawler_env.validation import check_scalar
+
+    task = ReconfigurationTask.from_paper(args.phi_star, args.dl1, args.p)
+    check_scalar("--time", args.time, 0.0, 3600.0, lo_open=True)
+    check_scalar("--settle", args.settle, 0.0, 3600.0)
+    args.out.mkdir(parents=True, exist_ok=True)
+    result = run_maneuver(task, maneuver_time_s=args.time, settle_time_s=args.settle,
+                          law=args.law)
+    summary = result.summary()
+    outputs = {}
+    if not result.motion_impossible and not args.no_plot:
+        outputs["plot"] = str(plot_maneuver(result, args.out / "demo.png"))
+    summary["outputs"] = outputs
+    with atomic_open(args.out / "demo.json") as fh:
+        json.dump(summary, fh, indent=2)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_summary(summary)
+    return 0 if summary["success"] else 1
+
+
+def _print_summary(s: dict) -> None:
+    if s["motion_impossible"]:
+        print(f"crawler demo: {s['message']}; the robot was not moved "
+              f"(stage sequence {s['stage_sequence']})")
+        return
+    fmt = lambda xs: ", ".join(f"{x:8.3f}" for x in xs)  # noqa: E731
+    print(f"crawler demo: {'SUCCESS' if s['success'] else 'FAILED'} in T = {s['duration_s']:g} s "
+          f"simulated ({s['wall_time_s']:.2f} s wall)")
+    print(f"  corrector stage sequence : {s['stage_sequence']}")
+    print(f"  target angles [deg]      : {fmt(s['target_phi_deg'])}")
+    print(f"  final angles  [deg]      : {fmt(s['final_phi_deg'])}")
+    ratios = [length / l0 for length, l0 in zip(s["final_l"], s["l0"], strict=True)]
+    print(f"  final lengths / l0       : {fmt(ratios)}")
+    print(f"  max slip of O1, O4       : {s['max_slip_fixed_m'] * 1e3:.3f} mm "
+          f"({100 * s['max_slip_fixed_rel']:.3f} % of l0)")
+    print(f"  max tracking error       : {100 * s['max_tracking_error_l_rel']:.3f} % of l0, "
+          f"{s['max_tracking_error_phi_deg']:.3f} deg")
+    for name, path in s["outputs"].items():
+        print(f"  {name:25s}: {path}")

@@ -1,0 +1,387 @@
+"""Gymnasium environment: the paper's configuration change with O1 and O4 fixed."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces, utils
+from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
+
+from controllers.corrector import CorrectorTask, plan
+from crawler_env import builder, consts, physics
+from crawler_env.params import RobotParams
+from crawler_env.physics import PAPER_MODES, Indices, SupportMode
+from crawler_env.tasks import ReconfigurationTask
+from crawler_env.validation import check_scalar
+
+DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
+    "distance": 0.75, "elevation": -65.0, "azimuth": 90.0, "lookat": np.array([0.05, -0.05, 0.0]),
+}
+OBS_SIZE = 30
+_RESET_OPTION_KEYS = frozenset({"task", "phi_star_deg", "dl1m", "p"})
+
+
+class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
+    r"""Change the configuration of the three-link crawler with both end supports fixed.
+
+    The robot of Vorochaeva & Savin (2020) starts at φ^0n with every link at l^0, O1 and O4 on
+    f_max pads ("fixed"), O2 and O3 on f_min pads ("free"), eq. (5). It must reach φ^0k with
+    O1 and O4 where they were and every link back at l^0, within the task's length limits.
+    By default each reset draws a task of the paper's family (φ* in [10°, 170°], Δl_1m in
+    [0.05, 0.9], p in [0.2, 2]; see ``ReconfigurationTask.from_paper`` for the caps); pass
+    ``task=`` or ``reset(options={"phi_star_deg": .., "dl1m": .., "p": ..})`` (or
+    ``options={"task": ReconfigurationTask(...)}``) to fix it. The task's limits are the
+    drives' stroke for the episode (joint ranges), so no controller can exceed them.
+
+    ## Action space
+    ``Box(-1, 1, (5,), float32)``: setpoints of the five position drives, normalised to their
+    range. Values beyond ±1 are clipped (and cost ``limit``); non-finite values raise
+    ``ValueError`` and never reach the simulation.
+
+    | idx | drive (actuator) | joint   | -1 maps to        | +1 maps to        | unit |
+    |-----|------------------|---------|-------------------|-------------------|------|
+    | 0   | drive_l1         | slide_1 | l_1,min           | l_1,max           | m    |
+    | 1   | drive_l2         | slide_2 | l_2,min           | l_2,max           | m    |
+    | 2   | drive_l3         | slide_3 | l_3,min           | l_3,max           | m    |
+    | 3   | drive_O2         | hinge_2 | −hinge_range      | +hinge_range      | rad  |
+    | 4   | drive_O3         | hinge_3 | −hinge_range      | +hinge_range      | rad  |
+
+    The hinge angles are relative: hinge_2 = φ2 − φ1, hinge_3 = φ3 − φ2.
+
+    ## Observation space
+    ``Box(-inf, inf, (30,), float64)``:
+
+    | idx   | observation                                  | unit  |
+    |-------|----------------------------------------------|-------|
+    | 0-2   | (l_i − l_i^0) / l_i^0                        | –     |
+    | 3-5   | φ_i, absolute link angles                    | rad   |
+    | 6-8   | (dl_i/dt) / l_i^0                            | 1/s   |
+    | 9-11  | dφ_i/dt                                      | rad/s |
+    | 12-14 | φ_i^0k, target angles                        | rad   |
+    | 15-17 | Δl_i,max / l_i^0                             | –     |
+    | 18-20 | Δl_i,min / l_i^0                             | –     |
+    | 21    | t / episode_time_s                           | –     |
+    | 22-25 | support mode of O1..O4 (1 fixed, 0 free)     | –     |
+    | 26-27 | (O1 − O1 at reset) / l_1^0, x and y (slip)   | –     |
+    | 28-29 | (O4 − O4 at reset) / l_3^0, x and y (slip)   | –     |
+
+    ## Rewards
+    ``reward = progress + limit + slip + effort + success``, each term in ``info["reward_<term>"]``:
+
+    - progress: ``w_progress · (E_prev − E)``, with E = ||φ − φ^0k||₂ [rad] + ||(l − l^0)/l^0||₂;
+    - limit: ``−w_limit · (Σ max(0, |a_i| − 1) + Σ overtravel_i / l_i^0)``, asking a drive past
+      its stroke, and the soft joint-limit penetration;
+    - slip: ``−w_slip · Σ_fixed |ΔO_k| / l^0``, the distance the fixed supports moved this step;
+    - effort: ``−w_effort · Σ |F_k · v_k| · dt`` [J], sampled at the control rate;
+    - success: ``w_success`` on the step that succeeds.
+
+    ## Episode end
+    Success: every |φ_i − φ_i^0k| <= ``success_tol_phi_deg`` and every |l_i − l_i^0| <=
+    ``success_tol_l_rel`` · l_i^0; it terminates the episode when ``terminate_on_success``.
+    Truncation at ``episode_time_s = maneuver_time_s + settle_time_s``. A diverging
+    simulation (non-finite state, |qvel| > ``max_qvel``, or a MuJoCo bad-qacc warning)
+    terminates with ``info["sim_unstable"] = True``; the next ``reset`` restores a sound state.
+
+    ## Info
+    Besides the reward terms: ``slip_m`` (4, distance of each support from its reset position),
+    ``max_slip_fixed_m`` (running max over the fixed supports), ``phi_error_deg``,
+    ``l_error_rel``, ``is_success``, ``sim_unstable``, ``time_s``, ``energy_j`` (cumulative),
+    ``task_region`` (the corrector's worst region for the task: 2, 1, 3 or 4) and
+    ``corrector_stage`` (the corrector's stage at t / maneuver_time_s).
+
+    ## Version history
+    - v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"]}  # noqa: RUF012
+
+    def __init__(
+        self,
+        task: ReconfigurationTask | None = None,
+        robot_params: RobotParams | None = None,
+        frame_skip: int = 10,
+        maneuver_time_s: float = 8.0,
+        settle_time_s: float = 2.0,
+        support_modes: tuple[str, ...] = PAPER_MODES,
+        success_tol_phi_deg: float = 0.5,
+        success_tol_l_rel: float = 0.005,
+        terminate_on_success: bool = True,
+        w_progress: float = 10.0,
+        w_limit: float = 1.0,
+        w_slip: float = 100.0,
+        w_effort: float = 1.0,
+        w_success: float = 10.0,
+        max_qvel: float = 1e3,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        default_camera_config: dict[str, Any] | None = None,
+        camera_id: int | None = None,
+        camera_name: str | None = None,
+    ) -> None:
+        utils.EzPickle.__init__(
+            self, task, robot_params, frame_skip, maneuver_time_s, settle_time_s, support_modes,
+            success_tol_phi_deg, success_tol_l_rel, terminate_on_success, w_progress, w_limit,
+            w_slip, w_effort, w_success, max_qvel, render_mode, width, height,
+            default_camera_config, camera_id, camera_name)
+        if task is not None and not isinstance(task, ReconfigurationTask):
+            raise ValueError(f"task must be a ReconfigurationTask or None, got {task!r}")
+        if robot_params is not None and not isinstance(robot_params, RobotParams):
+            raise ValueError(f"robot_params must be a RobotParams or None, got {robot_params!r}")
+        if isinstance(frame_skip, bool) or not isinstance(frame_skip, int) or frame_skip < 1:
+            raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
+        self.params = RobotParams() if robot_params is None else robot_params
+        self.fixed_task = task
+        self.maneuver_time_s = check_scalar("maneuver_time_s", maneuver_time_s, 0.0, 3600.0,
+                                            lo_open=True)
+        self.settle_time_s = check_scalar("settle_time_s", settle_time_s, 0.0, 3600.0)
+        self.episode_time_s = self.maneuver_time_s + self.settle_time_s
+        self.support_modes = physics.parse_modes(support_modes)
+        self.success_tol_phi_rad = np.deg2rad(
+            check_scalar("success_tol_phi_deg", success_tol_phi_deg, 0.0, 180.0, lo_open=True))
+        self.success_tol_l_rel = check_scalar("success_tol_l_rel", success_tol_l_rel, 0.0, 1.0,
+                                              lo_open=True)
+        self.terminate_on_success = bool(terminate_on_success)
+        self.weights = {name: check_scalar(name, w, 0.0, None) for name, w in (
+            ("w_progress", w_progress), ("w_limit", w_limit), ("w_slip", w_slip),
+            ("w_effort", w_effort), ("w_success", w_success))}
+        self.max_qvel = check_scalar("max_qvel", max_qvel, 0.0, None, lo_open=True)
+
+        MujocoEnv.__init__(
+            self, str(consts.SCENE_XML), frame_skip, observation_space=None,
+            render_mode=render_mode, width=width, height=height,
+            default_camera_config=DEFAULT_CAMERA_CONFIG if default_camera_config is None
+            else default_camera_config,
+            camera_id=camera_id, camera_name=camera_name)
+        self.metadata = {"render_modes": ["human", "rgb_array", "depth_array"],
+                         "render_fps": round(1.0 / self.dt)}
+        self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float64)
+        self.idx = Indices.of(self.model)
+        self.l0_m = self.idx.l0_m.copy()
+        self._rest_qpos = self._settled_qpos()
+        self.task: ReconfigurationTask | None = None
+        self._reset_options: dict[str, Any] = {}
+
+    # --- simulation set-up -------------------------------------------------------------------
+
+    def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        model = builder.build_model(self.params)
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        return model, mujoco.MjData(model)
+
+    def _set_action_space(self) -> spaces.Box:
+        self.action_space = spaces.Box(-1.0, 1.0, (self.model.nu,), np.float32)
+        return self.action_space
+
+    def _settled_qpos(self) -> np.ndarray:
+        """qpos of the straight robot resting on its pads (pads and root height settled)."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_resetDataKeyframe(self.model, data, 0)
+        mujoco.mj_step(self.model, data, nstep=max(1, round(1.0 / self.model.opt.timestep)))
+        return data.qpos.copy()
+
+    def _step_mujoco_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
+        # Unlike MujocoEnv, no mj_rnePostConstraint: nothing here reads cacc/cfrc.
+        self.data.ctrl[:] = ctrl
+        mujoco.mj_step(self.model, self.data, nstep=n_frames)
+
+    # --- action mapping ----------------------------------------------------------------------
+
+    def action_to_ctrl(self, action: np.ndarray) -> np.ndarray:
+        """Map a normalised action in [-1, 1] to drive setpoints (slide offset [m], hinge [rad])."""
+        lo, hi = self.model.actuator_ctrlrange[self.idx.actuators].T
+        return lo + 0.5 * (np.clip(action, -1.0, 1.0) + 1.0) * (hi - lo)
+
+    def ctrl_to_action(self, ctrl: np.ndarray) -> np.ndarray:
+        """Inverse of ``action_to_ctrl`` (a zero-width range maps to 0)."""
+        lo, hi = self.model.actuator_ctrlrange[self.idx.actuators].T
+        span = hi - lo
+        safe = np.where(span > 0, span, 1.0)
+        return np.where(span > 0, 2.0 * (np.asarray(ctrl) - lo) / safe - 1.0, 0.0)
+
+    # --- Gymnasium API -----------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        options = {} if options is None else dict(options)
+        unknown = set(options) - _RESET_OPTION_KEYS
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; allowed: "
+                             f"{sorted(_RESET_OPTION_KEYS)}")
+        self._reset_options = options
+        return super().reset(seed=seed, options=options)
+
+    def reset_model(self) -> np.ndarray:
+        self.task = self._choose_task(self._reset_options)
+        self.task.check_closure(self.l0_m)
+        dl_max, dl_min = self.task.limits_m(self.l0_m)
+        idx = self.idx
+        for i in range(3):
+            jid = self.model.actuator_trnid[idx.actuators[i], 0]
+            self.model.jnt_range[jid] = (-dl_min[i], dl_max[i])
+            self.model.actuator_ctrlrange[idx.actuators[i]] = (-dl_min[i], dl_max[i])
+        builder.fit_elements(self.model, self.l0_m + dl_max)
+
+        phi0 = np.asarray(self.task.phi_initial_rad)
+        qpos = self._rest_qpos.copy()
+        qpos[idx.root_qpos[:2]] = 0.0
+        qpos[idx.root_qpos[3]] = phi0[0]
+        qpos[idx.slide_qpos] = 0.0
+        qpos[idx.hinge_qpos] = np.diff(phi0)
+        self.data.qpos[:] = qpos
+        self.data.qvel[:] = 0.0
+        self.data.ctrl[idx.actuators] = qpos[idx.driven_qpos]
+        physics.set_support_modes(self.model, self.support_modes)
+        mujoco.mj_forward(self.model, self.data)
+
+        # Per-episode constants, computed once so that step() stays lean.
+        self._fixed = np.array([m is SupportMode.FIXED for m in self.support_modes])
+        self._fixed_any = bool(self._fixed.any())
+        self._fixed_obs = self._fixed.astype(float)
+        self._l0_mean = float(self.l0_m.mean())
+        self._phi_target = np.asarray(self.task.phi_target_rad)
+        self._stroke_lo, self._stroke_hi = -dl_min, dl_max
+        self._task_obs = np.concatenate((self._phi_target, self.task.dl_max_rel,
+                                         self.task.dl_min_rel))
+        self._anchor = physics.support_positions(self.model, self.data)
+        self._prev_support = self._anchor.copy()
+        self._max_slip_fixed = 0.0
+        self._energy = 0.0
+        self._time = 0.0
+        self._plan = plan(self.corrector_task(), n_samples=1001)
+        self._region = self._plan.worst_region
+        l, phi = physics.link_lengths(self.model, self.data), physics.link_angles(self.model,
+                                                                                   self.data)
+        self._error = self._task_error(phi - self._phi_target, (l - self.l0_m) / self.l0_m)
+        self._last_obs = self._get_obs(l, phi, self._anchor)
+        return self._last_obs
+
+    def corrector_task(self) -> CorrectorTask:
+        """The current task in the corrector's terms (metres, O1 at its reset position)."""
+        if self.task is None:
+            raise RuntimeError("call reset() first")
+        dl_max, dl_min = self.task.limits_m(self.l0_m)
+        return CorrectorTask(
+            phi_initial_rad=np.asarray(self.task.phi_initial_rad),
+            phi_target_rad=np.asarray(self.task.phi_target_rad),
+            l0=self.l0_m.copy(), dl_max=dl_max, dl_min=dl_min, o1=np.zeros(2))
+
+    def step(self, action: np.ndarray):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self.model.nu,):
+            raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        self.do_simulation(self.action_to_ctrl(a), self.frame_skip)
+        self._time += self.dt
+
+        if self._unstable():
+            info = {"sim_unstable": True, "is_success": False, "time_s": self._time}
+            return self._last_obs.copy(), 0.0, True, False, info
+
+        m, d = self.model, self.data
+        l, phi = physics.link_lengths(m, d), physics.link_angles(m, d)
+        supports = physics.support_positions(m, d)
+        step_slip = _norm_rows(supports - self._prev_support)
+        self._prev_support = supports
+        slip = _norm_rows(supports - self._anchor)
+        if self._fixed_any:
+            self._max_slip_fixed = max(self._max_slip_fixed, float(slip[self._fixed].max()))
+        energy_step = float(np.abs(d.actuator_force * d.actuator_velocity).sum()) * self.dt
+        self._energy += energy_step
+
+        stroke = l - self.l0_m
+        overtravel = np.maximum(0.0, np.maximum(stroke - self._stroke_hi, self._stroke_lo - stroke))
+        phi_err = phi - self._phi_target
+        l_err = stroke / self.l0_m
+        error = self._task_error(phi_err, l_err)
+        success = bool((np.abs(phi_err) <= self.success_tol_phi_rad).all()
+                       and (np.abs(l_err) <= self.success_tol_l_rel).all())
+        w = self.weights
+        terms = {
+            "progress": w["w_progress"] * (self._error - error),
+            "limit": -w["w_limit"] * float(np.maximum(0.0, np.abs(a) - 1.0).sum()
+                                           + (overtravel / self.l0_m).sum()),
+            "slip": -w["w_slip"] * float(step_slip[self._fixed].sum()) / self._l0_mean,
+            "effort": -w["w_effort"] * energy_step,
+            "success": w["w_success"] * float(success),
+        }
+        self._error = error
+        reward = float(sum(terms.values()))
+        terminated = success and self.terminate_on_success
+        truncated = self._time >= self.episode_time_s - 1e-9
+        k = round(min(self._time / self.maneuver_time_s, 1.0) * (len(self._plan.tau) - 1))
+        info = {
+            **{f"reward_{k}": v for k, v in terms.items()},
+            "slip_m": slip,
+            "max_slip_fixed_m": self._max_slip_fixed,
+            "phi_error_deg": np.rad2deg(phi_err),
+            "l_error_rel": l_err,
+            "is_success": success,
+            "sim_unstable": False,
+            "time_s": self._time,
+            "energy_j": self._energy,
+            "task_region": self._region,
+            "corrector_stage": int(self._plan.stage[k]),
+        }
+        self._last_obs = self._get_obs(l, phi, supports)
+        if self.render_mode == "human":
+            self.render()
+        return self._last_obs.copy(), reward, terminated, truncated, info
+
+    def _get_reset_info(self) -> dict[str, Any]:
+        return {"task_region": self._region, "is_success": False,
+                "sim_unstable": False, "time_s": 0.0, "max_slip_fixed_m": 0.0}
+
+    # --- helpers -----------------------------------------------------------------------------
+
+    def _choose_task(self, options: dict[str, Any]) -> ReconfigurationTask:
+        if "task" in options:
+            if len(options) > 1:
+                raise ValueError("reset option 'task' excludes phi_star_deg, dl1m and p")
+            task = options["task"]
+            if not isinstance(task, ReconfigurationTask):
+                raise ValueError(f"reset option 'task' must be a ReconfigurationTask, got {task!r}")
+            return task
+        if options:
+            missing = {"phi_star_deg", "dl1m", "p"} - set(options)
+            if missing:
+                raise ValueError(f"reset options need phi_star_deg, dl1m and p together; "
+                                 f"missing {sorted(missing)}")
+            return ReconfigurationTask.from_paper(options["phi_star_deg"], options["dl1m"],
+                                                  options["p"])
+        if self.fixed_task is not None:
+            return self.fixed_task
+        return ReconfigurationTask.sample(self.np_random)
+
+    @staticmethod
+    def _task_error(phi_err: np.ndarray, l_err: np.ndarray) -> float:
+        """E = ||φ − φ^0k||₂ + ||(l − l^0)/l^0||₂, the potential of the progress term."""
+        return float(np.sqrt(phi_err @ phi_err) + np.sqrt(l_err @ l_err))
+
+    def _unstable(self) -> bool:
+        d = self.data
+        bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+        finite = np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+        return bool(bad_qacc or not finite or np.max(np.abs(d.qvel)) > self.max_qvel)
+
+    def _get_obs(self, l: np.ndarray, phi: np.ndarray, supports: np.ndarray) -> np.ndarray:
+        m, d, l0 = self.model, self.data, self.l0_m
+        return np.concatenate((
+            (l - l0) / l0,
+            phi,
+            physics.link_length_rates(m, d) / l0,
+            physics.link_angle_rates(m, d),
+            self._task_obs,
+            (self._time / self.episode_time_s,),
+            self._fixed_obs,
+            (supports[0] - self._anchor[0]) / l0[0],
+            (supports[3] - self._anchor[3]) / l0[2],
+        ))
+
+
+def _norm_rows(v: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row of an (n, 2) array (cheaper than np.linalg.norm here)."""
+    return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1])

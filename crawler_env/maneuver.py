@@ -1,0 +1,166 @@
+"""Run the paper's maneuver in MuJoCo with the reference controller and collect its history."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from controllers.reference import ReferenceController
+from crawler_env import ENV_ID, physics
+from crawler_env.io import atomic_path
+from crawler_env.tasks import ReconfigurationTask
+
+
+@dataclass
+class ManeuverResult:
+    """Time histories of one closed-loop maneuver (SI units, angles in radians)."""
+
+    task: ReconfigurationTask
+    l0_m: np.ndarray
+    maneuver_time_s: float
+    t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n,)
+    l_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # simulated l_i
+    phi_rad: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # simulated φ_i
+    l_ref_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # l_i*
+    phi_ref_rad: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # φ_i*
+    stage: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # corrector stage
+    slip_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # |O_k − O_k(0)|
+    stage_sequence: list[int] = field(default_factory=list)
+    motion_impossible: bool = False
+    message: str = ""
+    success: bool = False
+    wall_time_s: float = 0.0
+
+    def summary(self) -> dict:
+        """The JSON summary printed by ``crawler demo --json``."""
+        l0 = self.l0_m
+        if len(self.t_s):
+            final_l, final_phi = self.l_m[-1], self.phi_rad[-1]
+            track_l = float(np.max(np.abs(self.l_m - self.l_ref_m) / l0))
+            track_phi = float(np.rad2deg(np.max(np.abs(self.phi_rad - self.phi_ref_rad))))
+            slip_fixed = float(self.slip_m[:, [0, 3]].max())
+        else:
+            final_l, final_phi = l0, np.asarray(self.task.phi_initial_rad)
+            track_l = track_phi = slip_fixed = 0.0
+        return {
+            "target_phi_deg": np.rad2deg(self.task.phi_target_rad).tolist(),
+            "final_phi_deg": np.rad2deg(final_phi).tolist(),
+            "final_l": list(map(float, final_l)),
+            "l0": list(map(float, l0)),
+            "max_slip_fixed_m": slip_fixed,
+            "max_slip_fixed_rel": slip_fixed / float(np.mean(l0)),
+            "max_tracking_error_l_rel": track_l,
+            "max_tracking_error_phi_deg": track_phi,
+            "stage_sequence": list(self.stage_sequence),
+            "motion_impossible": self.motion_impossible,
+            "message": self.message,
+            "success": self.success,
+            "duration_s": self.maneuver_time_s,
+            "wall_time_s": self.wall_time_s,
+        }
+
+
+def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
+                 settle_time_s: float = 2.0, law: str = "linear", seed: int = 0,
+                 env_kwargs: dict | None = None, on_step=None) -> ManeuverResult:
+    """Drive ``CrawlerReconfigure-v0`` through ``task`` with the reference controller.
+
+    The episode runs for the whole ``maneuver_time_s + settle_time_s`` (no early stop on
+    success); success is judged on the final state. A task the corrector finds impossible is
+    refused before any motion: the result has no history and ``motion_impossible`` set.
+    ``on_step(env, obs, info, controller)`` is called after reset and after every step.
+    """
+    env = gym.make(ENV_ID, maneuver_time_s=maneuver_time_s, settle_time_s=settle_time_s,
+                   terminate_on_success=False, **(env_kwargs or {}))
+    try:
+        controller = ReferenceController.for_env(env, law=law)
+        obs, info = env.reset(seed=seed, options={"task": task})
+        traj = controller.plan(obs)
+        u = env.unwrapped
+        result = ManeuverResult(task=task, l0_m=u.l0_m.copy(), maneuver_time_s=maneuver_time_s,
+                                stage_sequence=traj.stage_sequence,
+                                motion_impossible=not traj.feasible, message=traj.message)
+        if not traj.feasible:
+            return result
+        rows: list[tuple] = []
+        start = time.perf_counter()
+        if on_step is not None:
+            on_step(env, obs, info, controller)
+        done = False
+        while not done:
+            action, _ = controller.predict(obs)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            j = min(round(info["time_s"] / u.dt) + 1, len(traj.tau) - 1)
+            rows.append((info["time_s"], physics.link_lengths(u.model, u.data),
+                         physics.link_angles(u.model, u.data), traj.l[j], traj.phi[j],
+                         traj.stage[j], info.get("slip_m", np.full(4, np.nan))))
+            if on_step is not None:
+                on_step(env, obs, info, controller)
+        result.wall_time_s = time.perf_counter() - start
+        cols = list(zip(*rows, strict=True))
+        result.t_s = np.array(cols[0])
+        result.l_m, result.phi_rad = np.array(cols[1]), np.array(cols[2])
+        result.l_ref_m, result.phi_ref_rad = np.array(cols[3]), np.array(cols[4])
+        result.stage, result.slip_m = np.array(cols[5]), np.array(cols[6])
+        result.success = bool(info.get("is_success", False))
+        return result
+    finally:
+        env.close()
+
+
+STAGE_COLORS = {2: "#d9ead3", 1: "#fff2cc", 3: "#f4cccc", 4: "#cccccc"}
+
+
+def plot_maneuver(result: ManeuverResult, path: str | Path) -> Path:
+    """Write a PNG of simulated l_i(t), φ_i(t) over the analytic references (Figs. 11-12)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = result.t_s
+    fig, (ax_l, ax_phi) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    for ax in (ax_l, ax_phi):
+        _shade_stages(ax, t, result.stage)
+    colors = ("tab:blue", "tab:orange", "tab:green")
+    for i in range(3):
+        ax_l.plot(t, result.l_ref_m[:, i] / result.l0_m[i], "--", color=colors[i], lw=1.2)
+        ax_l.plot(t, result.l_m[:, i] / result.l0_m[i], color=colors[i], lw=1.8,
+                  label=f"$l_{i + 1}$")
+        ax_phi.plot(t, np.rad2deg(result.phi_ref_rad[:, i]), "--", color=colors[i], lw=1.2)
+        ax_phi.plot(t, np.rad2deg(result.phi_rad[:, i]), color=colors[i], lw=1.8,
+                    label=rf"$\varphi_{i + 1}$")
+    task = result.task
+    title = "MuJoCo closed loop (solid) vs corrector references (dashed)"
+    if task.phi_star_deg is not None:
+        title += f"\nφ* = {task.phi_star_deg:g}°, Δl₁ₘ = {task.dl1m:g}, p = {task.p:g}"
+    ax_l.set_title(title)
+    ax_l.set_ylabel("$l_i / l_i^0$ [–]")
+    ax_phi.set_ylabel(r"$\varphi_i$ [deg]")
+    ax_phi.set_xlabel("t [s]")
+    for ax in (ax_l, ax_phi):
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=9)
+    from matplotlib.patches import Patch
+
+    handles = [Patch(color=STAGE_COLORS[s], label=f"stage {s}") for s in sorted(set(result.stage))]
+    ax_phi.legend(handles=ax_phi.get_legend_handles_labels()[0] + handles, loc="best", fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def _shade_stages(ax, t: np.ndarray, stage: np.ndarray) -> None:
+    start = 0
+    for k in range(1, len(stage) + 1):
+        if k == len(stage) or stage[k] != stage[start]:
+            ax.axvspan(t[start], t[min(k, len(t) - 1)],
+                       color=STAGE_COLORS.get(int(stage[start]), "white"), lw=0)
+            start = k

@@ -1,0 +1,180 @@
+"""The Gymnasium environment: API conformance, determinism, rewards, bad input (issue #4)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import crawler_env
+from crawler_env import ENV_ID, RobotParams, physics
+from crawler_env.physics import PAPER_MODES
+from crawler_env.tasks import ReconfigurationTask
+
+TASK_30 = {"phi_star_deg": 30.0, "dl1m": 0.25, "p": 1.0}
+
+
+def _rollout(env, seed: int, steps: int) -> np.ndarray:
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, *_ = env.step(rng.uniform(-1, 1, 5).astype(np.float32))
+        out.append(obs)
+    return np.array(out)
+
+
+def test_gymnasium_check_env_passes():
+    env = gym.make(ENV_ID)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_sb3_check_env_passes():
+    sb3_env_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3_env_checker.check_env(gym.make(ENV_ID).unwrapped, warn=True)
+
+
+def test_make_vec_async():
+    envs = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async")
+    try:
+        obs, _ = envs.reset(seed=[1, 2])
+        assert obs.shape == (2, crawler_env.env.OBS_SIZE)
+        obs, reward, term, trunc, info = envs.step(np.zeros((2, 5), np.float32))
+        assert np.all(np.isfinite(obs)) and reward.shape == (2,)
+    finally:
+        envs.close()
+
+
+def test_same_seed_same_trajectory_bitwise():
+    a = _rollout(gym.make(ENV_ID), seed=7, steps=100)
+    b = _rollout(gym.make(ENV_ID), seed=7, steps=100)
+    assert np.array_equal(a, b)
+    c = _rollout(gym.make(ENV_ID), seed=8, steps=100)
+    assert not np.array_equal(a, c)
+
+
+def test_reset_restores_state_and_support_modes():
+    env = gym.make(ENV_ID)
+    u = env.unwrapped
+    obs0, _ = env.reset(seed=3, options=TASK_30)
+    qpos0 = u.data.qpos.copy()
+    for _ in range(20):
+        env.step(np.ones(5, np.float32))
+    physics.set_support_modes(u.model, ("free",) * 4)
+    obs1, _ = env.reset(seed=3, options=TASK_30)
+    assert physics.support_modes(u.model) == PAPER_MODES
+    assert np.array_equal(u.data.qpos, qpos0)
+    assert np.array_equal(obs0, obs1)
+    assert np.all(u.data.qvel == 0)
+
+
+def test_reset_places_the_task_start_and_limits():
+    env = gym.make(ENV_ID)
+    u = env.unwrapped
+    obs, info = env.reset(options=TASK_30)
+    task = ReconfigurationTask.from_paper(**TASK_30)
+    np.testing.assert_allclose(physics.link_angles(u.model, u.data), task.phi_initial_rad,
+                               atol=1e-12)
+    np.testing.assert_allclose(obs[3:6], task.phi_initial_rad, atol=1e-12)
+    np.testing.assert_allclose(obs[15:21], [0.25] * 6)
+    np.testing.assert_allclose(obs[22:26], [1, 0, 0, 1])
+    slides = [u.model.joint(n).id for n in crawler_env.consts.SLIDE_JOINTS]
+    np.testing.assert_allclose(u.model.jnt_range[slides], [[-0.05, 0.05]] * 3)
+    assert info["task_region"] == 1  # φ* = 30°, Δl_1m = 0.25, p = 1: Fig. 11b
+
+
+def test_reward_equals_sum_of_info_terms():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    names = ("progress", "limit", "slip", "effort", "success")
+    for _ in range(50):
+        _, reward, term, trunc, info = env.step(rng.uniform(-1.2, 1.2, 5).astype(np.float32))
+        assert reward == pytest.approx(sum(info[f"reward_{n}"] for n in names), abs=1e-12)
+        assert info["reward_limit"] <= 0 and info["reward_slip"] <= 0 and info["reward_effort"] <= 0
+
+
+def test_out_of_range_actions_are_clipped_and_penalised():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0, options=TASK_30)
+    u = env.unwrapped
+    np.testing.assert_allclose(u.action_to_ctrl(np.array([5, -5, 1, -1, 0.0]))[:3],
+                               [0.05, -0.05, 0.05])
+    _, _, _, _, info = env.step(np.array([2, 0, 0, 0, 0], np.float32))
+    assert info["reward_limit"] == pytest.approx(-1.0, abs=1e-3)
+
+
+@pytest.mark.parametrize("action", [np.full(5, np.nan), np.array([0, 0, np.inf, 0, 0]),
+                                    np.zeros(4), np.zeros((5, 1))])
+def test_bad_actions_raise_and_never_reach_the_simulation(action):
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    qpos = env.unwrapped.data.qpos.copy()
+    with pytest.raises(ValueError, match="action"):
+        env.step(action)
+    assert np.array_equal(env.unwrapped.data.qpos, qpos)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"maneuver_time_s": 0.0}, "maneuver_time_s"),
+    ({"frame_skip": 0}, "frame_skip"),
+    ({"success_tol_phi_deg": float("nan")}, "success_tol_phi_deg"),
+    ({"support_modes": ("fixed", "free")}, "4 values"),
+    ({"w_slip": -1.0}, "w_slip"),
+    ({"task": "30deg"}, "task"),
+])
+def test_bad_env_kwargs_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make(ENV_ID, **kwargs)
+
+
+@pytest.mark.parametrize("options, match", [
+    ({"phi_star_deg": 190.0, "dl1m": 0.2, "p": 1.0}, "phi_star_deg"),
+    ({"phi_star_deg": 30.0, "dl1m": 0.95, "p": 1.0}, "dl1m"),
+    ({"phi_star_deg": 30.0, "dl1m": 0.2, "p": 0.0}, "p=0"),
+    ({"phi_star_deg": 30.0}, "missing"),
+    ({"speed": 2}, "unknown reset option"),
+])
+def test_bad_task_options_raise(options, match):
+    env = gym.make(ENV_ID)
+    with pytest.raises(ValueError, match=match):
+        env.reset(options=options)
+
+
+def test_target_that_moves_o4_is_rejected():
+    env = gym.make(ENV_ID)
+    bad = ReconfigurationTask(phi_initial_rad=(-2.0, 0.0, 0.0), phi_target_rad=(0.0, 0.0, 0.0),
+                              dl_max_rel=(0.2,) * 3, dl_min_rel=(0.2,) * 3)
+    with pytest.raises(ValueError, match="does not keep O4 fixed"):
+        env.reset(options={"task": bad})
+
+
+def test_diverging_simulation_ends_episode_with_flag_then_resets_cleanly():
+    absurd = RobotParams(slide_kp_n_per_m=1e9, slide_kv_ns_per_m=1e-3,
+                         slide_force_limit_n=1e9, timestep_s=0.01)
+    env = gym.make(ENV_ID, robot_params=absurd)
+    env.reset(seed=0)
+    infos = []
+    for _ in range(50):
+        obs, reward, terminated, truncated, info = env.step(
+            np.array([1, -1, 1, 0, 0], np.float32) * (-1) ** len(infos))
+        infos.append(info)
+        assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+        if terminated:
+            break
+    assert infos[-1]["sim_unstable"] is True and terminated
+    obs, info = env.reset(seed=1)
+    assert np.all(np.isfinite(obs)) and not info["sim_unstable"]
+    assert np.all(np.isfinite(env.unwrapped.data.qpos))
+
+
+def test_rgb_array_rendering_headless():
+    env = gym.make(ENV_ID, render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0, options=TASK_30)
+    frame = env.render()
+    env.close()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    # The red fixed supports are visible on the blue floor.
+    red = (frame[..., 0] > 150) & (frame[..., 1] < 90) & (frame[..., 2] < 90)
+    assert red.sum() > 3
