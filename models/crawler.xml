@@ -18,7 +18,7 @@
 <mujoco model="telescopic_crawler">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.002" integrator="Euler" cone="elliptic" impratio="10"
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"
     noslip_iterations="3"/>
 
   <default>

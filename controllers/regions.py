@@ -1,0 +1,235 @@
+"""Regions of the paper's experiment (section 8, Fig. 9-10): which stages a maneuver needs.
+
+For the maneuver of ``paper_task`` (φ*, Δl_1m, p) the worst stage over the motion is its region:
+2 (link-2 correction suffices), 1 (link 1 corrected too), 3 (link 3 too), 4 (singular
+position). Over Δl_1m the regions are ordered 2, 1, 3, 4 from large to small, and the boundaries
+are reported as Δl_1m values in [0, 1] (the project's reading of the paper's eq. 48):
+
+* k21: smallest Δl_1m with region 2. Closed form: Δl_2m = Δl_1m / p must exceed
+  D2 = max_τ |l2*(τ) − l2^0| of the stage-2 geometry, so k21 = p (D2 + ε_Δl);
+* k13: smallest Δl_1m with region <= 1 (no link-3 correction);
+* k34: smallest Δl_1m with region <= 3 (the motion is possible);
+
+each capped at 1 (1 also where even Δl_1m = 1 is not enough). k13 and k34 come from a
+vectorised bisection over Δl_1m, valid because the worst region does not increase with Δl_1m
+(checked by the tests; single samples are not monotone deep inside region 4, the maximum over
+the motion is).
+
+The region does not depend on the time law s(τ): every stage is a function of s alone, and a
+monotone law sweeps s over [0, 1] whatever its shape. The regions are therefore computed on a
+uniform grid of s.
+
+Sampling. ``REGION_SAMPLES = 401`` points of s: the sampled maximum of a smooth peak misses the
+true one by at most |f''| h² / 8. Measured on the Fig. 9 set (p = 0.5, 1, 2; φ* = 10°..170° at
+1°) against 8,001 samples, the boundaries move by at most 2.8e-5 at 401 samples (1.1e-4 at 201,
+9e-6 at 801). Sampling can only miss violations, so it biases a boundary low; the bisection
+returns the upper end of its bracket, biased high by at most ``tol``: with the default
+tol = 1e-4 a reported boundary lies within [−3e-5, +1e-4] of the exact one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers.correction_blocks import (
+    STAGES_BY_SEVERITY,
+    Link2Block,
+    length_limits,
+    link2_correction_block,
+    paper_angles_rad,
+    severity,
+    side_link_correction_blocks,
+    side_link_units,
+    stage_codes,
+    support_o4,
+)
+from controllers.corrector import DEFAULT_EPS_L, _scalar
+
+REGION_SAMPLES = 401
+"""Default number of samples of s in [0, 1] for region work (see the module docstring)."""
+DEFAULT_TOL = 1e-4
+"""Default accuracy of the boundaries in Δl_1m."""
+_CHUNK = 1 << 15  # samples per batch block: keeps temporaries in cache, memory bounded
+_K_MAX = 1.0      # boundaries are capped at Δl_1m = 1 (the paper's sweep range)
+
+
+def _check_array(name: str, value: object, low: float, high: float, bounds: str) -> np.ndarray:
+    """Return ``value`` as a float array with every element in the interval, or raise."""
+    arr = np.asarray(value, dtype=float)
+    above = arr > low if bounds[0] == "(" else arr >= low
+    below = arr < high if bounds[1] == ")" else arr <= high
+    bad = ~(np.isfinite(arr) & above & below)
+    if bad.any():                           # let _scalar word the error for the first one
+        _scalar("regions", name, arr[bad].reshape(-1)[0], low, high, bounds)
+    return arr
+
+
+def _check_samples(n_samples: int) -> int:
+    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) \
+            or n_samples < 3:
+        raise ValueError(f"n_samples={n_samples!r} must be an integer >= 3")
+    return int(n_samples)
+
+
+def phi_grid_deg(start: float = 10.0, stop: float = 170.0, step: float = 1.0) -> np.ndarray:
+    """Return the φ* grid start, start + step, ... <= stop [deg] (stop kept when on the grid).
+
+    Raises:
+        ValueError: bounds outside (0, 180), start > stop, or step not > 0.
+    """
+    start = _scalar("phi_grid_deg", "start", start, 0.0, 180.0, "()")
+    stop = _scalar("phi_grid_deg", "stop", stop, 0.0, 180.0, "()")
+    step = _scalar("phi_grid_deg", "step", step, 0.0, 180.0, "(]")
+    if start > stop:
+        raise ValueError(f"phi_grid_deg: start={start:g} must be <= stop={stop:g}")
+    n = math.floor((stop - start) / step + 1e-9) + 1
+    return start + step * np.arange(n)
+
+
+def paper_link2_geometry(phi_star_deg: np.ndarray,
+                         n_samples: int) -> tuple[Link2Block, np.ndarray]:
+    """Run the correction block for link 2 for a batch of the paper's tasks.
+
+    Returns the stage-2 block with arrays (B, n_samples) over a uniform s grid, and O4 (B, 1).
+    Uses the same blocks as ``corrector.evaluate`` (l_i^0 = 1, O1 = 0).
+    """
+    phi_n, phi_k = paper_angles_rad(np.deg2rad(np.asarray(phi_star_deg, dtype=float)))
+    s = np.linspace(0.0, 1.0, n_samples)
+    e1, e3 = side_link_units(phi_n, phi_k, s)
+    o4 = support_o4(0j, np.ones(3), phi_n)[:, None]
+    return link2_correction_block(0j, o4, 1.0, 1.0, e1, e3), o4
+
+
+def _paper_limits(dl1m: np.ndarray, p: np.ndarray) -> tuple[tuple, tuple]:
+    """Per-link (l_min, l_max) of the paper's sweep: Δl_1m = Δl_3m, Δl_2m = Δl_1m / p."""
+    side_min, side_max = length_limits(1.0, dl1m, dl1m)
+    mid_min, mid_max = length_limits(1.0, dl1m / p, dl1m / p)
+    return (side_min, mid_min, side_min), (side_max, mid_max, side_max)
+
+
+def _passes(g: Link2Block, o4: np.ndarray, dl1m: np.ndarray, p: np.ndarray,
+            region: int) -> np.ndarray:
+    """Return (B,) True where the worst region over the motion is at most ``region`` (1 or 3)."""
+    l_min, l_max = _paper_limits(dl1m, p)
+    side = side_link_correction_blocks(g, 0j, o4, l_min, l_max, DEFAULT_EPS_L,
+                                       through_link3=region != 1)
+    ok = side.ok2 | side.ok1
+    if region != 1:
+        ok |= side.ok3
+    return ok.all(axis=-1)
+
+
+def _bisect(predicate, hi: np.ndarray, tol: float) -> np.ndarray:
+    """Smallest x in [0, hi] (per row, to ``tol``) with predicate(x) True; hi where never True.
+
+    Assumes predicate is monotone (False below the threshold, True above).
+    """
+    lo = np.zeros_like(hi)
+    hi = hi.copy()
+    for _ in range(max(0, math.ceil(math.log2(max(float(hi.max()), tol) / tol)))):
+        mid = 0.5 * (lo + hi)
+        ok = predicate(mid[:, None])
+        hi = np.where(ok, mid, hi)
+        lo = np.where(ok, lo, mid)
+    return hi
+
+
+def _boundaries_rows(g: Link2Block, o4: np.ndarray, p: np.ndarray,
+                     tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """k21, k13, k34 for rows of one geometry block; ``p`` is (B,)."""
+    d2 = np.abs(g.l2 - 1.0).max(axis=-1)                      # D2 = max |l2* − l2^0|
+    k21 = np.minimum(p * (d2 + DEFAULT_EPS_L), _K_MAX)
+    col = p[:, None]
+    # Region <= 1 holds wherever region 2 does, so k13 <= k21 and k34 <= k13 bracket the search.
+    k13 = _bisect(lambda x: _passes(g, o4, x, col, 1), k21, tol)
+    k34 = _bisect(lambda x: _passes(g, o4, x, col, 3), k13, tol)
+    return k21, k13, k34
+
+
+def boundary_sweep(p_values: np.ndarray, phi_star_deg: np.ndarray,
+                   n_samples: int = REGION_SAMPLES,
+                   tol: float = DEFAULT_TOL) -> dict[str, np.ndarray]:
+    """Return k21, k13, k34 as (P, F) arrays for every p of ``p_values`` and φ* of the grid.
+
+    The stage-2 geometry depends on φ* only and is computed once per block of φ*.
+    """
+    p_arr = _check_array("p", p_values, 0.0, np.inf, "()").reshape(-1)
+    phi = _check_array("phi_star_deg", phi_star_deg, 0.0, 180.0, "()").reshape(-1)
+    n = _check_samples(n_samples)
+    tol = _scalar("regions", "tol", tol, 1e-12, 0.1)
+    out = {key: np.empty((p_arr.size, phi.size)) for key in ("k21", "k13", "k34")}
+    rows = max(1, _CHUNK // n)
+    for start in range(0, phi.size, rows):
+        block = slice(start, start + rows)
+        g, o4 = paper_link2_geometry(phi[block], n)
+        for i, p in enumerate(p_arr):
+            ks = _boundaries_rows(g, o4, np.full(len(o4), p), tol)
+            for key, k in zip(("k21", "k13", "k34"), ks, strict=True):
+                out[key][i, block] = k
+    return out
+
+
+def region_boundaries(p: float, phi_star_deg: np.ndarray, n_samples: int = REGION_SAMPLES,
+                      tol: float = DEFAULT_TOL) -> dict[str, np.ndarray]:
+    """Return the boundaries k21 >= k13 >= k34 [Δl_1m, capped at 1] over ``phi_star_deg``.
+
+    Args:
+        p: ratio Δl_1m / Δl_2m (eq. 47), > 0.
+        phi_star_deg: (F,) angles φ* [deg] in (0, 180).
+        n_samples: samples of s in [0, 1] per maneuver (>= 3).
+        tol: accuracy of k13, k34 in Δl_1m (bisection; the returned value satisfies the region).
+
+    Returns:
+        dict with "phi_star_deg", "k21", "k13", "k34", each (F,).
+    """
+    p = _scalar("regions", "p", p, 0.0, np.inf, "()")
+    phi = np.atleast_1d(np.asarray(phi_star_deg, dtype=float))
+    sweep = boundary_sweep(np.array([p]), phi, n_samples, tol)
+    return {"phi_star_deg": phi.copy(), **{key: v[0] for key, v in sweep.items()}}
+
+
+def classify(phi_star_deg: np.ndarray, dl1m: np.ndarray, p: np.ndarray | float,
+             n_samples: int = REGION_SAMPLES) -> np.ndarray:
+    """Return the worst region (2, 1, 3 or 4) of each paper task; the arguments broadcast."""
+    phi = _check_array("phi_star_deg", phi_star_deg, 0.0, 180.0, "()")
+    dl = _check_array("dl1m", dl1m, 0.0, np.inf, "[)")
+    ratio = _check_array("p", p, 0.0, np.inf, "()")
+    n = _check_samples(n_samples)
+    phi, dl, ratio = np.broadcast_arrays(phi, dl, ratio)
+    flat = [a.reshape(-1) for a in (phi, dl, ratio)]
+    worst = np.empty(flat[0].size, dtype=np.int8)
+    rows = max(1, _CHUNK // n)
+    for start in range(0, worst.size, rows):
+        block = slice(start, start + rows)
+        g, o4 = paper_link2_geometry(flat[0][block], n)
+        l_min, l_max = _paper_limits(flat[1][block, None], flat[2][block, None])
+        side = side_link_correction_blocks(g, 0j, o4, l_min, l_max, DEFAULT_EPS_L)
+        worst[block] = severity(stage_codes(side)).max(axis=-1)
+    return np.asarray(STAGES_BY_SEVERITY, dtype=np.int8)[worst].reshape(phi.shape)
+
+
+def boundary_extrema(phi_star_deg: np.ndarray, k: np.ndarray,
+                     tol: float = DEFAULT_TOL) -> dict[str, object]:
+    """Summarise one boundary curve k(φ*) on its grid, as Fig. 10 does.
+
+    Definitions: MAX/MIN are the extreme values; their location is the *largest* grid φ* whose
+    k is within ``tol`` of the extreme (for p > 1, k21 = min(1, p D2) has a plateau at 1 from
+    the smallest φ* on, and its maximum "moves away" from that end: Δφ*_min = location − first
+    grid φ*). Local extrema are interior grid points strictly below (above) both neighbours,
+    excluding the capped plateau.
+    """
+    phi = np.asarray(phi_star_deg, dtype=float)
+    k = np.asarray(k, dtype=float)
+    k_max, k_min = float(k.max()), float(k.min())
+    inner_prev, inner, inner_next = k[:-2], k[1:-1], k[2:]
+    uncapped = inner < _K_MAX - tol
+    local_min = phi[1:-1][(inner < inner_prev) & (inner < inner_next) & uncapped]
+    local_max = phi[1:-1][(inner > inner_prev) & (inner > inner_next) & uncapped]
+    at_max = float(phi[k >= k_max - tol].max())
+    return {
+        "max": k_max, "phi_at_max_deg": at_max, "dphi_min_deg": at_max - float(phi.min()),
+        "min": k_min, "phi_at_min_deg": float(phi[k <= k_min + tol].max()),
+        "local_min_deg": local_min.tolist(), "local_max_deg": local_max.tolist(),
+    }

@@ -1,0 +1,25 @@
+"""Print timings of the reference-input block (``controllers.benchmarks.bench_corrector``).
+
+Usage: python scripts/bench_corrector.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from controllers.benchmarks import bench_corrector
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    args = parser.parse_args()
+    print(f"{'case':<18}{'median':>12}{'target':>12}  repeats")
+    for name, r in bench_corrector(quick=args.quick).items():
+        target = "-" if math.isnan(r["target_s"]) else f"{r['target_s'] * 1e3:.3g} ms"
+        print(f"{name:<18}{r['median_s'] * 1e3:>9.3f} ms{target:>12}  {int(r['repeats'])}")
+
+
+if __name__ == "__main__":
+    main()
