@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -66,17 +67,22 @@ class ManeuverResult:
 
 def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
                  settle_time_s: float = 2.0, law: str = "linear", seed: int = 0,
-                 env_kwargs: dict | None = None, on_step=None) -> ManeuverResult:
+                 env_kwargs: dict | None = None, on_step=None,
+                 wrap_env: Callable[[gym.Env], gym.Env] | None = None) -> ManeuverResult:
     """Drive ``CrawlerReconfigure-v0`` through ``task`` with the reference controller.
 
     The episode runs for the whole ``maneuver_time_s + settle_time_s`` (no early stop on
     success); success is judged on the final state. A task the corrector finds impossible is
     refused before any motion: the result has no history and ``motion_impossible`` set.
     ``on_step(env, obs, info, controller)`` is called after reset and after every step.
+    ``wrap_env(env)`` wraps the env before reset (e.g. a ``RerunRecorder``); the episode runs
+    through the wrapper, which is closed with the env, also when the run is interrupted.
     """
     env = gym.make(ENV_ID, maneuver_time_s=maneuver_time_s, settle_time_s=settle_time_s,
                    terminate_on_success=False, **(env_kwargs or {}))
     try:
+        if wrap_env is not None:
+            env = wrap_env(env)
         controller = ReferenceController.for_env(env, law=law)
         obs, info = env.reset(seed=seed, options={"task": task})
         traj = controller.plan(obs)

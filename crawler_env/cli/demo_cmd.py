@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 
@@ -15,7 +16,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "closed-loop MuJoCo physics: the gait block, the three-stage length corrector and the "
             "link control block (PD + feed-forward, eq. 41). Prints target vs final angles, final "
             "lengths, support slip, tracking errors and the corrector's stage sequence, and writes "
-            "a PNG of simulated l_i(t), φ_i(t) over the analytic references. Exit code 0 when the "
+            "a PNG of simulated l_i(t), φ_i(t) over the analytic references and a Rerun recording "
+            "of the episode (view it with `crawler playback`). Exit code 0 when the "
             "maneuver succeeds, 1 when it fails or the corrector declares it impossible."))
     p.add_argument("--phi-star", type=float, default=30.0, metavar="DEG",
                    help="φ*, the angle between links 1 and 2 at the start, in (0, 180) deg "
@@ -32,8 +34,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="angle law of links 1 and 3: the paper's linear law (eq. 46) or a "
                         "rest-to-rest quintic (default linear)")
     p.add_argument("--out", type=Path, default=Path("out/demo"), metavar="DIR",
-                   help="folder for demo.png and demo.json, created if missing (default out/demo)")
+                   help="folder for demo.png, demo.json and demo.rrd, created if missing "
+                        "(default out/demo)")
     p.add_argument("--no-plot", action="store_true", help="do not write the PNG")
+    p.add_argument("--no-record", action="store_true",
+                   help="do not write the Rerun recording demo.rrd (written by default when "
+                        "rerun-sdk is installed)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.set_defaults(func=run)
 
@@ -48,10 +54,11 @@ def run(args: argparse.Namespace) -> int:
     check_scalar("--time", args.time, 0.0, 3600.0, lo_open=True)
     check_scalar("--settle", args.settle, 0.0, 3600.0)
     args.out.mkdir(parents=True, exist_ok=True)
+    recording, wrap_env = _recorder(args.out / "demo.rrd", args.no_record)
     result = run_maneuver(task, maneuver_time_s=args.time, settle_time_s=args.settle,
-                          law=args.law)
+                          law=args.law, wrap_env=wrap_env)
     summary = result.summary()
-    outputs = {}
+    outputs = {} if recording is None else {"recording": str(recording)}
     if not result.motion_impossible and not args.no_plot:
         outputs["plot"] = str(plot_maneuver(result, args.out / "demo.png"))
     summary["outputs"] = outputs
@@ -64,10 +71,24 @@ def run(args: argparse.Namespace) -> int:
     return 0 if summary["success"] else 1
 
 
+def _recorder(path: Path, disabled: bool):
+    """``(path, wrap_env)`` for ``run_maneuver``, or ``(None, None)`` without recording."""
+    if disabled:
+        return None, None
+    try:
+        from crawler_env.recording import RerunRecorder
+    except ImportError as exc:  # rerun-sdk is optional: note it, run the demo anyway
+        print(f"crawler demo: no recording ({exc}; --no-record silences this)", file=sys.stderr)
+        return None, None
+    return path, lambda env: RerunRecorder(env, path, recording_name="crawler demo")
+
+
 def _print_summary(s: dict) -> None:
     if s["motion_impossible"]:
         print(f"crawler demo: {s['message']}; the robot was not moved "
               f"(stage sequence {s['stage_sequence']})")
+        for name, path in s["outputs"].items():
+            print(f"  {name:25s}: {path}")
         return
     fmt = lambda xs: ", ".join(f"{x:8.3f}" for x in xs)  # noqa: E731
     print(f"crawler demo: {'SUCCESS' if s['success'] else 'FAILED'} in T = {s['duration_s']:g} s "
