@@ -111,6 +111,10 @@ class ReferenceController:
         self._o4 = task.o4
         self._ctrl_lo = np.concatenate((-dl_min, [-self.params.hinge_range_rad] * 2))
         self._ctrl_hi = np.concatenate((dl_max, [self.params.hinge_range_rad] * 2))
+        span = self._ctrl_hi - self._ctrl_lo  # per-plan constants of predict's action mapping
+        self._span_ok = span > 0
+        self._span_safe = np.where(self._span_ok, span, 1.0)
+        self._feasible = traj.feasible
         if not traj.feasible:  # message module: do not move at all
             q = np.concatenate((obs[_OBS_L] * self.l0, np.diff(obs[_OBS_PHI])))
             self._q_ref = np.tile(q, (n, 1))
@@ -132,16 +136,15 @@ class ReferenceController:
         if obs.ndim != 1:
             raise ValueError(f"ReferenceController.predict takes one observation, got {obs.shape}")
         k = round(obs[_OBS_TIME] * self.episode_time_s / self.dt)
-        if self.trajectory is None or k == 0 or bool(np.any(episode_start)):
+        if (self.trajectory is None or k == 0
+                or (episode_start is not None and bool(np.any(episode_start)))):
             self.plan(obs)
         j = min(k + 1, len(self._q_ref) - 1)  # row 0 is t = -dt
         q_ref, dq_ref = self._q_ref[j], self._dq_ref[j]
-        ff = self._feedforward(obs, j) if self.feedforward and self.trajectory.feasible else 0.0
-        ctrl = servo_setpoint(q_ref, dq_ref, ff, self.kp, self.kv)
-        ctrl = np.clip(ctrl, self._ctrl_lo, self._ctrl_hi)
-        span = self._ctrl_hi - self._ctrl_lo
-        action = np.where(span > 0, 2.0 * (ctrl - self._ctrl_lo) / np.where(span > 0, span, 1.0)
-                          - 1.0, 0.0)
+        ff = self._feedforward(obs, j) if self.feedforward and self._feasible else 0.0
+        ctrl = servo_setpoint(q_ref, dq_ref, ff, self.kp, self.kv).clip(self._ctrl_lo,
+                                                                         self._ctrl_hi)
+        action = np.where(self._span_ok, 2.0 * (ctrl - self._ctrl_lo) / self._span_safe - 1.0, 0.0)
         self._last = (obs, j)
         return action.astype(np.float32), None
 
@@ -154,14 +157,15 @@ class ReferenceController:
         """J q*'' + μ q*' − f_ext from the controller's model at the measured state."""
         m, d, idx = self.model, self.data, self.idx
         phi, dphi = obs[_OBS_PHI], obs[_OBS_DPHI]
-        d.qpos[:] = 0.0
-        d.qvel[:] = 0.0
-        d.qpos[idx.root_qpos[3]] = phi[0]
-        d.qpos[idx.slide_qpos] = obs[_OBS_L] * self.l0
-        d.qpos[idx.hinge_qpos] = np.diff(phi)
-        d.qvel[idx.root_dof[3]] = dphi[0]
-        d.qvel[idx.slide_dof] = obs[_OBS_DL] * self.l0
-        d.qvel[idx.hinge_dof] = np.diff(dphi)
+        qpos, qvel = d.qpos, d.qvel  # each attribute access builds a new view
+        qpos[:] = 0.0
+        qvel[:] = 0.0
+        qpos[idx.root_qpos[3]] = phi[0]
+        qpos[idx.slide_qpos] = obs[_OBS_L] * self.l0
+        qpos[idx.hinge_qpos] = phi[1:] - phi[:-1]  # np.diff, without its call overhead
+        qvel[idx.root_dof[3]] = dphi[0]
+        qvel[idx.slide_dof] = obs[_OBS_DL] * self.l0
+        qvel[idx.hinge_dof] = dphi[1:] - dphi[:-1]
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_crb(m, d)

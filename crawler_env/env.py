@@ -20,6 +20,9 @@ DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
     "distance": 0.75, "elevation": -65.0, "azimuth": 90.0, "lookat": np.array([0.05, -0.05, 0.0]),
 }
 OBS_SIZE = 30
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+_REWARD_KEYS = ("reward_progress", "reward_limit", "reward_slip", "reward_effort",
+                "reward_success")
 _RESET_OPTION_KEYS = frozenset({"task", "phi_star_deg", "dl1m", "p"})
 
 
@@ -243,6 +246,9 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         self._l0_mean = float(self.l0_m.mean())
         self._phi_target = np.asarray(self.task.phi_target_rad)
         self._stroke_lo, self._stroke_hi = -dl_min, dl_max
+        self._ctrl_lo, ctrl_hi = self.model.actuator_ctrlrange[idx.actuators].T.copy()
+        self._ctrl_span = ctrl_hi - self._ctrl_lo  # action_to_ctrl's ranges for this episode
+        self._dt = self.dt
         self._task_obs = np.concatenate((self._phi_target, self.task.dl_max_rel,
                                          self.task.dl_min_rel))
         self._anchor = physics.support_positions(self.model, self.data)
@@ -257,6 +263,19 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         self._error = self._task_error(phi - self._phi_target, (l - self.l0_m) / self.l0_m)
         self._last_obs = self._get_obs(l, phi, self._anchor)
         return self._last_obs
+
+    @property
+    def corrector_plan(self):
+        """The corrector's references for the current task (``ReferenceTrajectory``, 1001
+        samples over τ = t / maneuver_time_s), planned at reset; what ``corrector_stage`` reads."""
+        if self.task is None:
+            raise RuntimeError("call reset() first")
+        return self._plan
+
+    @property
+    def support_anchors_m(self) -> np.ndarray:
+        """Positions of O1..O4 at reset [m], shape (4, 2): slip is measured from here."""
+        return self._anchor.copy()
 
     def corrector_task(self) -> CorrectorTask:
         """The current task in the corrector's terms (metres, O1 at its reset position)."""
@@ -274,14 +293,16 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
-        self.do_simulation(self.action_to_ctrl(a), self.frame_skip)
-        self._time += self.dt
+        # action_to_ctrl with the episode's ranges; the shape is checked, so skip do_simulation
+        ctrl = self._ctrl_lo + 0.5 * (a.clip(-1.0, 1.0) + 1.0) * self._ctrl_span
+        self._step_mujoco_simulation(ctrl, self.frame_skip)
+        self._time += self._dt
 
         if self._unstable():
             info = {"sim_unstable": True, "is_success": False, "time_s": self._time}
             return self._last_obs.copy(), 0.0, True, False, info
 
-        m, d = self.model, self.data
+        m, d, l0 = self.model, self.data, self.l0_m
         l, phi = physics.link_lengths(m, d), physics.link_angles(m, d)
         supports = physics.support_positions(m, d)
         step_slip = _norm_rows(supports - self._prev_support)
@@ -289,43 +310,36 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         slip = _norm_rows(supports - self._anchor)
         if self._fixed_any:
             self._max_slip_fixed = max(self._max_slip_fixed, float(slip[self._fixed].max()))
-        energy_step = float(np.abs(d.actuator_force * d.actuator_velocity).sum()) * self.dt
+        energy_step = float(np.abs(d.actuator_force * d.actuator_velocity).sum()) * self._dt
         self._energy += energy_step
 
-        stroke = l - self.l0_m
+        stroke = l - l0
         overtravel = np.maximum(0.0, np.maximum(stroke - self._stroke_hi, self._stroke_lo - stroke))
         phi_err = phi - self._phi_target
-        l_err = stroke / self.l0_m
+        l_err = stroke / l0
         error = self._task_error(phi_err, l_err)
         success = bool((np.abs(phi_err) <= self.success_tol_phi_rad).all()
                        and (np.abs(l_err) <= self.success_tol_l_rel).all())
         w = self.weights
-        terms = {
-            "progress": w["w_progress"] * (self._error - error),
-            "limit": -w["w_limit"] * float(np.maximum(0.0, np.abs(a) - 1.0).sum()
-                                           + (overtravel / self.l0_m).sum()),
-            "slip": -w["w_slip"] * float(step_slip[self._fixed].sum()) / self._l0_mean,
-            "effort": -w["w_effort"] * energy_step,
-            "success": w["w_success"] * float(success),
-        }
+        terms = (
+            w["w_progress"] * (self._error - error),
+            -w["w_limit"] * float(np.maximum(0.0, np.abs(a) - 1.0).sum()
+                                  + (overtravel / l0).sum()),
+            -w["w_slip"] * float(step_slip[self._fixed].sum()) / self._l0_mean,
+            -w["w_effort"] * energy_step,
+            w["w_success"] * float(success),
+        )
         self._error = error
-        reward = float(sum(terms.values()))
+        reward = float(sum(terms))
         terminated = success and self.terminate_on_success
         truncated = self._time >= self.episode_time_s - 1e-9
         k = round(min(self._time / self.maneuver_time_s, 1.0) * (len(self._plan.tau) - 1))
-        info = {
-            **{f"reward_{k}": v for k, v in terms.items()},
-            "slip_m": slip,
-            "max_slip_fixed_m": self._max_slip_fixed,
-            "phi_error_deg": np.rad2deg(phi_err),
-            "l_error_rel": l_err,
-            "is_success": success,
-            "sim_unstable": False,
-            "time_s": self._time,
-            "energy_j": self._energy,
-            "task_region": self._region,
-            "corrector_stage": int(self._plan.stage[k]),
-        }
+        info = dict(zip(_REWARD_KEYS, terms, strict=True))
+        info.update(
+            slip_m=slip, max_slip_fixed_m=self._max_slip_fixed,
+            phi_error_deg=np.rad2deg(phi_err), l_error_rel=l_err, is_success=success,
+            sim_unstable=False, time_s=self._time, energy_j=self._energy,
+            task_region=self._region, corrector_stage=int(self._plan.stage[k]))
         self._last_obs = self._get_obs(l, phi, supports)
         if self.render_mode == "human":
             self.render()
@@ -363,23 +377,24 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
 
     def _unstable(self) -> bool:
         d = self.data
-        bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
-        finite = np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
-        return bool(bad_qacc or not finite or np.max(np.abs(d.qvel)) > self.max_qvel)
+        if d.warning[_BADQACC].number > 0 or not np.isfinite(d.qpos).all():
+            return True
+        # A NaN or infinite velocity fails this comparison too: qvel is checked to be finite.
+        return not np.abs(d.qvel).max() <= self.max_qvel
 
     def _get_obs(self, l: np.ndarray, phi: np.ndarray, supports: np.ndarray) -> np.ndarray:
         m, d, l0 = self.model, self.data, self.l0_m
-        return np.concatenate((
-            (l - l0) / l0,
-            phi,
-            physics.link_length_rates(m, d) / l0,
-            physics.link_angle_rates(m, d),
-            self._task_obs,
-            (self._time / self.episode_time_s,),
-            self._fixed_obs,
-            (supports[0] - self._anchor[0]) / l0[0],
-            (supports[3] - self._anchor[3]) / l0[2],
-        ))
+        obs = np.empty(OBS_SIZE)  # filled slice by slice: cheaper than concatenating 9 parts
+        obs[0:3] = (l - l0) / l0
+        obs[3:6] = phi
+        obs[6:9] = physics.link_length_rates(m, d) / l0
+        obs[9:12] = physics.link_angle_rates(m, d)
+        obs[12:21] = self._task_obs
+        obs[21] = self._time / self.episode_time_s
+        obs[22:26] = self._fixed_obs
+        obs[26:28] = (supports[0] - self._anchor[0]) / l0[0]
+        obs[28:30] = (supports[3] - self._anchor[3]) / l0[2]
+        return obs
 
 
 def _norm_rows(v: np.ndarray) -> np.ndarray:

@@ -20,6 +20,13 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "figures_cmd",
     "model_cmd",
     "demo_cmd",
+    "record_cmd",
+    "playback_cmd",
+    "envelope_cmd",
+    "train_cmd",
+    "evaluate_cmd",
+    "compare_cmd",
+    "bench_cmd",
 )
 
 USAGE_ERROR = 2
@@ -54,7 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError, PermissionError, IsADirectoryError) as exc:
+    except (ValueError, OSError) as exc:  # bad values, missing or unwritable paths
         print(f"crawler {args.command}: error: {exc}", file=sys.stderr)
         return USAGE_ERROR
     except KeyboardInterrupt:

@@ -1,0 +1,78 @@
+"""The crawler command: demo JSON, model summary, one-line errors with exit code 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from crawler_env.cli import main
+
+DEMO_KEYS = {"target_phi_deg", "final_phi_deg", "final_l", "l0", "max_slip_fixed_m",
+             "max_slip_fixed_rel", "max_tracking_error_l_rel", "max_tracking_error_phi_deg",
+             "stage_sequence", "success", "duration_s", "wall_time_s"}
+
+
+def test_demo_json_has_every_key_and_meets_the_targets(tmp_path, capsys):
+    rc = main(["demo", "--json", "--no-record", "--out", str(tmp_path)])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and DEMO_KEYS <= set(out)
+    assert out["success"] and out["stage_sequence"] == [2, 1, 2]
+    assert out["max_slip_fixed_rel"] <= 0.005
+    assert (tmp_path / "demo.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "demo.json").read_text())["success"]
+
+
+def test_demo_refuses_a_region_4_task(tmp_path, capsys):
+    rc = main(["demo", "--dl1", "0.05", "--no-record", "--no-plot", "--out", str(tmp_path)])
+    assert rc == 1
+    assert "motion impossible" in capsys.readouterr().out
+
+
+def test_model_summary(capsys):
+    assert main(["model", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out["nq"], out["nv"], out["nu"]) == (13, 13, 5)
+    assert out["actuators"] == ["drive_l1", "drive_l2", "drive_l3", "drive_O2", "drive_O3"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["demo", "--phi-star", "200"], "phi_star_deg"),
+    (["demo", "--dl1", "nan"], "dl1m"),
+    (["demo", "--p", "-1"], "p=-1"),
+    (["demo", "--time", "0"], "--time"),
+    (["model", "--dl1", "0.3"], "--dl1 and --p go together"),
+    (["evaluate", "--controller", "analytic", "--episodes", "2"], "--episodes"),
+    (["evaluate", "--controller", "analytic", "--model", "x.zip"], "--model applies"),
+    (["envelope", "--workers", "0"], "--workers"),
+    (["train", "--total-timesteps", "0"], "total_timesteps"),
+    (["demo", "--law", "cubic"], "invalid choice"),
+    (["no-such-command"], "invalid choice"),
+])
+def test_bad_input_is_one_line_and_exit_code_2(argv, message, capsys, tmp_path):
+    argv = [*argv, "--out", str(tmp_path)] if argv[0] in ("demo", "envelope") else argv
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse errors
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+def test_unwritable_output_folder_is_a_clean_error(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["demo", "--no-record", "--out", str(blocker / "sub")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_console_script_runs_in_a_subprocess():
+    proc = subprocess.run([sys.executable, "-m", "crawler_env.cli", "--help"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0
+    for command in ("corrector", "regions", "figures", "demo", "envelope", "train", "evaluate",
+                    "compare", "record", "playback", "bench"):
+        assert command in proc.stdout
