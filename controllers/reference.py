@@ -91,6 +91,9 @@ class ReferenceController:
     def for_env(cls, env, **kwargs) -> ReferenceController:
         """A controller matched to a ``CrawlerReconfigure`` env's public settings."""
         u = env.unwrapped
+        if getattr(u, "action_mode", "absolute") != "absolute":
+            raise ValueError("the reference controller commands absolute setpoints: make the env "
+                             f"with action_mode='absolute', not {u.action_mode!r}")
         return cls(u.params, maneuver_time_s=u.maneuver_time_s, episode_time_s=u.episode_time_s,
                    control_dt_s=u.dt, **kwargs)
 

@@ -19,7 +19,8 @@ from crawler_env.validation import check_scalar
 DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
     "distance": 0.75, "elevation": -65.0, "azimuth": 90.0, "lookat": np.array([0.05, -0.05, 0.0]),
 }
-OBS_SIZE = 30
+OBS_SIZE = 35
+ACTION_MODES = ("absolute", "delta")
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 _REWARD_KEYS = ("reward_progress", "reward_limit", "reward_slip", "reward_effort",
                 "reward_success")
@@ -39,9 +40,13 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     drives' stroke for the episode (joint ranges), so no controller can exceed them.
 
     ## Action space
-    ``Box(-1, 1, (5,), float32)``: setpoints of the five position drives, normalised to their
-    range. Values beyond ±1 are clipped (and cost ``limit``); non-finite values raise
-    ``ValueError`` and never reach the simulation.
+    ``Box(-1, 1, (5,), float32)``: with ``action_mode="absolute"`` (default) the setpoints of
+    the five position drives, normalised to their range as in the table; with
+    ``action_mode="delta"`` the rate at which each setpoint moves, ±1 being
+    ``delta_rate_slide_rel_per_s`` · l^0 per second for the slides and
+    ``delta_rate_hinge_rad_per_s`` for the hinges (smooth setpoints for learning agents; the
+    reference controller needs "absolute"). Values beyond ±1 are clipped (and cost ``limit``);
+    non-finite values raise ``ValueError`` and never reach the simulation.
 
     | idx | drive (actuator) | joint   | -1 maps to        | +1 maps to        | unit |
     |-----|------------------|---------|-------------------|-------------------|------|
@@ -69,6 +74,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     | 22-25 | support mode of O1..O4 (1 fixed, 0 free)     | –     |
     | 26-27 | (O1 − O1 at reset) / l_1^0, x and y (slip)   | –     |
     | 28-29 | (O4 − O4 at reset) / l_3^0, x and y (slip)   | –     |
+    | 30-34 | current drive setpoints, normalised as the absolute action | – |
 
     ## Rewards
     ``reward = progress + limit + slip + effort + success``, each term in ``info["reward_<term>"]``:
@@ -81,8 +87,10 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     - success: ``w_success`` on the step that succeeds.
 
     ## Episode end
-    Success: every |φ_i − φ_i^0k| <= ``success_tol_phi_deg`` and every |l_i − l_i^0| <=
-    ``success_tol_l_rel`` · l_i^0; it terminates the episode when ``terminate_on_success``.
+    Success: every |φ_i − φ_i^0k| <= ``success_tol_phi_deg``, every |l_i − l_i^0| <=
+    ``success_tol_l_rel`` · l_i^0, and the fixed supports have not slipped more than
+    ``success_tol_slip_rel`` · l^0 (the maneuver is defined with O1 and O4 in place); it
+    terminates the episode when ``terminate_on_success``.
     Truncation at ``episode_time_s = maneuver_time_s + settle_time_s``. A diverging
     simulation (non-finite state, |qvel| > ``max_qvel``, or a MuJoCo bad-qacc warning)
     terminates with ``info["sim_unstable"] = True``; the next ``reset`` restores a sound state.
@@ -110,10 +118,14 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         support_modes: tuple[str, ...] = PAPER_MODES,
         success_tol_phi_deg: float = 0.5,
         success_tol_l_rel: float = 0.005,
+        success_tol_slip_rel: float = 0.01,
         terminate_on_success: bool = True,
+        action_mode: str = "absolute",
+        delta_rate_slide_rel_per_s: float = 0.5,
+        delta_rate_hinge_rad_per_s: float = 1.0,
         w_progress: float = 10.0,
         w_limit: float = 1.0,
-        w_slip: float = 100.0,
+        w_slip: float = 300.0,
         w_effort: float = 1.0,
         w_success: float = 10.0,
         max_qvel: float = 1e3,
@@ -126,8 +138,9 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     ) -> None:
         utils.EzPickle.__init__(
             self, task, robot_params, frame_skip, maneuver_time_s, settle_time_s, support_modes,
-            success_tol_phi_deg, success_tol_l_rel, terminate_on_success, w_progress, w_limit,
-            w_slip, w_effort, w_success, max_qvel, render_mode, width, height,
+            success_tol_phi_deg, success_tol_l_rel, success_tol_slip_rel, terminate_on_success,
+            action_mode, delta_rate_slide_rel_per_s, delta_rate_hinge_rad_per_s, w_progress,
+            w_limit, w_slip, w_effort, w_success, max_qvel, render_mode, width, height,
             default_camera_config, camera_id, camera_name)
         if task is not None and not isinstance(task, ReconfigurationTask):
             raise ValueError(f"task must be a ReconfigurationTask or None, got {task!r}")
@@ -146,7 +159,16 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             check_scalar("success_tol_phi_deg", success_tol_phi_deg, 0.0, 180.0, lo_open=True))
         self.success_tol_l_rel = check_scalar("success_tol_l_rel", success_tol_l_rel, 0.0, 1.0,
                                               lo_open=True)
+        self.success_tol_slip_rel = check_scalar("success_tol_slip_rel", success_tol_slip_rel,
+                                                 0.0, None, lo_open=True)
         self.terminate_on_success = bool(terminate_on_success)
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
+        self.action_mode = action_mode
+        self.delta_rate_slide_rel_per_s = check_scalar(
+            "delta_rate_slide_rel_per_s", delta_rate_slide_rel_per_s, 0.0, None, lo_open=True)
+        self.delta_rate_hinge_rad_per_s = check_scalar(
+            "delta_rate_hinge_rad_per_s", delta_rate_hinge_rad_per_s, 0.0, None, lo_open=True)
         self.weights = {name: check_scalar(name, w, 0.0, None) for name, w in (
             ("w_progress", w_progress), ("w_limit", w_limit), ("w_slip", w_slip),
             ("w_effort", w_effort), ("w_success", w_success))}
@@ -249,6 +271,10 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         self._ctrl_lo, ctrl_hi = self.model.actuator_ctrlrange[idx.actuators].T.copy()
         self._ctrl_span = ctrl_hi - self._ctrl_lo  # action_to_ctrl's ranges for this episode
         self._dt = self.dt
+        self._setpoint = self.data.ctrl[idx.actuators].copy()  # the drives' current setpoints
+        self._delta_step = self._dt * np.concatenate((
+            self.delta_rate_slide_rel_per_s * self.l0_m, [self.delta_rate_hinge_rad_per_s] * 2))
+        self._slip_tol_m = self.success_tol_slip_rel * float(self.l0_m.mean())
         self._task_obs = np.concatenate((self._phi_target, self.task.dl_max_rel,
                                          self.task.dl_min_rel))
         self._anchor = physics.support_positions(self.model, self.data)
@@ -293,8 +319,15 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
         if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
-        # action_to_ctrl with the episode's ranges; the shape is checked, so skip do_simulation
-        ctrl = self._ctrl_lo + 0.5 * (a.clip(-1.0, 1.0) + 1.0) * self._ctrl_span
+        if self.action_mode == "absolute":
+            # action_to_ctrl with the episode's ranges; the shape is checked: no do_simulation
+            ctrl = self._ctrl_lo + 0.5 * (a.clip(-1.0, 1.0) + 1.0) * self._ctrl_span
+            beyond = 0.0
+        else:  # "delta": the action moves the setpoints at a bounded rate
+            wanted = self._setpoint + a.clip(-1.0, 1.0) * self._delta_step
+            ctrl = wanted.clip(self._ctrl_lo, self._ctrl_lo + self._ctrl_span)
+            beyond = float((np.abs(wanted - ctrl) / self._delta_step).sum())
+        self._setpoint = ctrl
         self._step_mujoco_simulation(ctrl, self.frame_skip)
         self._time += self._dt
 
@@ -319,11 +352,12 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         l_err = stroke / l0
         error = self._task_error(phi_err, l_err)
         success = bool((np.abs(phi_err) <= self.success_tol_phi_rad).all()
-                       and (np.abs(l_err) <= self.success_tol_l_rel).all())
+                       and (np.abs(l_err) <= self.success_tol_l_rel).all()
+                       and self._max_slip_fixed <= self._slip_tol_m)
         w = self.weights
         terms = (
             w["w_progress"] * (self._error - error),
-            -w["w_limit"] * float(np.maximum(0.0, np.abs(a) - 1.0).sum()
+            -w["w_limit"] * float(np.maximum(0.0, np.abs(a) - 1.0).sum() + beyond
                                   + (overtravel / l0).sum()),
             -w["w_slip"] * float(step_slip[self._fixed].sum()) / self._l0_mean,
             -w["w_effort"] * energy_step,
@@ -394,6 +428,9 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         obs[22:26] = self._fixed_obs
         obs[26:28] = (supports[0] - self._anchor[0]) / l0[0]
         obs[28:30] = (supports[3] - self._anchor[3]) / l0[2]
+        span = self._ctrl_span
+        obs[30:35] = np.where(span > 0, 2.0 * (self._setpoint - self._ctrl_lo)
+                              / np.where(span > 0, span, 1.0) - 1.0, 0.0)
         return obs
 
 

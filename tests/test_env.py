@@ -178,3 +178,37 @@ def test_rgb_array_rendering_headless():
     # The red fixed supports are visible on the blue floor.
     red = (frame[..., 0] > 150) & (frame[..., 1] < 90) & (frame[..., 2] < 90)
     assert red.sum() > 3
+
+
+def test_delta_action_mode_moves_setpoints_at_the_rate_limit():
+    env = gym.make(ENV_ID, action_mode="delta", delta_rate_hinge_rad_per_s=1.0,
+                   delta_rate_slide_rel_per_s=0.5)
+    obs, _ = env.reset(options=TASK_30)
+    u = env.unwrapped
+    start = u.data.ctrl.copy()
+    obs, *_ = env.step(np.zeros(5, np.float32))
+    assert np.array_equal(u.data.ctrl, start)  # zero rate holds the setpoints
+    obs, _, _, _, info = env.step(np.array([1, -1, 0, 1, 0.5], np.float32))
+    expected = start + u.dt * np.array([0.5 * 0.2, -0.5 * 0.2, 0, 1.0, 0.5])
+    np.testing.assert_allclose(u.data.ctrl, expected, atol=1e-12)
+    np.testing.assert_allclose(obs[30:35], u.ctrl_to_action(u.data.ctrl), atol=1e-12)
+    for _ in range(200):  # pushing past the stroke clips at the limit and costs `limit`
+        obs, _, _, _, info = env.step(np.array([1, 0, 0, 0, 0], np.float32))
+    assert u.data.ctrl[0] == pytest.approx(0.05) and info["reward_limit"] < 0
+    with pytest.raises(ValueError, match="absolute"):
+        from controllers.reference import ReferenceController
+
+        ReferenceController.for_env(env)
+    with pytest.raises(ValueError, match="action_mode"):
+        gym.make(ENV_ID, action_mode="velocity")
+
+
+def test_success_requires_the_fixed_supports_to_hold():
+    from crawler_env.maneuver import run_maneuver
+
+    task = ReconfigurationTask.from_paper(**TASK_30)
+    held = run_maneuver(task, env_kwargs={"success_tol_slip_rel": 0.01})
+    strict = run_maneuver(task, env_kwargs={"success_tol_slip_rel": 0.0005})
+    slip = held.summary()["max_slip_fixed_rel"]
+    assert 0.0005 < slip < 0.01  # 0.25 % of l0 at the defaults
+    assert held.success and not strict.success

@@ -30,8 +30,10 @@ IMPOSSIBLE = ReconfigurationTask.from_paper(30.0, 0.05, 1.0)  # region 4
 def _episode(path, *, time_s=2.0, settle_s=0.5, task=TASK, stop_at=None, **kwargs):
     """Record the reference controller; return the simulated l, φ of every frame, the recorder
     and the last step's info."""
+    # A 2 s maneuver keeps CI fast; it slips ~2 % of l0, so the slip tolerance is widened.
     env = RerunRecorder(gym.make(ENV_ID, maneuver_time_s=time_s, settle_time_s=settle_s,
-                                 terminate_on_success=False), path, **kwargs)
+                                 terminate_on_success=False, success_tol_slip_rel=0.05),
+                        path, **kwargs)
     u = env.unwrapped
     frames_l, frames_phi = [], []
     with env:
@@ -262,11 +264,12 @@ def test_recorder_rejects_bad_targets(tmp_path):
 # --- CLI ------------------------------------------------------------------------------------
 
 def test_demo_writes_a_recording_by_default(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--no-plot", "--time", "2",
+    # T = 4 s: fast enough for CI, slow enough for O1, O4 to hold (slip 0.6 % of l0 < 1 %)
+    assert main(["demo", "--out", str(tmp_path), "--no-plot", "--time", "4",
                  "--settle", "0.5"]) == 0
     path = tmp_path / "demo.rrd"
     assert str(path) in capsys.readouterr().out
-    assert len(_rows(path, f"/{rec.L_ACTUAL}")[0]) == 126
+    assert len(_rows(path, f"/{rec.L_ACTUAL}")[0]) == 226
 
 
 def test_demo_no_record(tmp_path):

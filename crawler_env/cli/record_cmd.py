@@ -102,7 +102,7 @@ def _run_policy(policy, task, args: argparse.Namespace, wrap) -> bool:
     from crawler_env import ENV_ID
 
     env = gym.make(ENV_ID, maneuver_time_s=args.time, settle_time_s=args.settle,
-                   terminate_on_success=False)
+                   terminate_on_success=False, **getattr(policy, "env_kwargs", {}))
     try:
         env = wrap(env)
         obs, info = env.reset(seed=args.seed, options={"task": task})

@@ -1,0 +1,118 @@
+"""The RL baseline as a policy object: an SB3 model plus its VecNormalize statistics.
+
+``load_policy(path)`` takes a run folder (``model.zip``, ``vecnormalize.pkl``, ``config.json``)
+or a ``.zip`` with a ``vecnormalize.pkl`` beside it, checks that both match the environment's
+spaces, and returns an ``RLPolicy`` whose ``predict`` normalises observations exactly as the
+training ``VecNormalize`` did.
+"""
+
+from __future__ import annotations
+
+import pickle
+import zipfile
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+OBS_SIZE = 35
+ACTION_SIZE = 5
+SHIPPED_POLICY = "ppo_crawler"
+
+
+def shipped_policy_dir() -> Path:
+    """Folder of the trained baseline shipped with the package."""
+    return Path(str(resources.files("controllers") / "policies" / SHIPPED_POLICY))
+
+
+class RLPolicy:
+    """A trained policy with observation normalisation (SB3 ``predict`` signature)."""
+
+    def __init__(self, model, obs_mean: np.ndarray, obs_var: np.ndarray, clip_obs: float,
+                 epsilon: float, env_kwargs: dict | None = None) -> None:
+        self.model = model
+        self.env_kwargs = dict(env_kwargs or {})  # how the env was made in training
+        self.obs_mean, self.obs_var = obs_mean, obs_var
+        self.clip_obs, self.epsilon = clip_obs, epsilon
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        """Apply the training ``VecNormalize`` observation transform."""
+        scale = np.sqrt(self.obs_var + self.epsilon)
+        z = (np.asarray(obs, dtype=np.float64) - self.obs_mean) / scale
+        return np.clip(z, -self.clip_obs, self.clip_obs).astype(np.float32)
+
+    def predict(self, obs: np.ndarray, state=None, episode_start=None,
+                deterministic: bool = True) -> tuple[np.ndarray, None]:
+        """Return the action for ``obs`` (one observation or a batch)."""
+        obs = np.asarray(obs)
+        if obs.shape[-1] != OBS_SIZE:
+            raise ValueError(f"observation must have {OBS_SIZE} values, got shape {obs.shape}")
+        action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        return action, None
+
+
+def load_policy(path: str | Path | None = None) -> RLPolicy:
+    """Load a trained policy; ``None`` loads the one shipped with the package.
+
+    Raises:
+        FileNotFoundError: the model or its statistics are missing.
+        ValueError: a corrupt file, or a model/statistics for other spaces.
+    """
+    path = shipped_policy_dir() if path is None else Path(path)
+    if path.is_dir():
+        model_path, stats_path = path / "model.zip", path / "vecnormalize.pkl"
+    else:
+        model_path, stats_path = path, path.with_name("vecnormalize.pkl")
+    if not model_path.is_file():
+        raise FileNotFoundError(f"no policy model at {str(model_path)!r}")
+    if not stats_path.is_file():
+        raise FileNotFoundError(f"no normalisation statistics at {str(stats_path)!r} "
+                                "(vecnormalize.pkl beside the model)")
+    if not zipfile.is_zipfile(model_path):
+        raise ValueError(f"{str(model_path)!r} is not a Stable-Baselines3 model (.zip) file")
+    try:
+        with open(stats_path, "rb") as fh:
+            stats = pickle.load(fh)
+        rms = stats.obs_rms
+        mean, var = np.asarray(rms.mean, dtype=np.float64), np.asarray(rms.var, dtype=np.float64)
+        clip_obs, epsilon = float(stats.clip_obs), float(stats.epsilon)
+    except Exception as exc:
+        raise ValueError(f"{str(stats_path)!r} is not valid VecNormalize statistics: "
+                         f"{type(exc).__name__}: {exc}") from None
+    if mean.shape != (OBS_SIZE,) or var.shape != (OBS_SIZE,):
+        raise ValueError(f"normalisation statistics {str(stats_path)!r} are for observations of "
+                         f"shape {mean.shape}, the environment has ({OBS_SIZE},)")
+
+    from stable_baselines3 import PPO, SAC
+
+    model = None
+    errors = []
+    for cls in (PPO, SAC):
+        try:
+            model = cls.load(str(model_path), device="cpu")
+            break
+        except Exception as exc:
+            errors.append(f"{cls.__name__}: {type(exc).__name__}: {exc}")
+    if model is None:
+        raise ValueError(f"cannot load {str(model_path)!r} as a PPO or SAC model "
+                         f"({'; '.join(errors)[:300]})")
+    obs_shape = tuple(model.observation_space.shape)
+    act_shape = tuple(model.action_space.shape)
+    if obs_shape != (OBS_SIZE,) or act_shape != (ACTION_SIZE,):
+        raise ValueError(f"model {str(model_path)!r} was trained for observations {obs_shape} and "
+                         f"actions {act_shape}; CrawlerReconfigure-v0 has ({OBS_SIZE},) and "
+                         f"({ACTION_SIZE},)")
+    return RLPolicy(model, mean, var, clip_obs, epsilon, _env_kwargs(model_path.parent))
+
+
+def _env_kwargs(folder: Path) -> dict:
+    """The env settings the policy was trained with (``config.json``), absolute if unknown."""
+    import json
+
+    config = folder / "config.json"
+    if not config.is_file():
+        return {"action_mode": "absolute"}
+    try:
+        return dict(json.loads(config.read_text()).get("env_kwargs", {"action_mode": "absolute"}))
+    except (ValueError, AttributeError) as exc:
+        raise ValueError(f"{str(config)!r} is not a valid run config: {exc}") from None

@@ -1,0 +1,111 @@
+"""``crawler compare``: the analytic controller and the RL baseline side by side."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+PHI_GRID_DEG = (10, 30, 50, 70, 90, 110, 130, 150, 170)
+DL1M_GRID = (0.05, 0.1, 0.15, 0.2, 0.3, 0.45, 0.6, 0.9)
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "compare", help="compare the analytic controller and the RL baseline",
+        description="Evaluate both controllers on the held-out tasks and on a (φ*, Δl_1m) grid "
+                    "at p = 1, then write compare.md (markdown table), compare.json, "
+                    "success_maps.png (success per grid cell with the corrector's region "
+                    "boundaries) and the policy's learning curve beside them.")
+    p.add_argument("--model", type=Path, default=None, metavar="PATH",
+                   help="RL run folder or model .zip (default: the shipped policy)")
+    p.add_argument("--episodes", type=int, default=100, metavar="N",
+                   help="held-out episodes per controller, split over the 4 regions (default 100)")
+    p.add_argument("--grid", choices=("paper", "small"), default="paper",
+                   help="success-map grid: 9 φ* x 8 Δl_1m (paper) or 3 x 2 (small, for smoke "
+                        "tests)")
+    p.add_argument("--out", type=Path, default=Path("out/compare"), metavar="DIR",
+                   help="output folder, created if missing (default out/compare)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from crawler_env.cli.evaluate_cmd import format_table, make_policy_factory
+    from crawler_env.evaluation import evaluate, held_out_tasks, summarize
+    from crawler_env.io import atomic_open
+    from crawler_env.tasks import ReconfigurationTask
+
+    if args.episodes < 4:
+        raise ValueError(f"--episodes must be >= 4 (one per region), got {args.episodes}")
+    factories = {"analytic": make_policy_factory("analytic", None),
+                 "rl": make_policy_factory("rl", args.model)}
+    args.out.mkdir(parents=True, exist_ok=True)
+    phis, dls = (PHI_GRID_DEG, DL1M_GRID) if args.grid == "paper" else ((30, 90, 150), (0.1, 0.6))
+    grid_tasks = [ReconfigurationTask.from_paper(phi, dl, 1.0) for dl in dls for phi in phis]
+    held_out = held_out_tasks(n_per_region=args.episodes // 4)
+    summaries, maps = {}, {}
+    for name, (factory, env_kwargs) in factories.items():
+        summaries[name] = summarize(evaluate(factory, held_out, env_kwargs=env_kwargs,
+                                             progress=True))
+        grid = evaluate(factory, grid_tasks, env_kwargs=env_kwargs, progress=True)
+        maps[name] = [[grid[i * len(phis) + j].success for j in range(len(phis))]
+                      for i in range(len(dls))]
+    table = format_table(summaries)
+    with atomic_open(args.out / "compare.md") as fh:
+        fh.write("# Analytic controller vs RL baseline (held-out tasks)\n\n" + table + "\n")
+    with atomic_open(args.out / "compare.json") as fh:
+        json.dump({"held_out": {k: {kk: v[kk] for kk in ("overall", "by_region")}
+                                for k, v in summaries.items()},
+                   "success_map": {"phi_star_deg": list(phis), "dl1m": list(dls), **maps}},
+                  fh, indent=2)
+    _plot_maps(phis, dls, maps, args.out / "success_maps.png")
+    curve = _learning_curve_of(args.model)
+    if curve is not None:
+        shutil.copyfile(curve, args.out / "learning_curve.png")
+    print(table)
+    print(f"crawler compare: wrote {args.out}/compare.md, compare.json, success_maps.png")
+    return 0
+
+
+def _learning_curve_of(model: Path | None) -> Path | None:
+    from controllers.rl_policy import shipped_policy_dir
+
+    folder = shipped_policy_dir() if model is None else (model if model.is_dir() else model.parent)
+    curve = folder / "learning_curve.png"
+    return curve if curve.is_file() else None
+
+
+def _plot_maps(phis, dls, maps: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.colors import ListedColormap
+
+    from controllers.regions import region_boundaries
+    from crawler_env.io import atomic_path
+
+    phi_fine = np.arange(10.0, 170.5, 1.0)
+    bounds = region_boundaries(1.0, phi_fine)
+    fig, axes = plt.subplots(1, len(maps), figsize=(6 * len(maps), 4.6), sharey=True,
+                             squeeze=False)
+    for ax, (name, grid) in zip(axes[0], maps.items(), strict=True):
+        ax.pcolormesh(phis, dls, np.array(grid, dtype=float), cmap=ListedColormap(
+            ["#e06666", "#6aa84f"]), vmin=0, vmax=1, shading="nearest", alpha=0.85)
+        for key, label, style in (("k21", "k₂₋₁", "-"), ("k13", "k₁₋₃", "--"),
+                                  ("k34", "k₃₋₄", ":")):
+            ax.plot(phi_fine, bounds[key], style, color="black", lw=1.5, label=label)
+        rate = np.mean(grid)
+        ax.set_title(f"{name} controller: {rate:.0%} of the grid succeeds (p = 1)")
+        ax.set_xlabel("φ* [deg]")
+        ax.set_ylim(0, max(dls) + 0.05)
+    axes[0][0].set_ylabel("Δl₁ₘ / l⁰ [–]")
+    axes[0][0].legend(loc="upper right", fontsize=8, title="corrector boundaries")
+    fig.suptitle("Success map (green = success, red = failure); below k₃₋₄ the corrector "
+                 "declares the motion impossible")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)

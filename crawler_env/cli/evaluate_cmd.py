@@ -1,0 +1,83 @@
+"""``crawler evaluate``: held-out evaluation of the analytic or the RL controller."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "evaluate", help="evaluate a controller on the held-out task set, by corrector region",
+        description="Run a controller on the held-out tasks (drawn with a fixed seed from the "
+                    "paper's family, the same number from each corrector region 2, 1, 3, 4) and "
+                    "report success rate, final angle error, final length error, max slip of "
+                    "the fixed supports, energy and episode time, overall and per region.")
+    p.add_argument("--controller", choices=("analytic", "rl"), required=True,
+                   help="analytic: the paper's three-level controller; rl: the trained policy")
+    p.add_argument("--model", type=Path, default=None, metavar="PATH",
+                   help="rl only: run folder or model .zip (default: the policy shipped with "
+                        "the package)")
+    p.add_argument("--episodes", type=int, default=100, metavar="N",
+                   help="held-out episodes, split evenly over the 4 regions, >= 4 (default 100)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def make_policy_factory(controller: str, model: Path | None):
+    """``(make_policy(env), env_kwargs)`` for ``evaluation.evaluate``; loads the RL policy once.
+
+    The RL policy brings the env settings it was trained with (its action mode).
+    """
+    if controller == "analytic":
+        if model is not None:
+            raise ValueError("--model applies to --controller rl only")
+        from controllers.reference import ReferenceController
+
+        return ReferenceController.for_env, {"action_mode": "absolute"}
+    from controllers.rl_policy import load_policy
+
+    policy = load_policy(model)
+    return (lambda env: policy), policy.env_kwargs
+
+
+def run(args: argparse.Namespace) -> int:
+    from crawler_env.evaluation import evaluate as run_eval
+    from crawler_env.evaluation import held_out_tasks, summarize
+
+    if args.episodes < 4:
+        raise ValueError(f"--episodes must be >= 4 (one per region), got {args.episodes}")
+    factory, env_kwargs = make_policy_factory(args.controller, args.model)
+    tasks = held_out_tasks(n_per_region=args.episodes // 4)
+    summary = summarize(run_eval(factory, tasks, env_kwargs=env_kwargs, progress=not args.json))
+    summary = {"controller": args.controller, **summary}
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"crawler evaluate: {args.controller} controller, {len(tasks)} held-out episodes")
+    print(format_table({args.controller: summary}))
+    return 0
+
+
+METRICS = (
+    ("success_rate", "success", "{:.0%}"),
+    ("mean_final_phi_error_deg", "φ err [deg]", "{:.2f}"),
+    ("mean_final_l_error_rel", "l err [% l0]", "{:.2%}"),
+    ("mean_max_slip_fixed_rel", "slip [% l0]", "{:.2%}"),
+    ("mean_energy_j", "energy [J]", "{:.3f}"),
+    ("mean_episode_time_s", "time [s]", "{:.2f}"),
+)
+
+
+def format_table(summaries: dict[str, dict]) -> str:
+    """A markdown table: one row per (controller, region), one column per metric."""
+    head = "| controller | region | episodes | " + " | ".join(m[1] for m in METRICS) + " |"
+    lines = [head, "|" + "---|" * (3 + len(METRICS))]
+    for name, s in summaries.items():
+        for region, stats in [("all", s["overall"]), *s["by_region"].items()]:
+            if not stats.get("episodes"):
+                continue
+            cells = [fmt.format(stats[key]) for key, _, fmt in METRICS]
+            lines.append(f"| {name} | {region} | {stats['episodes']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,125 @@
+"""Held-out evaluation of a controller on the paper's task family, by corrector region.
+
+The held-out set is drawn from its own generator (``EVAL_SEED``), stratified so that every
+corrector region (2, 1, 3, 4) is present; training environments are seeded from
+``crawler_env.train`` (``seed * 1000 + rank``) and validation during training uses
+``VALIDATION_SEED`` — three disjoint streams.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+
+import gymnasium as gym
+import numpy as np
+
+from controllers.corrector import plan
+from controllers.gait import ConfigurationChangeGait
+from crawler_env import ENV_ID
+from crawler_env.tasks import ReconfigurationTask
+
+EVAL_SEED = 20200531  # the paper's publication date
+VALIDATION_SEED = 777
+REGIONS: tuple[int, ...] = (2, 1, 3, 4)
+
+
+def task_region(task: ReconfigurationTask, n_samples: int = 1001) -> int:
+    """The corrector's worst region (2, 1, 3 or 4) for ``task`` (scale-free, l^0 = 1)."""
+    one = np.ones(3)
+    ct = ConfigurationChangeGait().task(task.phi_initial_rad, task.phi_target_rad, one,
+                                        np.asarray(task.dl_max_rel), np.asarray(task.dl_min_rel))
+    return plan(ct, n_samples=n_samples).worst_region
+
+
+def held_out_tasks(n_per_region: int = 25, seed: int = EVAL_SEED) -> list[ReconfigurationTask]:
+    """``n_per_region`` tasks of each region, drawn from the family with generator ``seed``."""
+    if n_per_region < 1:
+        raise ValueError(f"n_per_region must be >= 1, got {n_per_region}")
+    rng = np.random.default_rng(seed)
+    buckets: dict[int, list[ReconfigurationTask]] = {r: [] for r in REGIONS}
+    for _ in range(200 * n_per_region * len(REGIONS)):
+        task = ReconfigurationTask.sample(rng)
+        bucket = buckets[task_region(task)]
+        if len(bucket) < n_per_region:
+            bucket.append(task)
+        if all(len(b) == n_per_region for b in buckets.values()):
+            return [t for r in REGIONS for t in buckets[r]]
+    raise RuntimeError(f"could not fill every region with {n_per_region} tasks")
+
+
+@dataclass(frozen=True)
+class EpisodeMetrics:
+    """Outcome of one evaluation episode."""
+
+    region: int
+    phi_star_deg: float
+    dl1m: float
+    p: float
+    success: bool
+    final_phi_error_deg: float  # max_i |φ_i − φ_i^0k| at the end
+    final_l_error_rel: float  # max_i |l_i − l_i^0| / l_i^0 at the end
+    max_slip_fixed_rel: float  # max slip of O1, O4 over the episode / l^0
+    energy_j: float  # Σ |F v| dt over the drives
+    episode_time_s: float
+
+
+class Policy:
+    """Anything with an SB3-style ``predict(obs, deterministic=True) -> (action, state)``."""
+
+    def predict(self, obs: np.ndarray, state=None, episode_start=None,
+                deterministic: bool = True):  # pragma: no cover - protocol
+        raise NotImplementedError
+
+
+def run_episode(env: gym.Env, policy: Policy, task: ReconfigurationTask) -> EpisodeMetrics:
+    """Roll ``policy`` out on ``task`` until the episode ends."""
+    obs, info = env.reset(options={"task": task})
+    region = int(info["task_region"])
+    done = False
+    while not done:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    return EpisodeMetrics(
+        region=region, phi_star_deg=float(task.phi_star_deg), dl1m=float(task.dl1m),
+        p=float(task.p), success=bool(info["is_success"]),
+        final_phi_error_deg=float(np.abs(info.get("phi_error_deg", np.nan)).max()),
+        final_l_error_rel=float(np.abs(info.get("l_error_rel", np.nan)).max()),
+        max_slip_fixed_rel=float(info.get("max_slip_fixed_m", np.nan))
+        / float(env.unwrapped.l0_m.mean()),
+        energy_j=float(info.get("energy_j", np.nan)), episode_time_s=float(info["time_s"]))
+
+
+def evaluate(make_policy: Callable[[gym.Env], Policy], tasks: Sequence[ReconfigurationTask],
+             env_kwargs: dict | None = None, progress: bool = False) -> list[EpisodeMetrics]:
+    """Evaluate the policy built by ``make_policy(env)`` on every task."""
+    env = gym.make(ENV_ID, **(env_kwargs or {}))
+    try:
+        policy = make_policy(env)
+        iterator = tasks
+        if progress:
+            from tqdm import tqdm
+
+            iterator = tqdm(tasks, desc="evaluating", unit="episode")
+        return [run_episode(env, policy, task) for task in iterator]
+    finally:
+        env.close()
+
+
+def summarize(metrics: Sequence[EpisodeMetrics]) -> dict:
+    """Success rate and mean metrics overall and per region (JSON-ready)."""
+
+    def stats(rows: Sequence[EpisodeMetrics]) -> dict:
+        if not rows:
+            return {"episodes": 0}
+        arr = {k: np.array([getattr(r, k) for r in rows], dtype=float)
+               for k in ("final_phi_error_deg", "final_l_error_rel", "max_slip_fixed_rel",
+                         "energy_j", "episode_time_s")}
+        return {"episodes": len(rows),
+                "success_rate": float(np.mean([r.success for r in rows])),
+                **{f"mean_{k}": float(np.nanmean(v)) for k, v in arr.items()}}
+
+    return {"overall": stats(metrics),
+            "by_region": {str(r): stats([m for m in metrics if m.region == r]) for r in REGIONS},
+            "episodes": [asdict(m) for m in metrics]}

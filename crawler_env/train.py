@@ -1,0 +1,331 @@
+"""Train the RL baseline on CrawlerReconfigure-v0 with Stable-Baselines3 (CleanRL-style).
+
+Read top to bottom: arguments, environments, model, callbacks, training, outputs. The run folder
+holds ``model.zip``, ``vecnormalize.pkl``, ``config.json``, ``learning_curve.csv/.png`` and
+``checkpoints/``; ``--resume CHECKPOINT.zip`` continues a run from a checkpoint (its
+``*_vecnormalize_*`` statistics beside it) up to ``--total-timesteps``.
+
+Entry points: ``crawler train`` and ``python scripts/train_baseline.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import re
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+# Seeds of the training environments are ``seed * 1000 + rank``; the held-out evaluation set
+# (crawler_env.evaluation) draws its tasks from its own generator, EVAL_SEED.
+TRAIN_SEED_STRIDE = 1000
+
+
+def _arg(default, help: str, **kw):
+    return field(default=default, metadata={"help": help, **kw})
+
+
+@dataclass
+class TrainArgs:
+    """Hyper-parameters and run settings (every field is a ``--flag``)."""
+
+    algo: str = _arg("ppo", "algorithm: ppo or sac", choices=("ppo", "sac"))
+    total_timesteps: int = _arg(3_000_000, "environment steps to train for, in total")
+    n_envs: int = _arg(8, "parallel environments (SubprocVecEnv when > 1; more than the cores "
+                          "amortises the learner's per-step work)")
+    seed: int = _arg(1, "seed of the model and of the training environments")
+    run_dir: str = _arg("runs/ppo", "output folder (created; an existing run is refused "
+                                    "unless --resume or --overwrite)")
+    resume: str | None = _arg(None, "checkpoint .zip to continue from (with its vecnormalize .pkl)")
+    overwrite: bool = _arg(False, "allow writing into an existing run folder")
+    n_steps: int = _arg(512, "PPO: steps per environment per rollout")
+    batch_size: int = _arg(512, "minibatch size")
+    n_epochs: int = _arg(5, "PPO: epochs per rollout")
+    learning_rate: float = _arg(3e-4, "Adam learning rate")
+    gamma: float = _arg(0.99, "discount factor")
+    gae_lambda: float = _arg(0.95, "PPO: GAE lambda")
+    clip_range: float = _arg(0.2, "PPO: clip range")
+    ent_coef: float = _arg(0.0, "PPO: entropy coefficient")
+    net_arch: tuple[int, ...] = _arg((128, 128), "hidden layer sizes of policy and value nets")
+    log_std_init: float = _arg(-2.0, "initial log std of the Gaussian policy: small, because "
+                                     "white-noise setpoints at 50 Hz make the fixed supports slip")
+    use_sde: bool = _arg(False, "PPO: state-dependent exploration (gSDE), smooth in time")
+    action_mode: str = _arg("delta", "env action mode: delta (rate-limited setpoints, smooth) "
+                                     "or absolute", choices=("delta", "absolute"))
+    eval_freq: int = _arg(50_000, "environment steps between evaluations (0 = none)")
+    n_eval_episodes: int = _arg(20, "episodes per evaluation (validation tasks)")
+    checkpoint_freq: int = _arg(100_000, "environment steps between checkpoints (0 = none)")
+    progress_bar: bool = _arg(True, "show a progress bar")
+    torch_threads: int = _arg(1, "torch CPU threads in the learner (workers use 1 each)")
+
+    def __post_init__(self) -> None:
+        positive = ("total_timesteps", "n_envs", "n_steps", "batch_size", "n_epochs",
+                    "n_eval_episodes", "torch_threads")
+        for name in positive:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        for name in ("eval_freq", "checkpoint_freq"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.algo not in ("ppo", "sac"):
+            raise ValueError(f"algo must be 'ppo' or 'sac', got {self.algo!r}")
+        for name, lo, hi in (("learning_rate", 0.0, 1.0), ("gamma", 0.0, 1.0),
+                             ("gae_lambda", 0.0, 1.0), ("clip_range", 0.0, 1.0)):
+            value = getattr(self, name)
+            if not (lo < value <= hi) or not np.isfinite(value):
+                raise ValueError(f"{name}={value!r} is outside the allowed range ({lo}, {hi}]")
+        if self.ent_coef < 0 or not np.isfinite(self.ent_coef):
+            raise ValueError(f"ent_coef must be >= 0, got {self.ent_coef!r}")
+        if not self.net_arch or any(int(h) < 1 for h in self.net_arch):
+            raise ValueError(f"net_arch must be positive layer sizes, got {self.net_arch!r}")
+        if self.resume is not None and not Path(self.resume).is_file():
+            raise FileNotFoundError(f"--resume checkpoint {self.resume!r} does not exist")
+
+
+def parse_args(argv: Sequence[str] | None = None, prog: str = "crawler train") -> TrainArgs:
+    """Build ``TrainArgs`` from command-line flags generated from its fields."""
+    from crawler_env.cli import OneLineParser
+
+    parser = OneLineParser(prog=prog, description=__doc__.split("\n\n")[0])
+    add_arguments(parser)
+    return args_from_namespace(parser.parse_args(argv))
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add one ``--flag`` per ``TrainArgs`` field to ``parser``."""
+    for f in dataclasses.fields(TrainArgs):
+        flag = "--" + f.name.replace("_", "-")
+        meta = dict(f.metadata)
+        helptext = f"{meta.pop('help')} (default {f.default})"
+        if f.type in ("bool", bool):
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default,
+                                help=helptext)
+        elif f.name == "net_arch":
+            parser.add_argument(flag, type=int, nargs="+", default=f.default, help=helptext)
+        else:
+            kind = {"int": int, "float": float}.get(str(f.type), str)
+            parser.add_argument(flag, type=kind, default=f.default, help=helptext, **meta)
+
+
+def args_from_namespace(ns: argparse.Namespace) -> TrainArgs:
+    """Convert parsed flags to a validated ``TrainArgs``."""
+    values = {f.name: getattr(ns, f.name) for f in dataclasses.fields(TrainArgs)}
+    values["net_arch"] = tuple(values["net_arch"])
+    return TrainArgs(**values)
+
+
+def make_env_fn(rank: int, seed: int, env_kwargs: dict | None = None):
+    """A thunk creating one monitored training environment seeded ``seed * 1000 + rank``."""
+
+    def _init():
+        import gymnasium as gym
+
+        import crawler_env
+
+        env = gym.make(crawler_env.ENV_ID, disable_env_checker=True, **(env_kwargs or {}))
+        env.reset(seed=seed * TRAIN_SEED_STRIDE + rank)
+        env.action_space.seed(seed * TRAIN_SEED_STRIDE + rank)
+        return env
+
+    return _init
+
+
+def train(args: TrainArgs) -> dict:
+    """Train, save the run folder, and return a summary (steps, wall time, throughput)."""
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+    from stable_baselines3.common.vec_env import (
+        DummyVecEnv,
+        SubprocVecEnv,
+        VecMonitor,
+        VecNormalize,
+    )
+
+    from crawler_env.evaluation import VALIDATION_SEED
+    from crawler_env.io import atomic_open
+
+    torch.set_num_threads(args.torch_threads)
+    run_dir = Path(args.run_dir)
+    if run_dir.exists() and any(run_dir.iterdir()) and not (args.resume or args.overwrite):
+        raise ValueError(f"run folder {str(run_dir)!r} is not empty; pass --overwrite, "
+                         "--resume CHECKPOINT or another --run-dir")
+    (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+
+    # --- environments: training (normalised obs and reward) and validation -------------------
+    env_kwargs = {"action_mode": args.action_mode}
+    fns = [make_env_fn(rank, args.seed, env_kwargs) for rank in range(args.n_envs)]
+    venv = SubprocVecEnv(fns) if args.n_envs > 1 else DummyVecEnv(fns)
+    venv = VecMonitor(venv, info_keywords=("is_success",))
+    eval_env = VecMonitor(DummyVecEnv([make_env_fn(0, VALIDATION_SEED, env_kwargs)]))
+
+    algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
+    if args.resume:
+        stats = _vecnormalize_beside(Path(args.resume))
+        venv = VecNormalize.load(str(stats), venv)
+        venv.training = True
+        model = algo_cls.load(args.resume, env=venv, device="cpu")
+    else:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0,
+                            gamma=args.gamma)
+        common = dict(learning_rate=args.learning_rate, gamma=args.gamma, seed=args.seed,
+                      batch_size=args.batch_size, device="cpu", verbose=0,
+                      policy_kwargs=dict(net_arch=list(args.net_arch),
+                                         log_std_init=args.log_std_init))
+        if args.algo == "ppo":
+            model = PPO("MlpPolicy", venv, n_steps=args.n_steps, n_epochs=args.n_epochs,
+                        gae_lambda=args.gae_lambda, clip_range=args.clip_range,
+                        ent_coef=args.ent_coef, use_sde=args.use_sde, **common)
+        else:
+            model = SAC("MlpPolicy", venv, **common)
+    eval_env = VecNormalize(eval_env, training=False, norm_reward=False, clip_obs=10.0)
+
+    with atomic_open(run_dir / "config.json") as fh:
+        json.dump({**dataclasses.asdict(args), "env_id": "CrawlerReconfigure-v0",
+                   "env_kwargs": env_kwargs,
+                   "observation_size": int(venv.observation_space.shape[0]),
+                   "action_size": int(venv.action_space.shape[0])}, fh, indent=2)
+
+    # --- callbacks: evaluation on validation tasks, atomic checkpoints ------------------------
+    callbacks = []
+    per_env = lambda steps: max(1, steps // args.n_envs)  # noqa: E731 - SB3 counts calls
+    if args.eval_freq:
+        callbacks.append(EvalCallback(eval_env, n_eval_episodes=args.n_eval_episodes,
+                                      eval_freq=per_env(args.eval_freq),
+                                      log_path=str(run_dir), best_model_save_path=None,
+                                      deterministic=True, verbose=0))
+    if args.checkpoint_freq:
+        callbacks.append(atomic_checkpoint(per_env(args.checkpoint_freq), run_dir / "checkpoints",
+                                           name_prefix=f"{args.algo}_crawler"))
+
+    # --- training -------------------------------------------------------------------------------
+    remaining = max(0, args.total_timesteps - model.num_timesteps)
+    start_steps = model.num_timesteps
+    start = time.perf_counter()
+    model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
+                reset_num_timesteps=not args.resume, progress_bar=args.progress_bar)
+    wall = time.perf_counter() - start
+
+    # --- outputs ----------------------------------------------------------------------------------
+    save_model(model, venv, run_dir)
+    curve = write_learning_curve(run_dir)
+    venv.close()
+    eval_env.close()
+    steps = model.num_timesteps - start_steps
+    summary = {"run_dir": str(run_dir), "num_timesteps": int(model.num_timesteps),
+               "trained_steps": int(steps), "wall_time_s": wall,
+               "steps_per_second": steps / wall if wall > 0 else float("nan"),
+               "learning_curve_points": curve}
+    with atomic_open(run_dir / "train_summary.json") as fh:
+        json.dump(summary, fh, indent=2)
+    return summary
+
+
+def save_model(model, venv, run_dir: Path) -> None:
+    """Write ``model.zip`` and ``vecnormalize.pkl`` atomically."""
+    from crawler_env.io import atomic_path
+
+    with atomic_path(run_dir / "model.zip") as tmp:
+        model.save(str(tmp))
+    with atomic_path(run_dir / "vecnormalize.pkl") as tmp:
+        venv.save(str(tmp))
+
+
+def write_learning_curve(run_dir: Path) -> int:
+    """Turn EvalCallback's ``evaluations.npz`` into ``learning_curve.csv`` and ``.png``."""
+    from crawler_env.io import atomic_open, atomic_path
+
+    npz = run_dir / "evaluations.npz"
+    if not npz.is_file():
+        return 0
+    data = np.load(npz)
+    steps = data["timesteps"]
+    reward = data["results"].mean(axis=1)
+    success = data["successes"].mean(axis=1) if "successes" in data and data["successes"].size \
+        else np.full(len(steps), np.nan)
+    with atomic_open(run_dir / "learning_curve.csv") as fh:
+        fh.write("timesteps,mean_eval_return,eval_success_rate\n")
+        for row in zip(steps, reward, success, strict=True):
+            fh.write(f"{int(row[0])},{row[1]:.6g},{row[2]:.6g}\n")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(steps, reward, color="tab:blue", marker="o", ms=3)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("mean evaluation return", color="tab:blue")
+    ax2 = ax.twinx()
+    ax2.plot(steps, 100 * success, color="tab:green", marker="s", ms=3)
+    ax2.set_ylabel("evaluation success [%]", color="tab:green")
+    ax2.set_ylim(-2, 102)
+    ax.set_title("RL baseline learning curve (validation tasks, deterministic policy)")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    with atomic_path(run_dir / "learning_curve.png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return len(steps)
+
+
+def _vecnormalize_beside(checkpoint: Path) -> Path:
+    """The ``*_vecnormalize_<N>_steps.pkl`` saved with ``*_<N>_steps.zip``."""
+    m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", checkpoint.name)
+    candidates = []
+    if m:
+        candidates.append(checkpoint.with_name(f"{m.group(1)}_vecnormalize_{m.group(2)}_steps.pkl"))
+    candidates.append(checkpoint.with_name("vecnormalize.pkl"))
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise FileNotFoundError(f"no normalisation statistics beside {str(checkpoint)!r} "
+                            f"(looked for {', '.join(c.name for c in candidates)})")
+
+
+def atomic_checkpoint(save_freq: int, save_path: Path, name_prefix: str):
+    """A callback saving model and VecNormalize every ``save_freq`` calls, each atomically.
+
+    Statistics first, then the model: a checkpoint ``.zip`` is never seen without its ``.pkl``.
+    (SB3's CheckpointCallback writes in place, so a kill mid-save can corrupt the newest one.)
+    """
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from crawler_env.io import atomic_path
+
+    class AtomicCheckpoint(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls % save_freq == 0:
+                n = self.num_timesteps
+                stats = save_path / f"{name_prefix}_vecnormalize_{n}_steps.pkl"
+                with atomic_path(stats) as tmp:
+                    self.model.get_vec_normalize_env().save(str(tmp))
+                with atomic_path(save_path / f"{name_prefix}_{n}_steps.zip") as tmp:
+                    self.model.save(str(tmp))
+            return True
+
+    return AtomicCheckpoint()
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path | None:
+    """The checkpoint .zip with the most steps in ``run_dir/checkpoints`` (None if none)."""
+    found = []
+    for p in Path(run_dir, "checkpoints").glob("*_steps.zip"):
+        m = re.search(r"_(\d+)_steps\.zip$", p.name)
+        if m:
+            found.append((int(m.group(1)), p))
+    return max(found)[1] if found else None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry point."""
+    summary = train(parse_args(argv, prog=Path(sys.argv[0]).name))
+    print(json.dumps(summary, indent=2))
+    return 0

@@ -1,0 +1,9 @@
+#!/usr/bin/env python3
+"""Train the RL baseline (see crawler_env/train.py; same as ``crawler train``)."""
+
+import sys
+
+from crawler_env.train import main
+
+if __name__ == "__main__":
+    sys.exit(main())

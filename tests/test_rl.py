@@ -1,0 +1,149 @@
+"""RL baseline: training script smoke run, seeded determinism, loading errors (issue #5)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from controllers.rl_policy import OBS_SIZE, load_policy
+from crawler_env.cli import main
+from crawler_env.evaluation import evaluate, held_out_tasks, summarize
+from crawler_env.train import TrainArgs, latest_checkpoint, train
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = dict(n_envs=1, n_steps=256, batch_size=128, n_epochs=2, eval_freq=0, checkpoint_freq=0,
+            progress_bar=False, net_arch=(32, 32))
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory) -> Path:
+    """The real training script, in a subprocess, for a few thousand steps."""
+    run_dir = tmp_path_factory.mktemp("rl") / "run"
+    cmd = [sys.executable, str(ROOT / "scripts" / "train_baseline.py"), "--total-timesteps",
+           "3072", "--n-envs", "2", "--n-steps", "512", "--batch-size", "256",
+           "--eval-freq", "2048", "--n-eval-episodes", "2", "--checkpoint-freq", "1024",
+           "--run-dir", str(run_dir), "--no-progress-bar"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return run_dir
+
+
+def test_training_script_writes_a_complete_run_folder(smoke_run):
+    for name in ("model.zip", "vecnormalize.pkl", "config.json", "learning_curve.csv",
+                 "learning_curve.png", "train_summary.json"):
+        assert (smoke_run / name).is_file(), name
+    config = json.loads((smoke_run / "config.json").read_text())
+    assert config["total_timesteps"] == 3072 and config["observation_size"] == OBS_SIZE
+    summary = json.loads((smoke_run / "train_summary.json").read_text())
+    assert summary["num_timesteps"] >= 3072 and summary["steps_per_second"] > 0
+    assert latest_checkpoint(smoke_run).name == "ppo_crawler_3072_steps.zip"
+    curve = (smoke_run / "learning_curve.csv").read_text().splitlines()
+    assert curve[0] == "timesteps,mean_eval_return,eval_success_rate" and len(curve) >= 2
+
+
+def test_trained_policy_loads_and_evaluates_on_every_region(smoke_run):
+    policy = load_policy(smoke_run)
+    tasks = held_out_tasks(n_per_region=1)
+    summary = summarize(evaluate(lambda env: policy, tasks))
+    assert summary["overall"]["episodes"] == 4
+    assert all(summary["by_region"][r]["episodes"] == 1 for r in ("2", "1", "3", "4"))
+    assert np.isfinite(summary["overall"]["mean_max_slip_fixed_rel"])
+
+
+def _actions_after_training(tmp_path: Path, name: str) -> np.ndarray:
+    train(TrainArgs(total_timesteps=512, seed=3, run_dir=str(tmp_path / name), **TINY))
+    policy = load_policy(tmp_path / name)
+    obs = np.random.default_rng(0).normal(size=(16, OBS_SIZE))
+    return policy.predict(obs, deterministic=True)[0]
+
+
+def test_two_seeded_runs_give_identical_actions(tmp_path):
+    a = _actions_after_training(tmp_path, "a")
+    b = _actions_after_training(tmp_path, "b")
+    assert np.array_equal(a, b)
+
+
+def test_evaluate_json_has_every_metric_for_both_controllers(smoke_run, capsys):
+    keys = {"episodes", "success_rate", "mean_final_phi_error_deg", "mean_final_l_error_rel",
+            "mean_max_slip_fixed_rel", "mean_energy_j", "mean_episode_time_s"}
+    for argv in (["evaluate", "--controller", "analytic", "--episodes", "4", "--json"],
+                 ["evaluate", "--controller", "rl", "--model", str(smoke_run), "--episodes", "4",
+                  "--json"]):
+        assert main(argv) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert keys <= set(out["overall"])
+        assert set(out["by_region"]) == {"2", "1", "3", "4"}
+        for stats in out["by_region"].values():
+            assert keys <= set(stats)
+
+
+def test_analytic_controller_succeeds_where_the_corrector_allows(capsys):
+    assert main(["evaluate", "--controller", "analytic", "--episodes", "8", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["by_region"]["4"]["success_rate"] == 0.0  # refused: motion impossible
+    feasible = [out["by_region"][r]["success_rate"] for r in ("2", "1", "3")]
+    assert min(feasible) >= 0.5
+
+
+def test_bad_model_files_give_clear_errors(tmp_path, smoke_run, capsys):
+    with pytest.raises(FileNotFoundError, match="no policy model"):
+        load_policy(tmp_path / "missing")
+    corrupt = tmp_path / "corrupt"
+    corrupt.mkdir()
+    (corrupt / "model.zip").write_bytes(b"not a zip file")
+    (corrupt / "vecnormalize.pkl").write_bytes((smoke_run / "vecnormalize.pkl").read_bytes())
+    with pytest.raises(ValueError, match="not a Stable-Baselines3 model"):
+        load_policy(corrupt)
+    no_stats = tmp_path / "no_stats"
+    no_stats.mkdir()
+    (no_stats / "model.zip").write_bytes((smoke_run / "model.zip").read_bytes())
+    with pytest.raises(FileNotFoundError, match="normalisation statistics"):
+        load_policy(no_stats)
+    (no_stats / "vecnormalize.pkl").write_bytes(b"\x80\x04garbage")
+    with pytest.raises(ValueError, match="not valid VecNormalize statistics"):
+        load_policy(no_stats)
+    # statistics of another observation space (Pendulum's 3 values)
+    _pendulum_run(tmp_path / "pendulum")
+    (no_stats / "vecnormalize.pkl").write_bytes(
+        (tmp_path / "pendulum" / "vecnormalize.pkl").read_bytes())
+    with pytest.raises(ValueError, match=r"shape \(3,\)"):
+        load_policy(no_stats)
+    # the CLI turns each into one line and exit code 2
+    assert main(["evaluate", "--controller", "rl", "--model", str(corrupt), "--episodes", "4"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a Stable-Baselines3 model" in err
+
+
+def _pendulum_run(folder: Path) -> None:
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    folder.mkdir(parents=True, exist_ok=True)
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]))
+    PPO("MlpPolicy", venv, n_steps=64, batch_size=64, device="cpu").save(folder / "model.zip")
+    venv.save(str(folder / "vecnormalize.pkl"))
+
+
+def test_model_trained_for_another_observation_space_is_rejected(tmp_path, smoke_run):
+    _pendulum_run(tmp_path)
+    # right statistics, wrong model
+    (tmp_path / "vecnormalize.pkl").write_bytes((smoke_run / "vecnormalize.pkl").read_bytes())
+    with pytest.raises(ValueError, match=r"trained for observations \(3,\)"):
+        load_policy(tmp_path)
+
+
+def test_bad_training_arguments_raise():
+    for kwargs, match in [({"total_timesteps": 0}, "total_timesteps"),
+                          ({"gamma": 1.5}, "gamma"), ({"algo": "dqn"}, "algo"),
+                          ({"net_arch": ()}, "net_arch"),
+                          ({"resume": "/nonexistent.zip"}, "does not exist")]:
+        with pytest.raises((ValueError, FileNotFoundError), match=match):
+            TrainArgs(**kwargs)
