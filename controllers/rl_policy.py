@@ -9,6 +9,7 @@ training ``VecNormalize`` did.
 from __future__ import annotations
 
 import pickle
+import re
 import zipfile
 from importlib import resources
 from pathlib import Path
@@ -59,15 +60,10 @@ def load_policy(path: str | Path | None = None) -> RLPolicy:
         ValueError: a corrupt file, or a model/statistics for other spaces.
     """
     path = shipped_policy_dir() if path is None else Path(path)
-    if path.is_dir():
-        model_path, stats_path = path / "model.zip", path / "vecnormalize.pkl"
-    else:
-        model_path, stats_path = path, path.with_name("vecnormalize.pkl")
+    model_path = path / "model.zip" if path.is_dir() else path
     if not model_path.is_file():
         raise FileNotFoundError(f"no policy model at {str(model_path)!r}")
-    if not stats_path.is_file():
-        raise FileNotFoundError(f"no normalisation statistics at {str(stats_path)!r} "
-                                "(vecnormalize.pkl beside the model)")
+    stats_path = vecnormalize_beside(model_path)
     if not zipfile.is_zipfile(model_path):
         raise ValueError(f"{str(model_path)!r} is not a Stable-Baselines3 model (.zip) file")
     try:
@@ -105,11 +101,27 @@ def load_policy(path: str | Path | None = None) -> RLPolicy:
     return RLPolicy(model, mean, var, clip_obs, epsilon, _env_kwargs(model_path.parent))
 
 
+def vecnormalize_beside(model_path: Path) -> Path:
+    """The statistics saved with a model: ``*_vecnormalize_<N>_steps.pkl`` beside a checkpoint
+    ``*_<N>_steps.zip``, else ``vecnormalize.pkl`` in the same folder."""
+    m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_path.name)
+    candidates = [model_path.with_name(f"{m.group(1)}_vecnormalize_{m.group(2)}_steps.pkl")] \
+        if m else []
+    candidates.append(model_path.with_name("vecnormalize.pkl"))
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(f"no normalisation statistics beside {str(model_path)!r} (looked "
+                            f"for {', '.join(c.name for c in candidates)})")
+
+
 def _env_kwargs(folder: Path) -> dict:
     """The env settings the policy was trained with (``config.json``), absolute if unknown."""
     import json
 
     config = folder / "config.json"
+    if not config.is_file() and folder.name == "checkpoints":  # a checkpoint of a run folder
+        config = folder.parent / "config.json"
     if not config.is_file():
         return {"action_mode": "absolute"}
     try:

@@ -149,6 +149,7 @@ def train(args: TrainArgs) -> dict:
         VecNormalize,
     )
 
+    from controllers.rl_policy import vecnormalize_beside
     from crawler_env.evaluation import VALIDATION_SEED
     from crawler_env.io import atomic_open
 
@@ -168,7 +169,7 @@ def train(args: TrainArgs) -> dict:
 
     algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
     if args.resume:
-        stats = _vecnormalize_beside(Path(args.resume))
+        stats = vecnormalize_beside(Path(args.resume))
         venv = VecNormalize.load(str(stats), venv)
         venv.training = True
         model = algo_cls.load(args.resume, env=venv, device="cpu")
@@ -274,20 +275,6 @@ def write_learning_curve(run_dir: Path) -> int:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return len(steps)
-
-
-def _vecnormalize_beside(checkpoint: Path) -> Path:
-    """The ``*_vecnormalize_<N>_steps.pkl`` saved with ``*_<N>_steps.zip``."""
-    m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", checkpoint.name)
-    candidates = []
-    if m:
-        candidates.append(checkpoint.with_name(f"{m.group(1)}_vecnormalize_{m.group(2)}_steps.pkl"))
-    candidates.append(checkpoint.with_name("vecnormalize.pkl"))
-    for c in candidates:
-        if c.is_file():
-            return c
-    raise FileNotFoundError(f"no normalisation statistics beside {str(checkpoint)!r} "
-                            f"(looked for {', '.join(c.name for c in candidates)})")
 
 
 def atomic_checkpoint(save_freq: int, save_path: Path, name_prefix: str):

@@ -104,7 +104,7 @@ def test_bad_model_files_give_clear_errors(tmp_path, smoke_run, capsys):
     no_stats = tmp_path / "no_stats"
     no_stats.mkdir()
     (no_stats / "model.zip").write_bytes((smoke_run / "model.zip").read_bytes())
-    with pytest.raises(FileNotFoundError, match="normalisation statistics"):
+    with pytest.raises(FileNotFoundError, match="no normalisation statistics"):
         load_policy(no_stats)
     (no_stats / "vecnormalize.pkl").write_bytes(b"\x80\x04garbage")
     with pytest.raises(ValueError, match="not valid VecNormalize statistics"):
