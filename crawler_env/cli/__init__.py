@@ -39,6 +39,23 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(USAGE_ERROR, f"{self.prog}: error: {message} (see --help)\n")
 
 
+def add_task_arguments(p: argparse.ArgumentParser, *, settle_help: str) -> None:
+    """The flags of one paper maneuver: --phi-star, --dl1, --p, --time, --settle, --law."""
+    p.add_argument("--phi-star", type=float, default=30.0, metavar="DEG",
+                   help="φ*, the angle between links 1 and 2 at the start, in (0, 180) deg "
+                        "(default 30)")
+    p.add_argument("--dl1", type=float, default=0.25, metavar="X",
+                   help="Δl_1m = Δl_3m as a fraction of l^0, in [0, 0.9] (default 0.25)")
+    p.add_argument("--p", type=float, default=1.0,
+                   help="p = Δl_1m / Δl_2m, > 0 (eq. 47; default 1)")
+    p.add_argument("--time", type=float, default=8.0, metavar="T",
+                   help="maneuver time T in simulated seconds, > 0 (default 8)")
+    p.add_argument("--settle", type=float, default=2.0, metavar="S", help=settle_help)
+    p.add_argument("--law", choices=("linear", "quintic"), default="linear",
+                   help="angle law of links 1 and 3 (reference controller): the paper's linear "
+                        "law (eq. 46) or a rest-to-rest quintic (default linear)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every subcommand registered."""
     parser = OneLineParser(

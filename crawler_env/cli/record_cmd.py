@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from crawler_env.cli import add_task_arguments
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -23,20 +25,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--model", type=Path, default=None, metavar="PATH",
                    help="rl only: a training run folder (model.zip + vecnormalize.pkl) or its "
                         "model .zip (default: the policy shipped with the package)")
-    p.add_argument("--phi-star", type=float, default=30.0, metavar="DEG",
-                   help="φ*, the angle between links 1 and 2 at the start, in (0, 180) deg "
-                        "(default 30)")
-    p.add_argument("--dl1", type=float, default=0.25, metavar="X",
-                   help="Δl_1m = Δl_3m as a fraction of l^0, in [0, 0.9] (default 0.25)")
-    p.add_argument("--p", type=float, default=1.0,
-                   help="p = Δl_1m / Δl_2m, > 0 (eq. 47; default 1)")
-    p.add_argument("--time", type=float, default=8.0, metavar="T",
-                   help="maneuver time T in simulated seconds, > 0 (default 8)")
-    p.add_argument("--settle", type=float, default=2.0, metavar="S",
-                   help="simulated seconds after T, >= 0 (default 2)")
-    p.add_argument("--law", choices=("linear", "quintic"), default="linear",
-                   help="analytic only: angle law of links 1 and 3, the paper's linear law "
-                        "(eq. 46) or a rest-to-rest quintic (default linear)")
+    add_task_arguments(p, settle_help="simulated seconds after T, >= 0 (default 2)")
     p.add_argument("--seed", type=int, default=0, help="seed of the env reset (default 0)")
     p.add_argument("--out", type=Path, default=Path("out/record.rrd"), metavar="FILE",
                    help="the .rrd file to write; its folder is created if missing "
