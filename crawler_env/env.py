@@ -22,8 +22,8 @@ DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
 OBS_SIZE = 35
 ACTION_MODES = ("absolute", "delta")
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
-_REWARD_KEYS = ("reward_progress", "reward_limit", "reward_slip", "reward_effort",
-                "reward_success")
+_REWARD_KEYS = ("reward_progress", "reward_near", "reward_limit", "reward_slip",
+                "reward_effort", "reward_success")
 _RESET_OPTION_KEYS = frozenset({"task", "phi_star_deg", "dl1m", "p"})
 
 
@@ -77,13 +77,16 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     | 30-34 | current drive setpoints, normalised as the absolute action | – |
 
     ## Rewards
-    ``reward = progress + limit + slip + effort + success``, each term in ``info["reward_<term>"]``:
+    ``reward = progress + near + limit + slip + effort + success``, each term in
+    ``info["reward_<term>"]``:
 
     - progress: ``w_progress · (E_prev − E)``, with E = ||φ − φ^0k||₂ [rad] + ||(l − l^0)/l^0||₂;
     - limit: ``−w_limit · (Σ max(0, |a_i| − 1) + Σ overtravel_i / l_i^0)``, asking a drive past
       its stroke, and the soft joint-limit penetration;
     - slip: ``−w_slip · Σ_fixed |ΔO_k| / l^0``, the distance the fixed supports moved this step;
     - effort: ``−w_effort · Σ |F_k · v_k| · dt`` [J], sampled at the control rate;
+    - near: ``w_near · exp(−(E / near_scale)²)``, a dm_control-style tolerance term that pays
+      for staying close to the target (0 by default; the RL baseline trains with it);
     - success: ``w_success`` on the step that succeeds.
 
     ## Episode end
@@ -128,6 +131,8 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         w_slip: float = 300.0,
         w_effort: float = 1.0,
         w_success: float = 10.0,
+        w_near: float = 0.0,
+        near_scale: float = 0.1,
         max_qvel: float = 1e3,
         render_mode: str | None = None,
         width: int = 480,
@@ -140,7 +145,8 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             self, task, robot_params, frame_skip, maneuver_time_s, settle_time_s, support_modes,
             success_tol_phi_deg, success_tol_l_rel, success_tol_slip_rel, terminate_on_success,
             action_mode, delta_rate_slide_rel_per_s, delta_rate_hinge_rad_per_s, w_progress,
-            w_limit, w_slip, w_effort, w_success, max_qvel, render_mode, width, height,
+            w_limit, w_slip, w_effort, w_success, w_near, near_scale, max_qvel, render_mode,
+            width, height,
             default_camera_config, camera_id, camera_name)
         if task is not None and not isinstance(task, ReconfigurationTask):
             raise ValueError(f"task must be a ReconfigurationTask or None, got {task!r}")
@@ -171,7 +177,8 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             "delta_rate_hinge_rad_per_s", delta_rate_hinge_rad_per_s, 0.0, None, lo_open=True)
         self.weights = {name: check_scalar(name, w, 0.0, None) for name, w in (
             ("w_progress", w_progress), ("w_limit", w_limit), ("w_slip", w_slip),
-            ("w_effort", w_effort), ("w_success", w_success))}
+            ("w_effort", w_effort), ("w_success", w_success), ("w_near", w_near))}
+        self.near_scale = check_scalar("near_scale", near_scale, 0.0, None, lo_open=True)
         self.max_qvel = check_scalar("max_qvel", max_qvel, 0.0, None, lo_open=True)
 
         MujocoEnv.__init__(
@@ -357,6 +364,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         w = self.weights
         terms = (
             w["w_progress"] * (self._error - error),
+            w["w_near"] * float(np.exp(-(error / self.near_scale) ** 2)),
             -w["w_limit"] * float(np.maximum(0.0, np.abs(a) - 1.0).sum() + beyond
                                   + (overtravel / l0).sum()),
             -w["w_slip"] * float(step_slip[self._fixed].sum()) / self._l0_mean,

@@ -50,7 +50,7 @@ from crawler_env.physics import SupportMode
 APPLICATION_ID = "crawler"
 TIMELINE = "sim_time"  # simulated time [s] since the recorder's first reset
 FRAME_TIMELINE = "frame"  # frame index: 0 = reset, k = after step k
-REWARD_TERMS: tuple[str, ...] = ("progress", "limit", "slip", "effort", "success")
+REWARD_TERMS: tuple[str, ...] = ("progress", "near", "limit", "slip", "effort", "success")
 
 # Entity paths.
 WORLD = "world"

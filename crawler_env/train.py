@@ -58,6 +58,9 @@ class TrainArgs:
     use_sde: bool = _arg(False, "PPO: state-dependent exploration (gSDE), smooth in time")
     action_mode: str = _arg("delta", "env action mode: delta (rate-limited setpoints, smooth) "
                                      "or absolute", choices=("delta", "absolute"))
+    w_near: float = _arg(0.05, "env reward: weight of the near-target tolerance term per step")
+    w_success: float = _arg(100.0, "env reward: bonus on success (above what hovering near the "
+                                   "target could collect)")
     eval_freq: int = _arg(50_000, "environment steps between evaluations (0 = none)")
     n_eval_episodes: int = _arg(20, "episodes per evaluation (validation tasks)")
     checkpoint_freq: int = _arg(100_000, "environment steps between checkpoints (0 = none)")
@@ -161,7 +164,8 @@ def train(args: TrainArgs) -> dict:
     (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
 
     # --- environments: training (normalised obs and reward) and validation -------------------
-    env_kwargs = {"action_mode": args.action_mode}
+    env_kwargs = {"action_mode": args.action_mode, "w_near": args.w_near,
+                  "w_success": args.w_success}
     fns = [make_env_fn(rank, args.seed, env_kwargs) for rank in range(args.n_envs)]
     venv = SubprocVecEnv(fns) if args.n_envs > 1 else DummyVecEnv(fns)
     venv = VecMonitor(venv, info_keywords=("is_success",))

@@ -85,10 +85,10 @@ def test_reset_places_the_task_start_and_limits():
 
 
 def test_reward_equals_sum_of_info_terms():
-    env = gym.make(ENV_ID)
+    env = gym.make(ENV_ID, w_near=0.5)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
-    names = ("progress", "limit", "slip", "effort", "success")
+    names = ("progress", "near", "limit", "slip", "effort", "success")
     for _ in range(50):
         _, reward, term, trunc, info = env.step(rng.uniform(-1.2, 1.2, 5).astype(np.float32))
         assert reward == pytest.approx(sum(info[f"reward_{n}"] for n in names), abs=1e-12)
