@@ -1,0 +1,78 @@
+"""``crawler bench``: the benchmark suite of issue #7, written to BENCHMARKS.md."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from crawler_env.benchmarks import BenchConfig
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``crawler bench``."""
+    p = subparsers.add_parser(
+        "bench", help="benchmark physics, env, vector env, corrector, closed loop and training",
+        description=(
+            "Measure, in one run and interleaved (A, B, A, B, ...): the raw mj_step rate of the "
+            "model at rest and during the demo maneuver; env.step of CrawlerReconfigure-v0 "
+            "against Gymnasium's Swimmer-v5 with the Python overhead of each (env.step time "
+            "minus the physics time of the same steps); gymnasium.make_vec with 1 and 2 async "
+            "workers; the corrector (one 1,000-sample plan, the Fig. 9 set); the `crawler demo` "
+            "closed loop; PPO training throughput (when crawler_env.train exists). Prints a "
+            "table of medians and ratios with PASS/MISS against the issue's targets, and writes "
+            "it with the machine and the command to --out. Progress goes to stderr. Exit code "
+            "0 whatever the targets; 2 for bad options."))
+    p.add_argument("--quick", action="store_true",
+                   help="small sizes for a check in under a minute (3 rounds, 100 steps, "
+                        "training skipped, the corrector's own quick timings); the options "
+                        "below override them")
+    p.add_argument("--repeats", type=int, default=None, metavar="N",
+                   help="timed rounds per section, >= 1: values are medians over the rounds, "
+                        "ratios medians of the per-round ratios (default 7, 3 with --quick)")
+    p.add_argument("--steps", type=int, default=None, metavar="N",
+                   help="control steps per timed block of the physics, env and vector-env "
+                        "rows, >= 10; env blocks are capped at one episode (500 steps for the "
+                        "demo, 1,000 for Swimmer-v5) (default 500, 100 with --quick)")
+    p.add_argument("--training-steps", type=int, default=None, metavar="N",
+                   help="PPO env steps n of the training row, which runs n and 2n steps; 0 "
+                        "skips it, >= 0 (default 8192, 0 with --quick)")
+    p.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"), metavar="FILE",
+                   help="markdown report, written atomically; its folder must exist "
+                        "(default BENCHMARKS.md in the current directory)")
+    p.set_defaults(func=run)
+
+
+def command_line(cfg: BenchConfig, out: Path) -> str:
+    """The ``crawler bench`` command that repeats a run of ``cfg``, every size spelled out."""
+    argv = ["crawler", "bench", *(["--quick"] if cfg.quick else []),
+            "--repeats", str(cfg.repeats), "--steps", str(cfg.steps),
+            "--training-steps", str(cfg.training_steps), "--out", str(out)]
+    return shlex.join(argv)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the suite, print the table, write the report."""
+    from crawler_env import benchmarks
+
+    try:
+        cfg = benchmarks.BenchConfig.preset(
+            args.quick, repeats=args.repeats, steps=args.steps,
+            training_steps=args.training_steps)
+    except ValueError as exc:  # "repeats must be ..." -> "--repeats must be ..."
+        field, _, rest = str(exc).partition(" ")
+        raise ValueError(f"--{field.replace('_', '-')} {rest}") from None
+    out = Path(args.out)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():  # fail before minutes of measuring, not after
+        raise FileNotFoundError(f"output directory {str(parent)!r} does not exist")
+    if out.is_dir():
+        raise IsADirectoryError(f"--out {str(out)!r} is a directory, expected a file")
+    report = benchmarks.run_benchmarks(cfg, progress=lambda msg: print(msg, file=sys.stderr))
+    print(benchmarks.format_table(report.rows))
+    benchmarks.write_markdown(report, out, command_line(cfg, out))
+    print(f"crawler bench: wrote {out} ({report.wall_s:.0f} s)")
+    return 0
