@@ -277,6 +277,8 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         self._stroke_lo, self._stroke_hi = -dl_min, dl_max
         self._ctrl_lo, ctrl_hi = self.model.actuator_ctrlrange[idx.actuators].T.copy()
         self._ctrl_span = ctrl_hi - self._ctrl_lo  # action_to_ctrl's ranges for this episode
+        self._span_ok = self._ctrl_span > 0
+        self._span_safe = np.where(self._span_ok, self._ctrl_span, 1.0)
         self._dt = self.dt
         self._setpoint = self.data.ctrl[idx.actuators].copy()  # the drives' current setpoints
         self._delta_step = self._dt * np.concatenate((
@@ -291,10 +293,9 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         self._time = 0.0
         self._plan = plan(self.corrector_task(), n_samples=1001)
         self._region = self._plan.worst_region
-        l, phi = physics.link_lengths(self.model, self.data), physics.link_angles(self.model,
-                                                                                   self.data)
+        l, phi, dl, dphi = physics.chain_state(self.model, self.data)
         self._error = self._task_error(phi - self._phi_target, (l - self.l0_m) / self.l0_m)
-        self._last_obs = self._get_obs(l, phi, self._anchor)
+        self._last_obs = self._get_obs(l, phi, dl, dphi, self._anchor)
         return self._last_obs
 
     @property
@@ -343,7 +344,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             return self._last_obs.copy(), 0.0, True, False, info
 
         m, d, l0 = self.model, self.data, self.l0_m
-        l, phi = physics.link_lengths(m, d), physics.link_angles(m, d)
+        l, phi, dl, dphi = physics.chain_state(m, d)
         supports = physics.support_positions(m, d)
         step_slip = _norm_rows(supports - self._prev_support)
         self._prev_support = supports
@@ -382,7 +383,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             phi_error_deg=np.rad2deg(phi_err), l_error_rel=l_err, is_success=success,
             sim_unstable=False, time_s=self._time, energy_j=self._energy,
             task_region=self._region, corrector_stage=int(self._plan.stage[k]))
-        self._last_obs = self._get_obs(l, phi, supports)
+        self._last_obs = self._get_obs(l, phi, dl, dphi, supports)
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), reward, terminated, truncated, info
@@ -424,21 +425,21 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         # A NaN or infinite velocity fails this comparison too: qvel is checked to be finite.
         return not np.abs(d.qvel).max() <= self.max_qvel
 
-    def _get_obs(self, l: np.ndarray, phi: np.ndarray, supports: np.ndarray) -> np.ndarray:
-        m, d, l0 = self.model, self.data, self.l0_m
+    def _get_obs(self, l: np.ndarray, phi: np.ndarray, dl: np.ndarray, dphi: np.ndarray,
+                 supports: np.ndarray) -> np.ndarray:
+        l0 = self.l0_m
         obs = np.empty(OBS_SIZE)  # filled slice by slice: cheaper than concatenating 9 parts
         obs[0:3] = (l - l0) / l0
         obs[3:6] = phi
-        obs[6:9] = physics.link_length_rates(m, d) / l0
-        obs[9:12] = physics.link_angle_rates(m, d)
+        obs[6:9] = dl / l0
+        obs[9:12] = dphi
         obs[12:21] = self._task_obs
         obs[21] = self._time / self.episode_time_s
         obs[22:26] = self._fixed_obs
         obs[26:28] = (supports[0] - self._anchor[0]) / l0[0]
         obs[28:30] = (supports[3] - self._anchor[3]) / l0[2]
-        span = self._ctrl_span
-        obs[30:35] = np.where(span > 0, 2.0 * (self._setpoint - self._ctrl_lo)
-                              / np.where(span > 0, span, 1.0) - 1.0, 0.0)
+        obs[30:35] = np.where(self._span_ok, 2.0 * (self._setpoint - self._ctrl_lo)
+                              / self._span_safe - 1.0, 0.0)
         return obs
 
 

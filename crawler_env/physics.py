@@ -39,6 +39,8 @@ class Indices:
     hinge_dof: np.ndarray
     driven_qpos: np.ndarray  # l1, l2, l3, hinge_2, hinge_3
     driven_dof: np.ndarray
+    chain_qpos: np.ndarray  # yaw, hinge_2, hinge_3, slide_1, slide_2, slide_3
+    chain_dof: np.ndarray
     support_geoms: np.ndarray
     support_visual_geoms: np.ndarray
     support_sites: np.ndarray
@@ -73,6 +75,8 @@ class Indices:
             hinge_dof=joints(consts.HINGE_JOINTS, "dofadr"),
             driven_qpos=joints(consts.DRIVEN_JOINTS, "qposadr"),
             driven_dof=joints(consts.DRIVEN_JOINTS, "dofadr"),
+            chain_qpos=joints(("root_yaw", *consts.HINGE_JOINTS, *consts.SLIDE_JOINTS), "qposadr"),
+            chain_dof=joints(("root_yaw", *consts.HINGE_JOINTS, *consts.SLIDE_JOINTS), "dofadr"),
             support_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, consts.SUPPORT_GEOMS),
             support_visual_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, consts.SUPPORT_VISUAL_GEOMS),
             support_sites=ids(mujoco.mjtObj.mjOBJ_SITE, consts.SUPPORT_SITES),
@@ -115,6 +119,26 @@ def link_angles(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     idx = Indices.of(model)
     yaw = data.qpos[idx.root_qpos[3]]
     return yaw + np.concatenate(([0.0], np.cumsum(data.qpos[idx.hinge_qpos])))
+
+
+def chain_state(model: mujoco.MjModel, data: mujoco.MjData
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(l_i [m], φ_i [rad], dl_i/dt [m/s], dφ_i/dt [rad/s]) in one read of qpos and qvel.
+
+    The same values as ``link_lengths``, ``link_angles`` and their rates, for hot loops.
+    """
+    idx = Indices.of(model)
+    q = data.qpos[idx.chain_qpos]  # yaw, hinge_2, hinge_3, slide_1..3
+    v = data.qvel[idx.chain_dof]
+    phi = np.empty(3)
+    phi[0] = q[0]
+    phi[1] = q[0] + q[1]
+    phi[2] = q[0] + (q[1] + q[2])
+    dphi = np.empty(3)
+    dphi[0] = v[0]
+    dphi[1] = v[0] + v[1]
+    dphi[2] = v[0] + (v[1] + v[2])
+    return idx.l0_m + q[3:], phi, v[3:], dphi
 
 
 def link_length_rates(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:

@@ -147,3 +147,16 @@ def test_invalid_params_name_field_value_and_range():
             RobotParams(**kwargs)
     with pytest.raises(ValueError, match=r"outside the allowed range \[0, 0.6\]"):
         RobotParams(f_min=0.7)
+
+
+def test_chain_state_equals_the_single_helpers_exactly():
+    model = build_model()
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(9)
+    data.qpos[:] = rng.uniform(-1, 1, model.nq) * 0.05
+    data.qvel[:] = rng.normal(size=model.nv)
+    l, phi, dl, dphi = physics.chain_state(model, data)
+    assert np.array_equal(l, physics.link_lengths(model, data))
+    assert np.array_equal(phi, physics.link_angles(model, data))
+    assert np.array_equal(dl, physics.link_length_rates(model, data))
+    assert np.array_equal(dphi, physics.link_angle_rates(model, data))
