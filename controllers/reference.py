@@ -85,6 +85,8 @@ class ReferenceController:
         self._mass = np.zeros((self.model.nv, self.model.nv))
         self._bias = np.zeros(self.model.nv)
         self.trajectory: ReferenceTrajectory | None = None
+        self.motion_impossible = False  # set by plan(): the message module's verdict
+        self.message = ""
         self._last: tuple[np.ndarray, int] | None = None
 
     @classmethod
@@ -117,8 +119,11 @@ class ReferenceController:
         span = self._ctrl_hi - self._ctrl_lo  # per-plan constants of predict's action mapping
         self._span_ok = span > 0
         self._span_safe = np.where(self._span_ok, span, 1.0)
-        self._feasible = traj.feasible
-        if not traj.feasible:  # message module: do not move at all
+        self.motion_impossible, self.message = not traj.feasible, traj.message
+        if traj.feasible:
+            self._check_drive_ranges(traj)
+        self._feasible = not self.motion_impossible
+        if self.motion_impossible:  # message module: do not move at all
             q = np.concatenate((obs[_OBS_L] * self.l0, np.diff(obs[_OBS_PHI])))
             self._q_ref = np.tile(q, (n, 1))
             self._yaw_ref = np.full(n, obs[_OBS_PHI][0])
@@ -129,6 +134,22 @@ class ReferenceController:
         self._ddq_ref = np.gradient(self._dq_ref, self.dt, axis=0)
         self._ddyaw_ref = np.gradient(np.gradient(self._yaw_ref, self.dt), self.dt)
         return traj
+
+    def _check_drive_ranges(self, traj: ReferenceTrajectory) -> None:
+        """Gait-block constraint the corrector does not know: the rotary drives' range.
+
+        For φ* <= 22° the paper's maneuver turns link 2 past link 1 (|φ2 − φ1| up to 328°),
+        which no rotary drive working in the plane can do; such a plan is refused too.
+        """
+        theta = np.diff(traj.phi, axis=1)  # relative angles at O2, O3
+        limit = self.params.hinge_range_rad
+        over = np.abs(theta) > limit
+        if over.any():
+            k, j = np.argwhere(over)[0]
+            self.motion_impossible = True
+            self.message = (f"motion impossible: the rotary drive at O{j + 2} would turn to "
+                            f"{np.rad2deg(theta[k, j]):.1f}° (τ = {traj.tau[k]:.3g}), beyond its "
+                            f"±{np.rad2deg(limit):.1f}° range")
 
     # --- level 3: link control block ----------------------------------------------------------
 
@@ -192,8 +213,8 @@ class ReferenceController:
         err = np.angle(np.exp(1j * (phi_f - self._phi_target)))  # eq. (38)
         return ControllerStatus(
             stage=int(traj.stage[min(j, len(traj.stage) - 1)]),
-            motion_impossible=not traj.feasible,
-            message=traj.message,
+            motion_impossible=self.motion_impossible,
+            message=self.message,
             phi2_actual_rad=phi2,
             target_reached=bool(np.all(np.abs(err) <= self.eps_phi_rad)),  # eq. (39)
         )

@@ -89,8 +89,9 @@ def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
         u = env.unwrapped
         result = ManeuverResult(task=task, l0_m=u.l0_m.copy(), maneuver_time_s=maneuver_time_s,
                                 stage_sequence=traj.stage_sequence,
-                                motion_impossible=not traj.feasible, message=traj.message)
-        if not traj.feasible:
+                                motion_impossible=controller.motion_impossible,
+                                message=controller.message)
+        if controller.motion_impossible:
             return result
         rows: list[tuple] = []
         start = time.perf_counter()

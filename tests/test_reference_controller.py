@@ -137,3 +137,13 @@ def test_one_drive_error_decays_as_eq_43_to_45_predict(kp_over_j, kd, decay):
     v_lyap = lyapunov(errors, np.array(rates), kp_over_j)  # eq. (44)
     assert np.all(np.diff(v_lyap) <= 1e-12)  # eq. (45): V never increases
     assert v_lyap[-1] < decay * v_lyap[0]
+
+
+def test_a_plan_beyond_the_rotary_drive_range_is_refused():
+    # φ* = 15°: the corrector finds the motion possible, but link 2 would turn past link 1
+    # (hinge_2 beyond its ±174.8° range); sliding the supports is not an option.
+    task = ReconfigurationTask.from_paper(15.0, 0.6, 1.0)
+    r = run_maneuver(task)
+    assert 4 not in r.stage_sequence
+    assert r.motion_impossible and "rotary drive at O2" in r.message
+    assert len(r.t_s) == 0
