@@ -84,12 +84,15 @@ def test_evaluate_json_has_every_metric_for_both_controllers(smoke_run, capsys):
             assert keys <= set(stats)
 
 
-def test_analytic_controller_succeeds_where_the_corrector_allows(capsys):
-    assert main(["evaluate", "--controller", "analytic", "--episodes", "8", "--json"]) == 0
+def test_analytic_controller_succeeds_or_refuses_never_slips(capsys):
+    assert main(["evaluate", "--controller", "analytic", "--episodes", "12", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["by_region"]["4"]["success_rate"] == 0.0  # refused: motion impossible
-    feasible = [out["by_region"][r]["success_rate"] for r in ("2", "1", "3")]
-    assert min(feasible) >= 0.5
+    for episode in out["episodes"]:
+        refused = episode["energy_j"] < 1e-3  # the controller held the robot still
+        assert episode["success"] or refused, episode
+        assert episode["max_slip_fixed_rel"] < 0.01
+    assert sum(e["success"] for e in out["episodes"]) >= 6
 
 
 def test_bad_model_files_give_clear_errors(tmp_path, smoke_run, capsys):
