@@ -36,15 +36,15 @@ class TrainArgs:
     """Hyper-parameters and run settings (every field is a ``--flag``)."""
 
     algo: str = _arg("ppo", "algorithm: ppo or sac", choices=("ppo", "sac"))
-    total_timesteps: int = _arg(3_000_000, "environment steps to train for, in total")
-    n_envs: int = _arg(8, "parallel environments (SubprocVecEnv when > 1; more than the cores "
+    total_timesteps: int = _arg(2_000_000, "environment steps to train for, in total")
+    n_envs: int = _arg(4, "parallel environments (SubprocVecEnv when > 1; more than the cores "
                           "amortises the learner's per-step work)")
     seed: int = _arg(1, "seed of the model and of the training environments")
     run_dir: str = _arg("runs/ppo", "output folder (created; an existing run is refused "
                                     "unless --resume or --overwrite)")
     resume: str | None = _arg(None, "checkpoint .zip to continue from (with its vecnormalize .pkl)")
     overwrite: bool = _arg(False, "allow writing into an existing run folder")
-    n_steps: int = _arg(512, "PPO: steps per environment per rollout")
+    n_steps: int = _arg(1024, "PPO: steps per environment per rollout")
     batch_size: int = _arg(512, "minibatch size")
     n_epochs: int = _arg(5, "PPO: epochs per rollout")
     learning_rate: float = _arg(3e-4, "Adam learning rate")
@@ -53,7 +53,7 @@ class TrainArgs:
     clip_range: float = _arg(0.2, "PPO: clip range")
     ent_coef: float = _arg(0.0, "PPO: entropy coefficient")
     net_arch: tuple[int, ...] = _arg((128, 128), "hidden layer sizes of policy and value nets")
-    log_std_init: float = _arg(-2.0, "initial log std of the Gaussian policy: small, because "
+    log_std_init: float = _arg(-1.0, "initial log std of the Gaussian policy: small, because "
                                      "white-noise setpoints at 50 Hz make the fixed supports slip")
     use_sde: bool = _arg(False, "PPO: state-dependent exploration (gSDE), smooth in time")
     action_mode: str = _arg("delta", "env action mode: delta (rate-limited setpoints, smooth) "
@@ -62,8 +62,8 @@ class TrainArgs:
     w_success: float = _arg(100.0, "env reward: bonus on success (above what hovering near the "
                                    "target could collect)")
     eval_freq: int = _arg(50_000, "environment steps between evaluations (0 = none)")
-    n_eval_episodes: int = _arg(20, "episodes per evaluation (validation tasks)")
-    checkpoint_freq: int = _arg(100_000, "environment steps between checkpoints (0 = none)")
+    n_eval_episodes: int = _arg(10, "episodes per evaluation (validation tasks)")
+    checkpoint_freq: int = _arg(50_000, "environment steps between checkpoints (0 = none)")
     progress_bar: bool = _arg(True, "show a progress bar")
     torch_threads: int = _arg(1, "torch CPU threads in the learner (workers use 1 each)")
 

@@ -150,3 +150,24 @@ def test_bad_training_arguments_raise():
                           ({"resume": "/nonexistent.zip"}, "does not exist")]:
         with pytest.raises((ValueError, FileNotFoundError), match=match):
             TrainArgs(**kwargs)
+
+
+class _RandomPolicy:
+    """Uniform random actions, seeded."""
+
+    def __init__(self, seed: int = 0) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return self.rng.uniform(-1, 1, 5).astype(np.float32), None
+
+
+def test_shipped_policy_loads_and_beats_a_random_policy_clearly():
+    policy = load_policy()  # controllers/policies/ppo_crawler, shipped in the package
+    tasks = held_out_tasks(n_per_region=2)
+    rl = summarize(evaluate(lambda env: policy, tasks, env_kwargs=policy.env_kwargs))["overall"]
+    rand = summarize(evaluate(lambda env: _RandomPolicy(), tasks,
+                              env_kwargs=policy.env_kwargs))["overall"]
+    assert rl["mean_final_phi_error_deg"] < 0.5 * rand["mean_final_phi_error_deg"]
+    assert rl["mean_max_slip_fixed_rel"] < rand["mean_max_slip_fixed_rel"]
+    assert rl["success_rate"] >= rand["success_rate"]
