@@ -1,0 +1,36 @@
+"""Packaging: the MJCF files ship inside the package (issue #2)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_non_editable_install_finds_the_model_outside_the_repo(tmp_path):
+    wheels = tmp_path / "wheels"
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
+                            "--no-build-isolation", "-q", "-w", str(wheels), str(ROOT)],
+                           capture_output=True, text=True, timeout=600)
+    assert build.returncode == 0, build.stderr[-2000:]
+    wheel = next(wheels.glob("*.whl"))
+    names = zipfile.ZipFile(wheel).namelist()
+    for needed in ("crawler_env/models/crawler.xml", "crawler_env/models/scene.xml",
+                   "crawler_env/py.typed", "controllers/py.typed"):
+        assert needed in names, needed
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    # The unpacked wheel goes first on sys.path (ahead of any editable install's finder).
+    code = (f"import sys; sys.path.insert(0, {str(site)!r}); "
+            "import crawler_env; from crawler_env import consts; "
+            "m = crawler_env.build_model(); print(consts.SCENE_XML); print(m.nq, m.nv, m.nu)")
+    run = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    path, sizes = run.stdout.split("\n")[:2]
+    assert path.startswith(str(site)) and sizes == "13 13 5"
