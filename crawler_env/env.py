@@ -105,6 +105,25 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     ``task_region`` (the corrector's worst region for the task: 2, 1, 3 or 4) and
     ``corrector_stage`` (the corrector's stage at t / maneuver_time_s).
 
+    ## Arguments
+    | argument | default | meaning |
+    |---|---|---|
+    | task | None | a fixed ``ReconfigurationTask``; None draws from the family |
+    | robot_params | RobotParams() | lengths, masses, friction, drives, time step |
+    | frame_skip | 10 | physics steps per env step (dt = 0.02 s) |
+    | maneuver_time_s | 8 | T, the corrector's maneuver time |
+    | settle_time_s | 2 | time after T; the episode lasts T + this |
+    | support_modes | fixed, free, free, fixed | friction mode of O1..O4 (eq. 5) |
+    | success_tol_phi_deg | 0.5 | angle tolerance of success |
+    | success_tol_l_rel | 0.005 | length tolerance of success, × l^0 |
+    | success_tol_slip_rel | 0.01 | fixed-support slip allowed, × l^0 |
+    | terminate_on_success | True | end the episode on success |
+    | action_mode | "absolute" | "absolute" setpoints or "delta" rates |
+    | w_progress, w_near, w_limit | 10, 0, 1 | reward weights |
+    | w_slip, w_effort, w_success | 300, 1, 10 | reward weights |
+    | max_qvel | 1000 | |qvel| above which the simulation has diverged |
+    | render_mode, width, height | None, 480, 480 | as in Gymnasium's MuJoCo envs |
+
     ## Version history
     - v0: initial release.
     """
