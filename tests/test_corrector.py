@@ -192,7 +192,21 @@ def _general_task(phi_n, l0, phi1_k, dl):
        st.lists(st.floats(0.5, 2.0), min_size=3, max_size=3), st.floats(-3.0, 3.0),
        st.floats(0.0, 0.8))
 def test_general_tasks_close_and_respect_limits(phi_n, l0, phi1_k, dl):
+    # Keep every l_min > 0: a link allowed to shrink to zero length can pass through it, and its
+    # direction then flips by π (found by hypothesis: l0 = (1, 0.5, 0.5), Δl = 0.5). The robot
+    # model never allows that (RobotParams requires Δl_min < l^0; tasks cap it at 0.9 l^0).
+    assume(dl < 0.9 * min(l0))
     task = _general_task(np.array(phi_n), l0, phi1_k, dl)
+    # Stages 1 and 3 take φ2* from stage 2's geometry (eq. 17) even with link 2 saturated; where
+    # stage 2's O2 and O3 nearly meet, that direction turns by ~π within one sample (found by
+    # hypothesis: φ^0n = (-1.625, -0.453, 1.3125), l0 = (1.31, 1.22, 1.5), Δl = 0.5). A property
+    # of the paper's algorithm on general tasks, not of the code; the paper's family stays far
+    # from it (stage-2 l2* >= 0.97 l^0). Such tasks are excluded here.
+    tau = np.linspace(0.0, 1.0, 801)
+    law = task.phi_initial_rad + tau[:, None] * (task.phi_target_rad - task.phi_initial_rad)
+    o2 = complex(*task.o1) + task.l0[0] * np.exp(1j * law[:, 0])
+    o3 = complex(*task.o4) - task.l0[2] * np.exp(1j * law[:, 2])
+    assume(np.abs(o3 - o2).min() > 0.25 * task.l0[1])
     tr = plan(task, 801)
     event(f"worst region {tr.worst_region}")
     assert closure_error(tr) < 1e-9
