@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
+from typing import Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -64,12 +65,11 @@ class EpisodeMetrics:
     episode_time_s: float
 
 
-class Policy:
+class Policy(Protocol):
     """Anything with an SB3-style ``predict(obs, deterministic=True) -> (action, state)``."""
 
     def predict(self, obs: np.ndarray, state=None, episode_start=None,
-                deterministic: bool = True):  # pragma: no cover - protocol
-        raise NotImplementedError
+                deterministic: bool = True) -> tuple[np.ndarray, object]: ...
 
 
 def run_episode(env: gym.Env, policy: Policy, task: ReconfigurationTask) -> EpisodeMetrics:
