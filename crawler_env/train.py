@@ -176,7 +176,10 @@ def train(args: TrainArgs) -> dict:
         stats = vecnormalize_beside(Path(args.resume))
         venv = VecNormalize.load(str(stats), venv)
         venv.training = True
-        model = algo_cls.load(args.resume, env=venv, device="cpu")
+        # The resumed run takes --learning-rate (a constant schedule), e.g. to fine-tune lower.
+        lr = args.learning_rate
+        model = algo_cls.load(args.resume, env=venv, device="cpu",
+                              custom_objects={"learning_rate": lr, "lr_schedule": lambda _: lr})
     else:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0,
                             gamma=args.gamma)

@@ -212,3 +212,8 @@ def test_success_requires_the_fixed_supports_to_hold():
     slip = held.summary()["max_slip_fixed_rel"]
     assert 0.0005 < slip < 0.01  # 0.25 % of l0 at the defaults
     assert held.success and not strict.success
+
+
+def test_unknown_env_kwarg_is_named_in_the_error():
+    with pytest.raises(TypeError, match="speedup"):
+        gym.make(ENV_ID, speedup=2.0)
