@@ -16,8 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-OBS_SIZE = 35
-ACTION_SIZE = 5
+from crawler_env import consts
+from crawler_env.env import OBS_SIZE  # one source of the observation layout
+
+ACTION_SIZE = len(consts.ACTUATORS)
 SHIPPED_POLICY = "ppo_crawler"
 
 

@@ -31,13 +31,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from crawler_env.cli.evaluate_cmd import format_table, make_policy_factory
+    from crawler_env.cli.evaluate_cmd import check_episodes, format_table, make_policy_factory
     from crawler_env.evaluation import evaluate, held_out_tasks, summarize
     from crawler_env.io import atomic_open
     from crawler_env.tasks import ReconfigurationTask
 
-    if args.episodes < 4:
-        raise ValueError(f"--episodes must be >= 4 (one per region), got {args.episodes}")
+    check_episodes(args.episodes)
     factories = {"analytic": make_policy_factory("analytic", None),
                  "rl": make_policy_factory("rl", args.model)}
     args.out.mkdir(parents=True, exist_ok=True)

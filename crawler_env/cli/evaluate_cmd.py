@@ -42,12 +42,17 @@ def make_policy_factory(controller: str, model: Path | None):
     return (lambda env: policy), policy.env_kwargs
 
 
+def check_episodes(episodes: int) -> None:
+    """--episodes is split over the four corrector regions: at least one each."""
+    if episodes < 4:
+        raise ValueError(f"--episodes must be >= 4 (one per region), got {episodes}")
+
+
 def run(args: argparse.Namespace) -> int:
     from crawler_env.evaluation import evaluate as run_eval
     from crawler_env.evaluation import held_out_tasks, summarize
 
-    if args.episodes < 4:
-        raise ValueError(f"--episodes must be >= 4 (one per region), got {args.episodes}")
+    check_episodes(args.episodes)
     factory, env_kwargs = make_policy_factory(args.controller, args.model)
     tasks = held_out_tasks(n_per_region=args.episodes // 4)
     summary = summarize(run_eval(factory, tasks, env_kwargs=env_kwargs, progress=not args.json))
