@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+ArrayOrFloat = np.ndarray | float
+
 
 def pd_feedforward(q_ref: np.ndarray, dq_ref: np.ndarray, ddq_ref: np.ndarray, q: np.ndarray,
                    dq: np.ndarray, inertia: np.ndarray, damping: np.ndarray, f_ext: np.ndarray,
@@ -27,9 +29,11 @@ def pd_feedforward(q_ref: np.ndarray, dq_ref: np.ndarray, ddq_ref: np.ndarray, q
             + kp * (q_ref - q) + kd * (dq_ref - dq))
 
 
-def servo_setpoint(q_ref: np.ndarray, dq_ref: np.ndarray, feedforward: np.ndarray,
-                   kp: np.ndarray, kv: np.ndarray) -> np.ndarray:
+def servo_setpoint(q_ref: ArrayOrFloat, dq_ref: ArrayOrFloat, feedforward: ArrayOrFloat,
+                   kp: ArrayOrFloat, kv: ArrayOrFloat) -> ArrayOrFloat:
     """Position-servo setpoint whose force equals eq. (41) given its feed-forward part.
+
+    Element-wise: arrays over loops, or one loop's Python floats (the controller's hot path).
 
     Args:
         q_ref, dq_ref: Reference q* and q*'.

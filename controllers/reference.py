@@ -82,8 +82,14 @@ class ReferenceController:
         self.kp = np.array([p.slide_kp_n_per_m] * 3 + [p.hinge_kp_nm_per_rad] * 2)
         self.kv = np.array([p.slide_kv_ns_per_m] * 3 + [p.hinge_kv_nms_per_rad] * 2)
         self.damping = self.model.dof_damping[self.idx.driven_dof].copy()
-        self._mass = np.zeros((self.model.nv, self.model.nv))
-        self._bias = np.zeros(self.model.nv)
+        self.armature = self.model.dof_armature[self.idx.driven_dof].copy()
+        self._views = (self.data.qpos, self.data.qvel, self.data.qacc)  # live MjData views
+        self._rne = np.zeros(self.model.nv)  # M(q) q'' + c(q, q') of the driven rows' model
+        # The state's addresses, read in the order _feedforward writes them.
+        self._q_adr = [int(self.idx.root_qpos[3]), *self.idx.slide_qpos.tolist(),
+                       *self.idx.hinge_qpos.tolist()]
+        self._v_adr = [int(self.idx.root_dof[3]), *self.idx.slide_dof.tolist(),
+                       *self.idx.hinge_dof.tolist()]
         self.trajectory: ReferenceTrajectory | None = None
         self.motion_impossible = False  # set by plan(): the message module's verdict
         self.message = ""
@@ -116,9 +122,10 @@ class ReferenceController:
         self._o4 = task.o4
         self._ctrl_lo = np.concatenate((-dl_min, [-self.params.hinge_range_rad] * 2))
         self._ctrl_hi = np.concatenate((dl_max, [self.params.hinge_range_rad] * 2))
-        span = self._ctrl_hi - self._ctrl_lo  # per-plan constants of predict's action mapping
-        self._span_ok = span > 0
-        self._span_safe = np.where(self._span_ok, span, 1.0)
+        # Per-plan constants of predict's loops, as Python floats.
+        self._ctrl_lo_f, self._ctrl_hi_f = self._ctrl_lo.tolist(), self._ctrl_hi.tolist()
+        self._span_f = (self._ctrl_hi - self._ctrl_lo).tolist()
+        self._kp_f, self._kv_f = self.kp.tolist(), self.kv.tolist()
         self.motion_impossible, self.message = not traj.feasible, traj.message
         if traj.feasible:
             self._check_drive_ranges(traj)
@@ -131,8 +138,17 @@ class ReferenceController:
             self._q_ref = np.concatenate((traj.l - self.l0, np.diff(traj.phi, axis=1)), axis=1)
             self._yaw_ref = traj.phi[:, 0]
         self._dq_ref = np.gradient(self._q_ref, self.dt, axis=0)
-        self._ddq_ref = np.gradient(self._dq_ref, self.dt, axis=0)
-        self._ddyaw_ref = np.gradient(np.gradient(self._yaw_ref, self.dt), self.dt)
+        self._q_ref_rows, self._dq_ref_rows = self._q_ref.tolist(), self._dq_ref.tolist()
+        # Reference accelerations of every dof (driven joints and link 1's yaw), row j for the
+        # j-th control step: what mj_rne multiplies M(q) with in _feedforward.
+        self._qacc_ref = np.zeros((n, self.model.nv))
+        self._qacc_ref[:, self.idx.driven_dof] = np.gradient(self._dq_ref, self.dt, axis=0)
+        self._qacc_ref[:, self.idx.root_dof[3]] = np.gradient(
+            np.gradient(self._yaw_ref, self.dt), self.dt)
+        # The state-independent part of the feed-forward: μ q*' (joint damping, eq. 41) and the
+        # drives' armature (rotor inertia, in M(q) but not in mj_rne's rigid-body pass).
+        self._ff_const = (self.damping * self._dq_ref
+                          + self.armature * self._qacc_ref[:, self.idx.driven_dof])
         return traj
 
     def _check_drive_ranges(self, traj: ReferenceTrajectory) -> None:
@@ -159,18 +175,25 @@ class ReferenceController:
         obs = np.asarray(obs, dtype=float)
         if obs.ndim != 1:
             raise ValueError(f"ReferenceController.predict takes one observation, got {obs.shape}")
-        k = round(obs[_OBS_TIME] * self.episode_time_s / self.dt)
+        k = round(float(obs[_OBS_TIME]) * self.episode_time_s / self.dt)
         if (self.trajectory is None or k == 0
                 or (episode_start is not None and bool(np.any(episode_start)))):
             self.plan(obs)
         j = min(k + 1, len(self._q_ref) - 1)  # row 0 is t = -dt
-        q_ref, dq_ref = self._q_ref[j], self._dq_ref[j]
-        ff = self._feedforward(obs, j) if self.feedforward and self._feasible else 0.0
-        ctrl = servo_setpoint(q_ref, dq_ref, ff, self.kp, self.kv).clip(self._ctrl_lo,
-                                                                         self._ctrl_hi)
-        action = np.where(self._span_ok, 2.0 * (ctrl - self._ctrl_lo) / self._span_safe - 1.0, 0.0)
+        ff = (self._feedforward(obs, j).tolist() if self.feedforward and self._feasible
+              else [0.0] * 5)
+        # Five loops on Python floats (numpy's per-call cost exceeds the arithmetic here):
+        # eq. (41) as a servo setpoint, clipped to the drive's stroke, normalised to [-1, 1].
+        q_ref, dq_ref = self._q_ref_rows[j], self._dq_ref_rows[j]
+        lo, hi, span = self._ctrl_lo_f, self._ctrl_hi_f, self._span_f
+        kp, kv = self._kp_f, self._kv_f
+        action = [0.0] * 5
+        for i in range(5):
+            c = servo_setpoint(q_ref[i], dq_ref[i], ff[i], kp[i], kv[i])
+            c = lo[i] if c < lo[i] else hi[i] if c > hi[i] else c
+            action[i] = 2.0 * (c - lo[i]) / span[i] - 1.0 if span[i] > 0 else 0.0
         self._last = (obs, j)
-        return action.astype(np.float32), None
+        return np.array(action, dtype=np.float32), None
 
     @property
     def status(self) -> ControllerStatus | None:
@@ -178,29 +201,29 @@ class ReferenceController:
         return None if self._last is None else self._status(*self._last)
 
     def _feedforward(self, obs: np.ndarray, j: int) -> np.ndarray:
-        """J q*'' + μ q*' − f_ext from the controller's model at the measured state."""
-        m, d, idx = self.model, self.data, self.idx
-        phi, dphi = obs[_OBS_PHI], obs[_OBS_DPHI]
-        qpos, qvel = d.qpos, d.qvel  # each attribute access builds a new view
+        """J q*'' + μ q*' − f_ext from the controller's model at the measured state.
+
+        The driven rows of M(q) q*'' + c(q, q'): one recursive Newton-Euler pass (``mj_rne``
+        with the reference accelerations) plus the armature's share of M, and μ q*'.
+        """
+        m, d = self.model, self.data
+        qpos, qvel, qacc = self._views
+        (e1, e2, e3, phi1, phi2, phi3, v1, v2, v3, w1, w2, w3), (l01, l02, l03) = (
+            obs[:12].tolist(), self.l0)
         qpos[:] = 0.0
         qvel[:] = 0.0
-        qpos[idx.root_qpos[3]] = phi[0]
-        qpos[idx.slide_qpos] = obs[_OBS_L] * self.l0
-        qpos[idx.hinge_qpos] = phi[1:] - phi[:-1]  # np.diff, without its call overhead
-        qvel[idx.root_dof[3]] = dphi[0]
-        qvel[idx.slide_dof] = obs[_OBS_DL] * self.l0
-        qvel[idx.hinge_dof] = dphi[1:] - dphi[:-1]
+        y, s1, s2, s3, h2, h3 = self._q_adr  # yaw, slides, hinges (relative angles)
+        qpos[y], qpos[s1], qpos[s2], qpos[s3] = phi1, e1 * l01, e2 * l02, e3 * l03
+        qpos[h2], qpos[h3] = phi2 - phi1, phi3 - phi2
+        y, s1, s2, s3, h2, h3 = self._v_adr
+        qvel[y], qvel[s1], qvel[s2], qvel[s3] = w1, v1 * l01, v2 * l02, v3 * l03
+        qvel[h2], qvel[h3] = w2 - w1, w3 - w2
+        qacc[:] = self._qacc_ref[j]
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
-        mujoco.mj_crb(m, d)
         mujoco.mj_comVel(m, d)
-        mujoco.mj_rne(m, d, 0, self._bias)  # c(q, q'): Coriolis and centrifugal terms
-        mujoco.mj_fullM(m, d, self._mass)
-        qdd = np.zeros(m.nv)
-        qdd[idx.driven_dof] = self._ddq_ref[j]
-        qdd[idx.root_dof[3]] = self._ddyaw_ref[j]
-        rows = idx.driven_dof
-        return self._mass[rows] @ qdd + self._bias[rows] + self.damping * self._dq_ref[j]
+        mujoco.mj_rne(m, d, 1, self._rne)
+        return self._rne[self.idx.driven_dof] + self._ff_const[j]
 
     def _status(self, obs: np.ndarray, j: int) -> ControllerStatus:
         traj = self.trajectory

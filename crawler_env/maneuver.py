@@ -103,9 +103,9 @@ def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
             obs, _, terminated, truncated, info = env.step(action)
             done = terminated or truncated
             j = min(round(info["time_s"] / u.dt) + 1, len(traj.tau) - 1)
-            rows.append((info["time_s"], physics.link_lengths(u.model, u.data),
-                         physics.link_angles(u.model, u.data), traj.l[j], traj.phi[j],
-                         traj.stage[j], info.get("slip_m", np.full(4, np.nan))))
+            l_m, phi_rad, _, _ = physics.chain_state(u.model, u.data)
+            rows.append((info["time_s"], l_m, phi_rad, traj.l[j], traj.phi[j], traj.stage[j],
+                         info.get("slip_m", np.full(4, np.nan))))
             if on_step is not None:
                 on_step(env, obs, info, controller)
         result.wall_time_s = time.perf_counter() - start
