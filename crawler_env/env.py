@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import mujoco
@@ -24,6 +25,7 @@ ACTION_MODES = ("absolute", "delta")
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 _REWARD_KEYS = ("reward_progress", "reward_near", "reward_limit", "reward_slip",
                 "reward_effort", "reward_success")
+_DEG_PER_RAD = 180.0 / math.pi
 _RESET_OPTION_KEYS = frozenset({"task", "phi_star_deg", "dl1m", "p"})
 
 
@@ -59,7 +61,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     The hinge angles are relative: hinge_2 = φ2 − φ1, hinge_3 = φ3 − φ2.
 
     ## Observation space
-    ``Box(-inf, inf, (30,), float64)``:
+    ``Box(-inf, inf, (35,), float64)``:
 
     | idx   | observation                                  | unit  |
     |-------|----------------------------------------------|-------|
@@ -180,7 +182,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         self.settle_time_s = check_scalar("settle_time_s", settle_time_s, 0.0, 3600.0)
         self.episode_time_s = self.maneuver_time_s + self.settle_time_s
         self.support_modes = physics.parse_modes(support_modes)
-        self.success_tol_phi_rad = np.deg2rad(
+        self.success_tol_phi_rad = math.radians(
             check_scalar("success_tol_phi_deg", success_tol_phi_deg, 0.0, 180.0, lo_open=True))
         self.success_tol_l_rel = check_scalar("success_tol_l_rel", success_tol_l_rel, 0.0, 1.0,
                                               lo_open=True)
@@ -197,6 +199,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         self.weights = {name: check_scalar(name, w, 0.0, None) for name, w in (
             ("w_progress", w_progress), ("w_limit", w_limit), ("w_slip", w_slip),
             ("w_effort", w_effort), ("w_success", w_success), ("w_near", w_near))}
+        self._w = tuple(self.weights[f"w_{k[len('reward_'):]}"] for k in _REWARD_KEYS)
         self.near_scale = check_scalar("near_scale", near_scale, 0.0, None, lo_open=True)
         self.max_qvel = check_scalar("max_qvel", max_qvel, 0.0, None, lo_open=True)
 
@@ -212,6 +215,12 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         self.idx = Indices.of(self.model)
         self.l0_m = self.idx.l0_m.copy()
         self._rest_qpos = self._settled_qpos()
+        # Live views of MjData read by every step (an attribute access builds a new view;
+        # MujocoEnv keeps one MjData for the env's life and resets it in place).
+        d = self.data
+        self._views = (d.qpos, d.qvel, d.site_xpos, d.actuator_force, d.actuator_velocity)
+        self._badqacc = d.warning[_BADQACC]
+        self._ctrl_view = d.ctrl
         self.task: ReconfigurationTask | None = None
         self._reset_options: dict[str, Any] = {}
 
@@ -234,9 +243,9 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         mujoco.mj_step(self.model, data, nstep=max(1, round(1.0 / self.model.opt.timestep)))
         return data.qpos.copy()
 
-    def _step_mujoco_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
+    def _step_mujoco_simulation(self, ctrl: np.ndarray | list[float], n_frames: int) -> None:
         # Unlike MujocoEnv, no mj_rnePostConstraint: nothing here reads cacc/cfrc.
-        self.data.ctrl[:] = ctrl
+        self._ctrl_view[:] = ctrl
         mujoco.mj_step(self.model, self.data, nstep=n_frames)
 
     # --- action mapping ----------------------------------------------------------------------
@@ -287,34 +296,52 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         physics.set_support_modes(self.model, self.support_modes)
         mujoco.mj_forward(self.model, self.data)
 
-        # Per-episode constants, computed once so that step() stays lean.
+        # Per-episode constants, computed once so that step() stays lean. The hot path of step()
+        # works on Python floats: for 3-5 element vectors one numpy call costs more than the
+        # whole scalar arithmetic (see the benchmark's "Python overhead" row).
         self._fixed = np.array([m is SupportMode.FIXED for m in self.support_modes])
-        self._fixed_any = bool(self._fixed.any())
-        self._fixed_obs = self._fixed.astype(float)
+        self._fixed_k = [k for k in range(4) if self._fixed[k]]
+        self._fixed_obs = [float(f) for f in self._fixed]
+        self._l0 = self.l0_m.tolist()
         self._l0_mean = float(self.l0_m.mean())
         self._phi_target = np.asarray(self.task.phi_target_rad)
-        self._stroke_lo, self._stroke_hi = -dl_min, dl_max
-        self._ctrl_lo, ctrl_hi = self.model.actuator_ctrlrange[idx.actuators].T.copy()
-        self._ctrl_span = ctrl_hi - self._ctrl_lo  # action_to_ctrl's ranges for this episode
-        self._span_ok = self._ctrl_span > 0
-        self._span_safe = np.where(self._span_ok, self._ctrl_span, 1.0)
+        self._target = self._phi_target.tolist()
+        self._stroke_lo, self._stroke_hi = (-dl_min).tolist(), dl_max.tolist()
+        ctrl_lo, ctrl_hi = self.model.actuator_ctrlrange[idx.actuators].T.copy()
+        self._ctrl_lo = ctrl_lo.tolist()  # action_to_ctrl's ranges for this episode
+        self._ctrl_span = (ctrl_hi - ctrl_lo).tolist()
+        self._ctrl_hi = [lo + sp for lo, sp in zip(self._ctrl_lo, self._ctrl_span, strict=True)]
+        # _get_obs: a zero-width range maps to 0 (mask 0), any other exactly (mask 1)
+        self._span_safe = [sp if sp > 0 else 1.0 for sp in self._ctrl_span]
+        self._span_mask = [1.0 if sp > 0 else 0.0 for sp in self._ctrl_span]
         self._dt = self.dt
-        self._setpoint = self.data.ctrl[idx.actuators].copy()  # the drives' current setpoints
-        self._delta_step = self._dt * np.concatenate((
-            self.delta_rate_slide_rel_per_s * self.l0_m, [self.delta_rate_hinge_rad_per_s] * 2))
+        self._setpoint = self.data.ctrl[idx.actuators].tolist()  # the drives' current setpoints
+        self._delta_step = (self._dt * np.concatenate((
+            self.delta_rate_slide_rel_per_s * self.l0_m,
+            [self.delta_rate_hinge_rad_per_s] * 2))).tolist()
         self._slip_tol_m = self.success_tol_slip_rel * float(self.l0_m.mean())
         self._task_obs = np.concatenate((self._phi_target, self.task.dl_max_rel,
-                                         self.task.dl_min_rel))
+                                         self.task.dl_min_rel)).tolist()
+        # Addresses read by step(): chain joints (yaw, hinge_2, hinge_3, slide_1..3), sites.
+        self._chain_q = idx.chain_qpos.tolist()
+        self._chain_v = idx.chain_dof.tolist()
+        self._sites = idx.support_sites.tolist()
+        self._act = idx.actuators.tolist()
         self._anchor = physics.support_positions(self.model, self.data)
-        self._prev_support = self._anchor.copy()
+        self._anchor_xyz = self.data.site_xpos[idx.support_sites].tolist()
+        self._prev_support = self._anchor_xyz
         self._max_slip_fixed = 0.0
         self._energy = 0.0
         self._time = 0.0
         self._plan = plan(self.corrector_task(), n_samples=1001)
         self._region = self._plan.worst_region
-        l, phi, dl, dphi = physics.chain_state(self.model, self.data)
-        self._error = self._task_error(phi - self._phi_target, (l - self.l0_m) / self.l0_m)
-        self._last_obs = self._get_obs(l, phi, dl, dphi, self._anchor)
+        self._plan_stage = self._plan.stage.tolist()
+        self._plan_last = len(self._plan.tau) - 1
+        l, phi, dl, dphi = self._chain(self.data.qpos.tolist(), self.data.qvel.tolist())
+        l_err = [(li - l0) / l0 for li, l0 in zip(l, self._l0, strict=True)]
+        phi_err = [p - t for p, t in zip(phi, self._target, strict=True)]
+        self._error = _task_error(phi_err, l_err)
+        self._last_obs = self._get_obs(l_err, phi, dl, dphi, self._anchor_xyz)
         return self._last_obs
 
     @property
@@ -341,71 +368,120 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             l0=self.l0_m.copy(), dl_max=dl_max, dl_min=dl_min, o1=np.zeros(2))
 
     def step(self, action: np.ndarray):
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (self.model.nu,):
-            raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
-        if not np.isfinite(a).all():
-            raise ValueError(f"action must be finite, got {a.tolist()}")
-        if self.action_mode == "absolute":
-            # action_to_ctrl with the episode's ranges; the shape is checked: no do_simulation
-            ctrl = self._ctrl_lo + 0.5 * (a.clip(-1.0, 1.0) + 1.0) * self._ctrl_span
-            beyond = 0.0
-        else:  # "delta": the action moves the setpoints at a bounded rate
-            wanted = self._setpoint + a.clip(-1.0, 1.0) * self._delta_step
-            ctrl = wanted.clip(self._ctrl_lo, self._ctrl_lo + self._ctrl_span)
-            beyond = float((np.abs(wanted - ctrl) / self._delta_step).sum())
+        # The hot path works on Python floats with the 3 links, 4 supports and 5 drives
+        # unrolled: for vectors this small, one numpy call or one list comprehension costs
+        # more than the arithmetic (benchmark row 2c, "Python overhead per step").
+        if type(action) is np.ndarray and action.shape == (5,) and action.dtype.kind == "f":
+            act = action.tolist()  # the common case, without a float64 copy
+        else:
+            a = np.asarray(action, dtype=np.float64)
+            if a.shape != (self.model.nu,):
+                raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
+            act = a.tolist()
+        if not all(map(math.isfinite, act)):
+            raise ValueError(f"action must be finite, got {act}")
+        ctrl, beyond = self._setpoints(act)
         self._setpoint = ctrl
         self._step_mujoco_simulation(ctrl, self.frame_skip)
         self._time += self._dt
 
-        if self._unstable():
+        qpos_v, qvel_v, xpos_v, force_v, vel_v = self._views
+        qpos, qvel = qpos_v.tolist(), qvel_v.tolist()
+        # Diverged: a MuJoCo bad-qacc warning, a non-finite state (a sum is finite only if
+        # every term is; no sound state has |q| near 1e308) or |qvel| beyond max_qvel.
+        if (self._badqacc.number > 0 or not math.isfinite(sum(qpos) + sum(qvel))
+                or max(map(abs, qvel)) > self.max_qvel):
             info = {"sim_unstable": True, "is_success": False, "time_s": self._time}
             return self._last_obs.copy(), 0.0, True, False, info
+        l, phi, dl, dphi = self._chain(qpos, qvel)
 
-        m, d, l0 = self.model, self.data, self.l0_m
-        l, phi, dl, dphi = physics.chain_state(m, d)
-        supports = physics.support_positions(m, d)
-        step_slip = _norm_rows(supports - self._prev_support)
+        # Support slip: distance of O1..O4 from their reset positions, and over this step.
+        xpos = xpos_v.tolist()
+        i1, i2, i3, i4 = self._sites
+        s1, s2, s3, s4 = supports = (xpos[i1], xpos[i2], xpos[i3], xpos[i4])  # rows x, y, z
+        (a1x, a1y, _), (a2x, a2y, _), (a3x, a3y, _), (a4x, a4y, _) = self._anchor_xyz
+        slip = [math.hypot(s1[0] - a1x, s1[1] - a1y), math.hypot(s2[0] - a2x, s2[1] - a2y),
+                math.hypot(s3[0] - a3x, s3[1] - a3y), math.hypot(s4[0] - a4x, s4[1] - a4y)]
+        prev = self._prev_support
         self._prev_support = supports
-        slip = _norm_rows(supports - self._anchor)
-        if self._fixed_any:
-            self._max_slip_fixed = max(self._max_slip_fixed, float(slip[self._fixed].max()))
-        energy_step = float(np.abs(d.actuator_force * d.actuator_velocity).sum()) * self._dt
+        fixed_step_slip = 0.0  # how far the fixed supports moved this step
+        for k in self._fixed_k:
+            now, before = supports[k], prev[k]
+            fixed_step_slip += math.hypot(now[0] - before[0], now[1] - before[1])
+            if slip[k] > self._max_slip_fixed:
+                self._max_slip_fixed = slip[k]
+
+        # Energy of the drives this step, sum |F v| dt, sampled at the control rate.
+        f1, f2, f3, f4, f5 = force_v.tolist()
+        v1, v2, v3, v4, v5 = vel_v.tolist()
+        energy_step = (abs(f1 * v1) + abs(f2 * v2) + abs(f3 * v3) + abs(f4 * v4)
+                       + abs(f5 * v5)) * self._dt
         self._energy += energy_step
 
-        stroke = l - l0
-        overtravel = np.maximum(0.0, np.maximum(stroke - self._stroke_hi, self._stroke_lo - stroke))
-        phi_err = phi - self._phi_target
-        l_err = stroke / l0
-        error = self._task_error(phi_err, l_err)
-        success = bool((np.abs(phi_err) <= self.success_tol_phi_rad).all()
-                       and (np.abs(l_err) <= self.success_tol_l_rel).all()
-                       and self._max_slip_fixed <= self._slip_tol_m)
-        w = self.weights
+        # Task errors and the soft stroke limits.
+        (l01, l02, l03), (t1, t2, t3) = self._l0, self._target
+        (lo1, lo2, lo3), (hi1, hi2, hi3) = self._stroke_lo, self._stroke_hi
+        d1, d2, d3 = l[0] - l01, l[1] - l02, l[2] - l03  # strokes [m]
+        overtravel = (max(0.0, d1 - hi1, lo1 - d1) / l01 + max(0.0, d2 - hi2, lo2 - d2) / l02
+                      + max(0.0, d3 - hi3, lo3 - d3) / l03)
+        phi_err = [phi[0] - t1, phi[1] - t2, phi[2] - t3]
+        l_err = [d1 / l01, d2 / l02, d3 / l03]
+        error = _task_error(phi_err, l_err)
+        tol_phi, tol_l = self.success_tol_phi_rad, self.success_tol_l_rel
+        success = (max(map(abs, phi_err)) <= tol_phi and max(map(abs, l_err)) <= tol_l
+                   and self._max_slip_fixed <= self._slip_tol_m)
+
+        w_progress, w_near, w_limit, w_slip, w_effort, w_success = self._w
+        excess = 0.0  # how far the action asked beyond ±1
+        for x in act:
+            if x > 1.0 or x < -1.0:
+                excess += abs(x) - 1.0
         terms = (
-            w["w_progress"] * (self._error - error),
-            w["w_near"] * float(np.exp(-(error / self.near_scale) ** 2)),
-            -w["w_limit"] * float(np.maximum(0.0, np.abs(a) - 1.0).sum() + beyond
-                                  + (overtravel / l0).sum()),
-            -w["w_slip"] * float(step_slip[self._fixed].sum()) / self._l0_mean,
-            -w["w_effort"] * energy_step,
-            w["w_success"] * float(success),
+            w_progress * (self._error - error),
+            w_near * math.exp(-(error / self.near_scale) ** 2),
+            -w_limit * (excess + beyond + overtravel),
+            -w_slip * fixed_step_slip / self._l0_mean,
+            -w_effort * energy_step,
+            w_success * float(success),
         )
         self._error = error
         reward = float(sum(terms))
         terminated = success and self.terminate_on_success
         truncated = self._time >= self.episode_time_s - 1e-9
-        k = round(min(self._time / self.maneuver_time_s, 1.0) * (len(self._plan.tau) - 1))
-        info = dict(zip(_REWARD_KEYS, terms, strict=True))
-        info.update(
-            slip_m=slip, max_slip_fixed_m=self._max_slip_fixed,
-            phi_error_deg=np.rad2deg(phi_err), l_error_rel=l_err, is_success=success,
-            sim_unstable=False, time_s=self._time, energy_j=self._energy,
-            task_region=self._region, corrector_stage=int(self._plan.stage[k]))
-        self._last_obs = self._get_obs(l, phi, dl, dphi, supports)
+        k = round(min(self._time / self.maneuver_time_s, 1.0) * self._plan_last)
+        p1, p2, p3 = phi_err
+        info = {  # one literal: the cheapest way to build it
+            "reward_progress": terms[0], "reward_near": terms[1], "reward_limit": terms[2],
+            "reward_slip": terms[3], "reward_effort": terms[4], "reward_success": terms[5],
+            "slip_m": np.array(slip), "max_slip_fixed_m": self._max_slip_fixed,
+            "phi_error_deg": np.array([p1 * _DEG_PER_RAD, p2 * _DEG_PER_RAD, p3 * _DEG_PER_RAD]),
+            "l_error_rel": np.array(l_err), "is_success": success, "sim_unstable": False,
+            "time_s": self._time, "energy_j": self._energy, "task_region": self._region,
+            "corrector_stage": self._plan_stage[k]}
+        self._last_obs = self._get_obs(l_err, phi, dl, dphi, supports)
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), reward, terminated, truncated, info
+
+    def _setpoints(self, act: list[float]) -> tuple[list[float], float]:
+        """Drive setpoints for a finite action, and how far (in steps) delta mode was clipped."""
+        lo, span = self._ctrl_lo, self._ctrl_span
+        ctrl = [0.0] * 5
+        beyond = 0.0
+        if self.action_mode == "absolute":  # action_to_ctrl with the episode's ranges
+            for i in range(5):
+                x = act[i]
+                c = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+                ctrl[i] = lo[i] + 0.5 * (c + 1.0) * span[i]
+        else:  # "delta": the action moves the setpoints at a bounded rate
+            sp, ds, hi = self._setpoint, self._delta_step, self._ctrl_hi
+            for i in range(5):
+                x = act[i]
+                c = -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+                wanted = sp[i] + c * ds[i]
+                ctrl[i] = lo[i] if wanted < lo[i] else hi[i] if wanted > hi[i] else wanted
+                beyond += abs(wanted - ctrl[i]) / ds[i]
+        return ctrl, beyond
 
     def _get_reset_info(self) -> dict[str, Any]:
         return {"task_region": self._region, "is_success": False,
@@ -432,36 +508,44 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             return self.fixed_task
         return ReconfigurationTask.sample(self.np_random)
 
-    @staticmethod
-    def _task_error(phi_err: np.ndarray, l_err: np.ndarray) -> float:
-        """E = ||φ − φ^0k||₂ + ||(l − l^0)/l^0||₂, the potential of the progress term."""
-        return float(np.sqrt(phi_err @ phi_err) + np.sqrt(l_err @ l_err))
+    def _chain(self, qpos: list[float], qvel: list[float]
+               ) -> tuple[list[float], list[float], list[float], list[float]]:
+        """``physics.chain_state`` on Python floats: l_i [m], φ_i [rad] and their rates."""
+        iq, iv, l0 = self._chain_q, self._chain_v, self._l0
+        yaw, h2, h3 = qpos[iq[0]], qpos[iq[1]], qpos[iq[2]]
+        wy, w2, w3 = qvel[iv[0]], qvel[iv[1]], qvel[iv[2]]
+        return ([l0[0] + qpos[iq[3]], l0[1] + qpos[iq[4]], l0[2] + qpos[iq[5]]],
+                [yaw, yaw + h2, yaw + (h2 + h3)],
+                [qvel[iv[3]], qvel[iv[4]], qvel[iv[5]]],
+                [wy, wy + w2, wy + (w2 + w3)])
 
-    def _unstable(self) -> bool:
-        d = self.data
-        if d.warning[_BADQACC].number > 0 or not np.isfinite(d.qpos).all():
-            return True
-        # A NaN or infinite velocity fails this comparison too: qvel is checked to be finite.
-        return not np.abs(d.qvel).max() <= self.max_qvel
+    def _get_obs(self, l_err: list[float], phi: list[float], dl: list[float],
+                 dphi: list[float], supports: tuple[list[float], ...]) -> np.ndarray:
+        """The observation of the table in the class docstring (l_err = (l − l^0) / l^0)."""
+        l01, l02, l03 = self._l0
+        (a1x, a1y, _), (a4x, a4y, _) = self._anchor_xyz[0], self._anchor_xyz[3]
+        o1, o4 = supports[0], supports[3]
+        s1, s2, s3, s4, s5 = self._setpoint
+        c1, c2, c3, c4, c5 = self._ctrl_lo
+        w1, w2, w3, w4, w5 = self._span_safe
+        m1, m2, m3, m4, m5 = self._span_mask
+        return np.array([
+            *l_err,  # 0-2
+            phi[0], phi[1], phi[2],  # 3-5
+            dl[0] / l01, dl[1] / l02, dl[2] / l03,  # 6-8
+            dphi[0], dphi[1], dphi[2],  # 9-11
+            *self._task_obs,  # 12-20
+            self._time / self.episode_time_s,  # 21
+            *self._fixed_obs,  # 22-25
+            (o1[0] - a1x) / l01, (o1[1] - a1y) / l01, (o4[0] - a4x) / l03, (o4[1] - a4y) / l03,
+            # 30-34: the setpoints normalised as the absolute action (0 for a zero-width range)
+            (2.0 * (s1 - c1) / w1 - 1.0) * m1, (2.0 * (s2 - c2) / w2 - 1.0) * m2,
+            (2.0 * (s3 - c3) / w3 - 1.0) * m3, (2.0 * (s4 - c4) / w4 - 1.0) * m4,
+            (2.0 * (s5 - c5) / w5 - 1.0) * m5,
+        ], dtype=np.float64)
 
-    def _get_obs(self, l: np.ndarray, phi: np.ndarray, dl: np.ndarray, dphi: np.ndarray,
-                 supports: np.ndarray) -> np.ndarray:
-        l0 = self.l0_m
-        obs = np.empty(OBS_SIZE)  # filled slice by slice: cheaper than concatenating 9 parts
-        obs[0:3] = (l - l0) / l0
-        obs[3:6] = phi
-        obs[6:9] = dl / l0
-        obs[9:12] = dphi
-        obs[12:21] = self._task_obs
-        obs[21] = self._time / self.episode_time_s
-        obs[22:26] = self._fixed_obs
-        obs[26:28] = (supports[0] - self._anchor[0]) / l0[0]
-        obs[28:30] = (supports[3] - self._anchor[3]) / l0[2]
-        obs[30:35] = np.where(self._span_ok, 2.0 * (self._setpoint - self._ctrl_lo)
-                              / self._span_safe - 1.0, 0.0)
-        return obs
 
-
-def _norm_rows(v: np.ndarray) -> np.ndarray:
-    """Euclidean norm of each row of an (n, 2) array (cheaper than np.linalg.norm here)."""
-    return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1])
+def _task_error(phi_err: list[float], l_err: list[float]) -> float:
+    """E = ||φ − φ^0k||₂ + ||(l − l^0)/l^0||₂, the potential of the progress term."""
+    (p1, p2, p3), (e1, e2, e3) = phi_err, l_err
+    return math.sqrt(p1 * p1 + p2 * p2 + p3 * p3) + math.sqrt(e1 * e1 + e2 * e2 + e3 * e3)

@@ -217,3 +217,49 @@ def test_success_requires_the_fixed_supports_to_hold():
 def test_unknown_env_kwarg_is_named_in_the_error():
     with pytest.raises(TypeError, match="speedup"):
         gym.make(ENV_ID, speedup=2.0)
+
+
+@pytest.mark.parametrize("mode", ["absolute", "delta"])
+def test_observation_and_info_match_the_model_state(mode):
+    """The step's float-by-float fast path against numpy on the MjData it read."""
+    env = gym.make(ENV_ID, action_mode=mode)
+    obs, _ = env.reset(seed=4)
+    u = env.unwrapped
+    anchors = u.support_anchors_m
+    target = np.asarray(u.task.phi_target_rad)
+    rng = np.random.default_rng(1)
+    max_slip = 0.0
+    for _ in range(150):
+        obs, _, _, _, info = env.step(rng.uniform(-1.2, 1.2, 5).astype(np.float32))
+        l, phi, dl, dphi = physics.chain_state(u.model, u.data)
+        supports = physics.support_positions(u.model, u.data)
+        slip = np.linalg.norm(supports - anchors, axis=1)
+        max_slip = max(max_slip, slip[[0, 3]].max())
+        l0 = u.l0_m
+        expected = np.concatenate((
+            (l - l0) / l0, phi, dl / l0, dphi, target, u.task.dl_max_rel, u.task.dl_min_rel,
+            [info["time_s"] / u.episode_time_s], [1, 0, 0, 1],
+            (supports[0] - anchors[0]) / l0[0], (supports[3] - anchors[3]) / l0[2],
+            u.ctrl_to_action(u.data.ctrl)))
+        np.testing.assert_allclose(obs, expected, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(info["slip_m"], slip, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(info["phi_error_deg"], np.rad2deg(phi - target), atol=1e-12)
+        np.testing.assert_allclose(info["l_error_rel"], (l - l0) / l0, atol=1e-15)
+        assert info["max_slip_fixed_m"] == pytest.approx(max_slip, abs=1e-15)
+
+
+def test_every_action_type_gives_the_same_step():
+    """Lists, float32, float64 and integer arrays all take the same path to the drives."""
+    a = [0.5, -1.0, 0.0, 1.0, -0.25]
+    outcomes = []
+    for action in (a, tuple(a), np.array(a), np.array(a, np.float32), np.array(a, np.float16)):
+        env = gym.make(ENV_ID)
+        env.reset(seed=2, options=TASK_30)
+        obs, reward, *_ = env.step(action)
+        outcomes.append((obs, reward))
+    for obs, reward in outcomes[1:]:
+        assert np.array_equal(obs, outcomes[0][0]) and reward == outcomes[0][1]
+    env = gym.make(ENV_ID)
+    env.reset(seed=2, options=TASK_30)
+    obs, *_ = env.step(np.zeros(5, dtype=int))
+    assert obs.dtype == np.float64 and np.isfinite(obs).all()
