@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import re
 import sys
 import time
@@ -36,18 +37,23 @@ class TrainArgs:
     """Hyper-parameters and run settings (every field is a ``--flag``)."""
 
     algo: str = _arg("ppo", "algorithm: ppo or sac", choices=("ppo", "sac"))
-    total_timesteps: int = _arg(2_000_000, "environment steps to train for, in total")
-    n_envs: int = _arg(4, "parallel environments (SubprocVecEnv when > 1; more than the cores "
-                          "amortises the learner's per-step work)")
+    total_timesteps: int = _arg(10_000_000, "environment steps to train for, in total")
+    n_envs: int = _arg(16, "parallel environments (more than the cores amortises the learner's "
+                          "per-step work and the pipes)")
+    n_processes: int = _arg(0, "processes stepping the environments, each its share in "
+                               "sequence, the learner's one of them (ShardedVecEnv); 0 = one "
+                               "per CPU core (at most n_envs); 1 = all in the learner's process")
     seed: int = _arg(1, "seed of the model and of the training environments")
     run_dir: str = _arg("runs/ppo", "output folder (created; an existing run is refused "
                                     "unless --resume or --overwrite)")
     resume: str | None = _arg(None, "checkpoint .zip to continue from (with its vecnormalize .pkl)")
     overwrite: bool = _arg(False, "allow writing into an existing run folder")
-    n_steps: int = _arg(1024, "PPO: steps per environment per rollout")
+    n_steps: int = _arg(256, "PPO: steps per environment per rollout")
     batch_size: int = _arg(512, "minibatch size")
     n_epochs: int = _arg(5, "PPO: epochs per rollout")
-    learning_rate: float = _arg(3e-4, "Adam learning rate")
+    learning_rate: float = _arg(3e-4, "Adam learning rate (the initial one with --anneal-lr)")
+    anneal_lr: bool = _arg(True, "decay the learning rate linearly to 0 over total_timesteps, "
+                                 "as CleanRL's PPO (a resumed run takes --learning-rate constant)")
     gamma: float = _arg(0.99, "discount factor")
     gae_lambda: float = _arg(0.95, "PPO: GAE lambda")
     clip_range: float = _arg(0.2, "PPO: clip range")
@@ -58,12 +64,14 @@ class TrainArgs:
     use_sde: bool = _arg(False, "PPO: state-dependent exploration (gSDE), smooth in time")
     action_mode: str = _arg("delta", "env action mode: delta (rate-limited setpoints, smooth) "
                                      "or absolute", choices=("delta", "absolute"))
-    w_near: float = _arg(0.05, "env reward: weight of the near-target tolerance term per step")
+    w_near: float = _arg(0.1, "env reward: weight of the near-target tolerance term per step")
+    near_scale: float = _arg(0.05, "env reward: width of the near-target tolerance term "
+                                   "(E at which it falls to 1/e; smaller asks for precision)")
     w_success: float = _arg(100.0, "env reward: bonus on success (above what hovering near the "
                                    "target could collect)")
-    eval_freq: int = _arg(50_000, "environment steps between evaluations (0 = none)")
-    n_eval_episodes: int = _arg(10, "episodes per evaluation (validation tasks)")
-    checkpoint_freq: int = _arg(50_000, "environment steps between checkpoints (0 = none)")
+    eval_freq: int = _arg(200_000, "environment steps between evaluations (0 = none)")
+    n_eval_episodes: int = _arg(20, "episodes per evaluation (validation tasks)")
+    checkpoint_freq: int = _arg(200_000, "environment steps between checkpoints (0 = none)")
     progress_bar: bool = _arg(True, "show a progress bar")
     torch_threads: int = _arg(1, "torch CPU threads in the learner (workers use 1 each)")
 
@@ -74,6 +82,10 @@ class TrainArgs:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if isinstance(self.n_processes, bool) or not isinstance(self.n_processes, int) \
+                or not 0 <= self.n_processes <= self.n_envs:
+            raise ValueError(f"n_processes must be an integer in [0, n_envs={self.n_envs}], "
+                             f"got {self.n_processes!r}")
         for name in ("eval_freq", "checkpoint_freq"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -84,6 +96,8 @@ class TrainArgs:
             value = getattr(self, name)
             if not (lo < value <= hi) or not np.isfinite(value):
                 raise ValueError(f"{name}={value!r} is outside the allowed range ({lo}, {hi}]")
+        if not (self.near_scale > 0 and np.isfinite(self.near_scale)):
+            raise ValueError(f"near_scale must be > 0, got {self.near_scale!r}")
         if self.ent_coef < 0 or not np.isfinite(self.ent_coef):
             raise ValueError(f"ent_coef must be >= 0, got {self.ent_coef!r}")
         if not self.net_arch or any(int(h) < 1 for h in self.net_arch):
@@ -145,16 +159,12 @@ def train(args: TrainArgs) -> dict:
     import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
-    from stable_baselines3.common.vec_env import (
-        DummyVecEnv,
-        SubprocVecEnv,
-        VecMonitor,
-        VecNormalize,
-    )
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     from controllers.rl_policy import vecnormalize_beside
     from crawler_env.evaluation import VALIDATION_SEED
     from crawler_env.io import atomic_open
+    from crawler_env.vec_env import ShardedVecEnv
 
     torch.set_num_threads(args.torch_threads)
     run_dir = Path(args.run_dir)
@@ -165,9 +175,10 @@ def train(args: TrainArgs) -> dict:
 
     # --- environments: training (normalised obs and reward) and validation -------------------
     env_kwargs = {"action_mode": args.action_mode, "w_near": args.w_near,
-                  "w_success": args.w_success}
+                  "near_scale": args.near_scale, "w_success": args.w_success}
     fns = [make_env_fn(rank, args.seed, env_kwargs) for rank in range(args.n_envs)]
-    venv = SubprocVecEnv(fns) if args.n_envs > 1 else DummyVecEnv(fns)
+    n_processes = args.n_processes or min(args.n_envs, os.cpu_count() or 1)
+    venv = ShardedVecEnv(fns, n_processes) if n_processes > 1 else DummyVecEnv(fns)
     venv = VecMonitor(venv, info_keywords=("is_success",))
     eval_env = VecMonitor(DummyVecEnv([make_env_fn(0, VALIDATION_SEED, env_kwargs)]))
 
@@ -183,7 +194,10 @@ def train(args: TrainArgs) -> dict:
     else:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0,
                             gamma=args.gamma)
-        common = dict(learning_rate=args.learning_rate, gamma=args.gamma, seed=args.seed,
+        lr0 = args.learning_rate
+        # SB3 calls the schedule with the remaining progress, 1 at the start and 0 at the end.
+        schedule = (lambda remaining: lr0 * remaining) if args.anneal_lr else lr0
+        common = dict(learning_rate=schedule, gamma=args.gamma, seed=args.seed,
                       batch_size=args.batch_size, device="cpu", verbose=0,
                       policy_kwargs=dict(net_arch=list(args.net_arch),
                                          log_std_init=args.log_std_init))
