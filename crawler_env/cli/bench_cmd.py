@@ -39,7 +39,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "demo, 1,000 for Swimmer-v5) (default 500, 100 with --quick)")
     p.add_argument("--training-steps", type=int, default=None, metavar="N",
                    help="PPO env steps n of the training row, which runs n and 2n steps; 0 "
-                        "skips it, >= 0 (default 8192, 0 with --quick)")
+                        "skips it, >= 0 (default 16384, 0 with --quick)")
     p.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"), metavar="FILE",
                    help="markdown report, written atomically; its folder must exist "
                         "(default BENCHMARKS.md in the current directory)")
