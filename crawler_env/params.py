@@ -68,7 +68,7 @@ class RobotParams:
     support_radius_m: float = 0.01
     timestep_s: float = 0.002
     impratio: float = 10.0
-    noslip_iterations: int = 3
+    noslip_iterations: int = 1
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
