@@ -49,6 +49,12 @@ def held_out_tasks(n_per_region: int = 25, seed: int = EVAL_SEED) -> list[Reconf
     raise RuntimeError(f"could not fill every region with {n_per_region} tasks")
 
 
+def validation_tasks(n_per_region: int = 10) -> list[ReconfigurationTask]:
+    """Tasks for choosing among checkpoints: like ``held_out_tasks``, from their own stream
+    (``VALIDATION_SEED + 1``), so that the held-out set never informs a choice."""
+    return held_out_tasks(n_per_region, seed=VALIDATION_SEED + 1)
+
+
 @dataclass(frozen=True)
 class EpisodeMetrics:
     """Outcome of one evaluation episode."""

@@ -173,3 +173,23 @@ def test_shipped_policy_loads_and_beats_a_random_policy_clearly():
     assert rl["mean_final_phi_error_deg"] < 0.5 * rand["mean_final_phi_error_deg"]
     assert rl["mean_max_slip_fixed_rel"] < rand["mean_max_slip_fixed_rel"]
     assert rl["success_rate"] >= rand["success_rate"]
+
+
+def test_validation_tasks_are_disjoint_from_the_held_out_set():
+    from crawler_env.evaluation import task_region, validation_tasks
+
+    held, val = held_out_tasks(n_per_region=5), validation_tasks(n_per_region=5)
+    key = lambda t: (t.phi_star_deg, t.dl1m, t.p)  # noqa: E731
+    assert not {key(t) for t in held} & {key(t) for t in val}
+    assert [task_region(t) for t in val] == [r for r in (2, 1, 3, 4) for _ in range(5)]
+
+
+def test_select_checkpoint_ranks_every_checkpoint_on_validation_tasks(smoke_run):
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "select_checkpoint.py"),
+                           str(smoke_run), "--per-region", "1"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    selection = json.loads((smoke_run / "selection.json").read_text())
+    assert [r["steps"] for r in selection["rows"]] == [1024, 2048, 3072]
+    assert selection["chosen"] in selection["rows"]
+    assert all(0.0 <= r["success_213"] <= 1.0 for r in selection["rows"])

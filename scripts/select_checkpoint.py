@@ -1,0 +1,69 @@
+#!/usr/bin/env python3
+"""Choose the checkpoint of a training run to ship, on validation tasks (never the held-out set).
+
+Every ``--every``-th checkpoint from ``--from-steps`` on is evaluated deterministically on
+``crawler_env.evaluation.validation_tasks`` (10 per corrector region by default) and ranked by
+success on regions 2, 1 and 3 (the target of issue #5), then by overall success, then by the
+most steps. Prints a table and writes ``RUN_DIR/selection.json``.
+
+Usage: python scripts/select_checkpoint.py RUN_DIR [--from-steps N] [--every K] [--per-region M]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+from controllers.rl_policy import load_policy
+from crawler_env.evaluation import evaluate, summarize, validation_tasks
+from crawler_env.io import atomic_open
+
+
+def checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
+    """(steps, path) of every ``*_N_steps.zip`` in ``run_dir/checkpoints``, by steps."""
+    found = []
+    for path in (run_dir / "checkpoints").glob("*_steps.zip"):
+        m = re.search(r"_(\d+)_steps\.zip$", path.name)
+        if m:
+            found.append((int(m.group(1)), path))
+    return sorted(found)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("run_dir", type=Path, help="run folder written by crawler train")
+    parser.add_argument("--from-steps", type=int, default=0, help="skip earlier checkpoints")
+    parser.add_argument("--every", type=int, default=1, help="evaluate every k-th checkpoint")
+    parser.add_argument("--per-region", type=int, default=10, help="validation tasks per region")
+    args = parser.parse_args(argv)
+    if args.every < 1 or args.per_region < 1:
+        parser.error("--every and --per-region must be >= 1")
+    found = [c for c in checkpoints(args.run_dir) if c[0] >= args.from_steps][::-1][::args.every]
+    if not found:
+        parser.error(f"no checkpoints from {args.from_steps} steps in {args.run_dir}/checkpoints")
+    tasks = validation_tasks(args.per_region)
+    rows = []
+    for steps, path in sorted(found):
+        policy = load_policy(path)
+        summary = summarize(evaluate(lambda env, p=policy: p, tasks, env_kwargs=policy.env_kwargs))
+        by = summary["by_region"]
+        s213 = sum(by[r]["success_rate"] * by[r]["episodes"] for r in ("2", "1", "3")) / sum(
+            by[r]["episodes"] for r in ("2", "1", "3"))
+        rows.append({"steps": steps, "checkpoint": str(path), "success_213": s213,
+                     "success_all": summary["overall"]["success_rate"],
+                     "success_4": by["4"]["success_rate"]})
+        print(f"{steps:>10,d}  regions 2/1/3 {s213:6.1%}  region 4 {by['4']['success_rate']:6.1%}"
+              f"  all {summary['overall']['success_rate']:6.1%}", flush=True)
+    best = max(rows, key=lambda r: (r["success_213"], r["success_all"], r["steps"]))
+    print(f"chosen: {best['checkpoint']}")
+    with atomic_open(args.run_dir / "selection.json") as fh:
+        json.dump({"tasks": f"validation_tasks({args.per_region}) per region", "rows": rows,
+                   "chosen": best}, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
