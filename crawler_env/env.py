@@ -20,7 +20,7 @@ from crawler_env.validation import check_scalar
 DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
     "distance": 0.75, "elevation": -65.0, "azimuth": 90.0, "lookat": np.array([0.05, -0.05, 0.0]),
 }
-OBS_SIZE = 35
+OBS_SIZE = 38
 ACTION_MODES = ("absolute", "delta")
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 _REWARD_KEYS = ("reward_progress", "reward_near", "reward_limit", "reward_slip",
@@ -61,7 +61,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     The hinge angles are relative: hinge_2 = φ2 − φ1, hinge_3 = φ3 − φ2.
 
     ## Observation space
-    ``Box(-inf, inf, (35,), float64)``:
+    ``Box(-inf, inf, (38,), float64)``:
 
     | idx   | observation                                  | unit  |
     |-------|----------------------------------------------|-------|
@@ -77,6 +77,8 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     | 26-27 | (O1 − O1 at reset) / l_1^0, x and y (slip)   | –     |
     | 28-29 | (O4 − O4 at reset) / l_3^0, x and y (slip)   | –     |
     | 30-34 | current drive setpoints, normalised as the absolute action | – |
+    | 35-37 | φ_i − φ_i^0k, the angle errors (redundant with 3-5 and 12-14; a goal-relative
+    feature a learner needs at the 0.5° precision of success) | rad |
 
     ## Rewards
     ``reward = progress + near + limit + slip + effort + success``, each term in
@@ -341,7 +343,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         l_err = [(li - l0) / l0 for li, l0 in zip(l, self._l0, strict=True)]
         phi_err = [p - t for p, t in zip(phi, self._target, strict=True)]
         self._error = _task_error(phi_err, l_err)
-        self._last_obs = self._get_obs(l_err, phi, dl, dphi, self._anchor_xyz)
+        self._last_obs = self._get_obs(l_err, phi, dl, dphi, self._anchor_xyz, phi_err)
         return self._last_obs
 
     @property
@@ -458,7 +460,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             "l_error_rel": np.array(l_err), "is_success": success, "sim_unstable": False,
             "time_s": self._time, "energy_j": self._energy, "task_region": self._region,
             "corrector_stage": self._plan_stage[k]}
-        self._last_obs = self._get_obs(l_err, phi, dl, dphi, supports)
+        self._last_obs = self._get_obs(l_err, phi, dl, dphi, supports, phi_err)
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), reward, terminated, truncated, info
@@ -520,7 +522,8 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
                 [wy, wy + w2, wy + (w2 + w3)])
 
     def _get_obs(self, l_err: list[float], phi: list[float], dl: list[float],
-                 dphi: list[float], supports: tuple[list[float], ...]) -> np.ndarray:
+                 dphi: list[float], supports: tuple[list[float], ...],
+                 phi_err: list[float]) -> np.ndarray:
         """The observation of the table in the class docstring (l_err = (l − l^0) / l^0)."""
         l01, l02, l03 = self._l0
         (a1x, a1y, _), (a4x, a4y, _) = self._anchor_xyz[0], self._anchor_xyz[3]
@@ -542,6 +545,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
             (2.0 * (s1 - c1) / w1 - 1.0) * m1, (2.0 * (s2 - c2) / w2 - 1.0) * m2,
             (2.0 * (s3 - c3) / w3 - 1.0) * m3, (2.0 * (s4 - c4) / w4 - 1.0) * m4,
             (2.0 * (s5 - c5) / w5 - 1.0) * m5,
+            *phi_err,  # 35-37
         ], dtype=np.float64)
 
 

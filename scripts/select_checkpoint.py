@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from controllers.rl_policy import load_policy
@@ -32,31 +34,43 @@ def checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
     return sorted(found)
 
 
+def score(steps: int, path: Path, per_region: int) -> dict:
+    """Success of one checkpoint on the validation tasks (one torch thread: batch-1 inference)."""
+    import torch
+
+    torch.set_num_threads(1)
+    policy = load_policy(path)
+    summary = summarize(evaluate(lambda env: policy, validation_tasks(per_region),
+                                 env_kwargs=policy.env_kwargs))
+    by = summary["by_region"]
+    n213 = sum(by[r]["episodes"] for r in ("2", "1", "3"))
+    s213 = sum(by[r]["success_rate"] * by[r]["episodes"] for r in ("2", "1", "3")) / n213
+    return {"steps": steps, "checkpoint": str(path), "success_213": s213,
+            "success_all": summary["overall"]["success_rate"],
+            "success_4": by["4"]["success_rate"]}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("run_dir", type=Path, help="run folder written by crawler train")
     parser.add_argument("--from-steps", type=int, default=0, help="skip earlier checkpoints")
     parser.add_argument("--every", type=int, default=1, help="evaluate every k-th checkpoint")
     parser.add_argument("--per-region", type=int, default=10, help="validation tasks per region")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                        help="checkpoints evaluated in parallel (default: the CPU cores)")
     args = parser.parse_args(argv)
-    if args.every < 1 or args.per_region < 1:
-        parser.error("--every and --per-region must be >= 1")
-    found = [c for c in checkpoints(args.run_dir) if c[0] >= args.from_steps][::-1][::args.every]
+    if args.every < 1 or args.per_region < 1 or args.workers < 1:
+        parser.error("--every, --per-region and --workers must be >= 1")
+    found = sorted([c for c in checkpoints(args.run_dir)
+                    if c[0] >= args.from_steps][::-1][::args.every])
     if not found:
         parser.error(f"no checkpoints from {args.from_steps} steps in {args.run_dir}/checkpoints")
-    tasks = validation_tasks(args.per_region)
-    rows = []
-    for steps, path in sorted(found):
-        policy = load_policy(path)
-        summary = summarize(evaluate(lambda env, p=policy: p, tasks, env_kwargs=policy.env_kwargs))
-        by = summary["by_region"]
-        s213 = sum(by[r]["success_rate"] * by[r]["episodes"] for r in ("2", "1", "3")) / sum(
-            by[r]["episodes"] for r in ("2", "1", "3"))
-        rows.append({"steps": steps, "checkpoint": str(path), "success_213": s213,
-                     "success_all": summary["overall"]["success_rate"],
-                     "success_4": by["4"]["success_rate"]})
-        print(f"{steps:>10,d}  regions 2/1/3 {s213:6.1%}  region 4 {by['4']['success_rate']:6.1%}"
-              f"  all {summary['overall']['success_rate']:6.1%}", flush=True)
+    with ProcessPoolExecutor(max_workers=min(args.workers, len(found))) as pool:
+        futures = [pool.submit(score, steps, path, args.per_region) for steps, path in found]
+        rows = sorted((f.result() for f in futures), key=lambda r: r["steps"])
+    for r in rows:
+        print(f"{r['steps']:>10,d}  regions 2/1/3 {r['success_213']:6.1%}  "
+              f"region 4 {r['success_4']:6.1%}  all {r['success_all']:6.1%}")
     best = max(rows, key=lambda r: (r["success_213"], r["success_all"], r["steps"]))
     print(f"chosen: {best['checkpoint']}")
     with atomic_open(args.run_dir / "selection.json") as fh:

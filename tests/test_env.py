@@ -240,7 +240,7 @@ def test_observation_and_info_match_the_model_state(mode):
             (l - l0) / l0, phi, dl / l0, dphi, target, u.task.dl_max_rel, u.task.dl_min_rel,
             [info["time_s"] / u.episode_time_s], [1, 0, 0, 1],
             (supports[0] - anchors[0]) / l0[0], (supports[3] - anchors[3]) / l0[2],
-            u.ctrl_to_action(u.data.ctrl)))
+            u.ctrl_to_action(u.data.ctrl), phi - target))
         np.testing.assert_allclose(obs, expected, rtol=0, atol=1e-12)
         np.testing.assert_allclose(info["slip_m"], slip, rtol=0, atol=1e-15)
         np.testing.assert_allclose(info["phi_error_deg"], np.rad2deg(phi - target), atol=1e-12)
