@@ -25,7 +25,6 @@ from pathlib import Path
 import gymnasium as gym
 import mujoco
 import numpy as np
-from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
 from crawler_env import ENV_ID
 from crawler_env.io import atomic_open
@@ -50,15 +49,15 @@ METHOD = """\
   demo maneuver (replay). Rate = physics steps (`frame_skip` per control step) per second.
 - **2 Env step.** Both envs via `gymnasium.make` (with their default wrappers). Ours replays the
   actions recorded from the demo maneuver; Swimmer-v5 takes seeded uniform random actions.
-  The physics time of the same steps is measured step by step: right after each `env.step(a)`
-  the same control is applied to a copy of the state (`MjData` set with `mj_setState` from the
-  env's state after reset) and the env's own physics call is timed there: `mj_step(nstep=
-  frame_skip)` for ours (which overrides `_step_mujoco_simulation` to skip
-  `mj_rnePostConstraint`), `mj_step` + `mj_rnePostConstraint` for Swimmer-v5 (as in
-  `MujocoEnv`). The replay is deterministic and visits the env's states bit for bit (checked
-  at the end of every round). Python overhead of a step = its env.step time − its physics
-  time. Each round reports the medians over its steps (robust to the preemptions of a shared
-  machine, which hit single steps); env.step rate = 1 / median step time.
+  Each env.step is timed, and inside it the env's own physics call: the instance's
+  `_step_mujoco_simulation` (which `MujocoEnv.do_simulation` calls: `mj_step(nstep=
+  frame_skip)` + `mj_rnePostConstraint` for Swimmer-v5; ours overrides it without
+  `mj_rnePostConstraint`, which nothing reads) is wrapped by a timer for the round. Python
+  overhead of a step = its env.step time − its physics time. (An earlier version timed the
+  same physics on a copy of the state right after each step; that copy ran on a cache the
+  env's call had just warmed and came out about 30 µs faster for our model.) Each round
+  reports the medians over its steps (robust to the preemptions of a shared machine, which
+  hit single steps); env.step rate = 1 / median step time.
 - **3 Vector env.** `gymnasium.make_vec(ID, num_envs=n, vectorization_mode="async")`, seeded
   random actions, autoreset included; rate = env steps (n per vector step) per second. Beside
   them the training's `crawler_env.vec_env.ShardedVecEnv` (16 envs, 2 processes: the
@@ -228,34 +227,37 @@ def bench_physics(model: mujoco.MjModel, rec: DemoRecording, frame_skip: int,
                 "steps/s", paired_ratio(v["rest"], v["maneuver"]), "maneuver / rest", note=note)]
 
 
-def _step_vs_physics(env: gym.Env, reset: Callable[[], object], actions: np.ndarray,
-                     ctrls: np.ndarray) -> Callable[[], tuple[float, float, float]]:
-    """A case timing each env.step and, right after it, the same physics on a state copy.
+def _step_vs_physics(env: gym.Env, reset: Callable[[], object],
+                     actions: np.ndarray) -> Callable[[], tuple[float, float, float]]:
+    """A case timing each env.step and, inside it, the env's own physics call.
 
-    The case returns the medians over its steps of the env.step time, of the physics time and
-    of their difference (the Python overhead), in seconds.
+    The env instance's ``_step_mujoco_simulation`` (what ``MujocoEnv.do_simulation`` calls,
+    and ours overrides) is wrapped by a timer for the round, so a step's physics time is the
+    time spent in exactly the MuJoCo calls that step made, cache misses included. The case
+    returns the medians over its steps of the env.step time, of the physics time and of their
+    difference (the Python overhead), in seconds.
     """
     u = env.unwrapped
-    m, fs = u.model, u.frame_skip
-    post = type(u)._step_mujoco_simulation is MujocoEnv._step_mujoco_simulation
-    data = mujoco.MjData(m)
     clock = time.perf_counter
     t_env, t_phys = np.empty(len(actions)), np.empty(len(actions))
+    spent = [0.0]
+
+    def timed_physics(ctrl, n_frames) -> None:
+        t0 = clock()
+        type(u)._step_mujoco_simulation(u, ctrl, n_frames)
+        spent[0] += clock() - t0
 
     def case() -> tuple[float, float, float]:
         reset()
-        mujoco.mj_setState(m, data, _get_state(m, u.data), _STATE)
-        for k, (a, c) in enumerate(zip(actions, ctrls, strict=True)):
-            t0 = clock()
-            env.step(a)
-            t1 = clock()
-            data.ctrl[:] = c
-            mujoco.mj_step(m, data, nstep=fs)
-            if post:
-                mujoco.mj_rnePostConstraint(m, data)
-            t_env[k], t_phys[k] = t1 - t0, clock() - t1
-        if not np.array_equal(data.qpos, u.data.qpos):
-            raise RuntimeError(f"physics replay of {env.spec.id} diverged from env.step")
+        u._step_mujoco_simulation = timed_physics  # instance attribute: this env only
+        try:
+            for k, a in enumerate(actions):
+                spent[0] = 0.0
+                t0 = clock()
+                env.step(a)
+                t_env[k], t_phys[k] = clock() - t0, spent[0]
+        finally:
+            del u._step_mujoco_simulation
         return _med(t_env), _med(t_phys), _med(t_env - t_phys)
     return case
 
@@ -269,10 +271,8 @@ def bench_env_step(env: gym.Env, rec: DemoRecording, cfg: BenchConfig) -> list[R
         sw_actions = np.random.default_rng(0).uniform(-1.0, 1.0, (n_sw, 2)).astype(np.float32)
         cases = {
             "ours": _step_vs_physics(
-                env, lambda: env.reset(seed=0, options={"task": rec.task}),
-                rec.actions[:n], rec.ctrl[:n]),
-            "swimmer": _step_vs_physics(swimmer, lambda: swimmer.reset(seed=0), sw_actions,
-                                        sw_actions.astype(np.float64)),
+                env, lambda: env.reset(seed=0, options={"task": rec.task}), rec.actions[:n]),
+            "swimmer": _step_vs_physics(swimmer, lambda: swimmer.reset(seed=0), sw_actions),
         }
         pairs = {k: np.array(v) for k, v in interleave(cases, cfg.repeats).items()}
     finally:
@@ -482,6 +482,7 @@ def run_benchmarks(cfg: BenchConfig,
     report = BenchReport(config=cfg, machine=machine_info(),
                          started=datetime.datetime.now().astimezone().isoformat(timespec="seconds"))
     start = time.perf_counter()
+    cpu_start = cpu_times()
     env = gym.make(ENV_ID, **DEMO_ENV_KWARGS)
     try:
         say(f"[bench 1/{_SECTIONS}] raw physics (recording the demo maneuver first)")
@@ -503,7 +504,25 @@ def run_benchmarks(cfg: BenchConfig,
     report.wall_s = time.perf_counter() - start
     if hasattr(os, "getloadavg"):  # other processes on the machine, the main source of noise
         report.machine["load average (1, 5, 15 min) at end"] = _load()
+    steal = steal_share(cpu_start, cpu_times())
+    if steal is not None:  # a virtual machine's host taking the CPUs: the other source
+        report.machine["CPU steal during the run"] = f"{100 * steal:.1f} % of CPU time"
     return report
+
+
+def cpu_times() -> list[int] | None:
+    """The aggregate ``cpu`` line of /proc/stat (jiffies), None where there is none."""
+    with contextlib.suppress(OSError, ValueError, IndexError):
+        return [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
+    return None
+
+
+def steal_share(before: list[int] | None, after: list[int] | None) -> float | None:
+    """Share of CPU time the hypervisor took (``steal``, 8th field) between two readings."""
+    if not before or not after or len(before) < 8 or len(after) < 8:
+        return None
+    total = sum(after[:8]) - sum(before[:8])  # user..steal; guest time is inside user
+    return (after[7] - before[7]) / total if total > 0 else None
 
 
 # --- reporting ---------------------------------------------------------------------------------

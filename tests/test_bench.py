@@ -116,3 +116,11 @@ def test_training_row_calls_train_with_its_defaults(monkeypatch):
     assert rate == pytest.approx(1000.0)  # the start-up cancels
     (row,) = benchmarks.bench_training(benchmarks.BenchConfig(training_steps=1000))
     assert row.status in {"PASS", "MISS"} and row.value > 0
+
+
+def test_steal_share_reads_proc_stat_deltas():
+    before = [100, 0, 50, 800, 0, 0, 0, 50, 0, 0]
+    after = [200, 0, 100, 900, 0, 0, 0, 100, 0, 0]  # 300 jiffies, 50 of them stolen
+    assert benchmarks.steal_share(before, after) == pytest.approx(50 / 300)
+    assert benchmarks.steal_share(None, after) is None
+    assert benchmarks.steal_share(before, before) is None
