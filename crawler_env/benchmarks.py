@@ -139,7 +139,7 @@ class DemoRecording:
     """The demo maneuver in closed loop, recorded for open-loop replays."""
 
     task: ReconfigurationTask
-    obs: np.ndarray  # (N, 30) observation each action was computed from
+    obs: np.ndarray  # (N, OBS_SIZE) observation each action was computed from
     actions: np.ndarray  # (N, 5) float32, the controller's actions
     ctrl: np.ndarray  # (N, 5) drive setpoints applied during each step
     state0: np.ndarray  # MuJoCo integration state after reset

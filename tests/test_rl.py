@@ -193,3 +193,14 @@ def test_select_checkpoint_ranks_every_checkpoint_on_validation_tasks(smoke_run)
     assert [r["steps"] for r in selection["rows"]] == [1024, 2048, 3072]
     assert selection["chosen"] in selection["rows"]
     assert all(0.0 <= r["success_213"] <= 1.0 for r in selection["rows"])
+
+
+def test_learning_rate_anneals_linearly_unless_told_not_to(tmp_path):
+    from stable_baselines3 import PPO
+
+    for anneal, expected in ((True, 1.5e-4), (False, 3e-4)):
+        run = tmp_path / str(anneal)
+        train(TrainArgs(total_timesteps=256, seed=0, run_dir=str(run), anneal_lr=anneal,
+                        learning_rate=3e-4, **TINY))
+        model = PPO.load(run / "model.zip", device="cpu")
+        assert model.lr_schedule(0.5) == pytest.approx(expected)  # half the run remaining
