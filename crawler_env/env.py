@@ -372,7 +372,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     def step(self, action: np.ndarray):
         # The hot path works on Python floats with the 3 links, 4 supports and 5 drives
         # unrolled: for vectors this small, one numpy call or one list comprehension costs
-        # more than the arithmetic (benchmark row 2c, "Python overhead per step").
+        # more than the arithmetic (benchmark row 2e, "Python overhead per step").
         if type(action) is np.ndarray and action.shape == (5,) and action.dtype.kind == "f":
             act = action.tolist()  # the common case, without a float64 copy
         else:
