@@ -60,8 +60,9 @@ METHOD = """\
   hit single steps); env.step rate = 1 / median step time.
 - **3 Vector env.** `gymnasium.make_vec(ID, num_envs=n, vectorization_mode="async")`, seeded
   random actions, autoreset included; rate = env steps (n per vector step) per second. Beside
-  them the training's `crawler_env.vec_env.ShardedVecEnv` (16 envs, 2 processes: the
-  caller's and one worker), the same random actions; its ratio is to make_vec's 2 workers.
+  them the training's `crawler_env.vec_env.ShardedVecEnv` in `TrainArgs`' default layout (16
+  envs, one process per core, the caller's among them), seeded random actions; its ratio is to
+  make_vec's 2 workers.
 - **4 Corrector.** `controllers.benchmarks.bench_corrector(quick)`, the corrector's own timings
   (medians over its own repeats, not interleaved: nothing to compare with but the targets): one
   1,000-sample `plan` of its busiest paper task (φ* = 30°, Δl_1m = 0.16, p = 1: stages 2, 1, 3,
@@ -301,19 +302,18 @@ def bench_env_step(env: gym.Env, rec: DemoRecording, cfg: BenchConfig) -> list[R
     ]
 
 
-SHARDED_ENVS = 16  # TrainArgs' default n_envs
-
-
 def bench_vector(cfg: BenchConfig) -> list[Row]:
     """Section 3: ``gymnasium.make_vec`` with 1 and 2 async workers; the training's vector env."""
     envs: dict = {n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="async") for n in (1, 2)}
     try:
-        from crawler_env.train import make_env_fn
+        from crawler_env.train import TrainArgs, make_env_fn
         from crawler_env.vec_env import ShardedVecEnv
     except ModuleNotFoundError:  # Stable-Baselines3 is not installed: no sharded row
         sharded = None
-    else:
-        sharded = ShardedVecEnv([make_env_fn(rank, 0) for rank in range(SHARDED_ENVS)], 2)
+    else:  # the training's defaults: its envs, its process count (one per core)
+        layout = TrainArgs()
+        n_envs, n_proc = layout.n_envs, layout.processes
+        sharded = ShardedVecEnv([make_env_fn(rank, 0) for rank in range(n_envs)], n_proc)
         sharded.reset()
     sharded_steps = max(1, cfg.steps // 8)
     try:
@@ -323,7 +323,7 @@ def bench_vector(cfg: BenchConfig) -> list[Row]:
             acts = np.random.default_rng(n).uniform(-1, 1, (cfg.steps, n, 5)).astype(np.float32)
             cases[n] = _vector_case(venv.step, acts)
         if sharded is not None:
-            acts = np.random.default_rng(3).uniform(-1, 1, (sharded_steps, SHARDED_ENVS, 5))
+            acts = np.random.default_rng(3).uniform(-1, 1, (sharded_steps, sharded.num_envs, 5))
             cases["sharded"] = _vector_case(sharded.step, acts.astype(np.float32))
         v = interleave(cases, cfg.repeats)
     finally:
@@ -336,7 +336,7 @@ def bench_vector(cfg: BenchConfig) -> list[Row]:
             Row("3b", "make_vec async, 2 workers", 1.0 / _med(v[2]), "steps/s",
                 paired_ratio(v[1], v[2]), "2 workers / 1 worker", note=note)]
     if sharded is not None:
-        rows.append(Row("3c", f"ShardedVecEnv, {SHARDED_ENVS} envs in 2 processes",
+        rows.append(Row("3c", f"ShardedVecEnv, {n_envs} envs in {n_proc} processes",
                         1.0 / _med(v["sharded"]), "steps/s", paired_ratio(v[2], v["sharded"]),
                         "sharded / make_vec 2 workers",
                         note=f"{sharded_steps} vector steps per round, the training's layout"))

@@ -301,13 +301,13 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         # Per-episode constants, computed once so that step() stays lean. The hot path of step()
         # works on Python floats: for 3-5 element vectors one numpy call costs more than the
         # whole scalar arithmetic (see the benchmark's "Python overhead" row).
-        self._fixed = np.array([m is SupportMode.FIXED for m in self.support_modes])
-        self._fixed_k = [k for k in range(4) if self._fixed[k]]
-        self._fixed_obs = [float(f) for f in self._fixed]
+        fixed = [m is SupportMode.FIXED for m in self.support_modes]
+        self._fixed_k = [k for k in range(4) if fixed[k]]
+        self._fixed_obs = [float(f) for f in fixed]
         self._l0 = self.l0_m.tolist()
         self._l0_mean = float(self.l0_m.mean())
-        self._phi_target = np.asarray(self.task.phi_target_rad)
-        self._target = self._phi_target.tolist()
+        phi_target = np.asarray(self.task.phi_target_rad)
+        self._target = phi_target.tolist()
         self._stroke_lo, self._stroke_hi = (-dl_min).tolist(), dl_max.tolist()
         ctrl_lo, ctrl_hi = self.model.actuator_ctrlrange[idx.actuators].T.copy()
         self._ctrl_lo = ctrl_lo.tolist()  # action_to_ctrl's ranges for this episode
@@ -321,16 +321,14 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
         self._delta_step = (self._dt * np.concatenate((
             self.delta_rate_slide_rel_per_s * self.l0_m,
             [self.delta_rate_hinge_rad_per_s] * 2))).tolist()
-        self._slip_tol_m = self.success_tol_slip_rel * float(self.l0_m.mean())
-        self._task_obs = np.concatenate((self._phi_target, self.task.dl_max_rel,
+        self._slip_tol_m = self.success_tol_slip_rel * self._l0_mean
+        self._task_obs = np.concatenate((phi_target, self.task.dl_max_rel,
                                          self.task.dl_min_rel)).tolist()
         # Addresses read by step(): chain joints (yaw, hinge_2, hinge_3, slide_1..3), sites.
         self._chain_q = idx.chain_qpos.tolist()
         self._chain_v = idx.chain_dof.tolist()
         self._sites = idx.support_sites.tolist()
-        self._act = idx.actuators.tolist()
-        self._anchor = physics.support_positions(self.model, self.data)
-        self._anchor_xyz = self.data.site_xpos[idx.support_sites].tolist()
+        self._anchor_xyz = self.data.site_xpos[idx.support_sites].tolist()  # rows x, y, z
         self._prev_support = self._anchor_xyz
         self._max_slip_fixed = 0.0
         self._energy = 0.0
@@ -357,7 +355,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     @property
     def support_anchors_m(self) -> np.ndarray:
         """Positions of O1..O4 at reset [m], shape (4, 2): slip is measured from here."""
-        return self._anchor.copy()
+        return np.array(self._anchor_xyz)[:, :2]
 
     def corrector_task(self) -> CorrectorTask:
         """The current task in the corrector's terms (metres, O1 at its reset position)."""

@@ -106,6 +106,12 @@ class TrainArgs:
             raise FileNotFoundError(f"--resume checkpoint {self.resume!r} does not exist")
 
 
+    @property
+    def processes(self) -> int:
+        """The processes that step the environments: n_processes, or one per core."""
+        return self.n_processes or min(self.n_envs, os.cpu_count() or 1)
+
+
 def parse_args(argv: Sequence[str] | None = None, prog: str = "crawler train") -> TrainArgs:
     """Build ``TrainArgs`` from command-line flags generated from its fields."""
     from crawler_env.cli import OneLineParser
@@ -177,7 +183,7 @@ def train(args: TrainArgs) -> dict:
     env_kwargs = {"action_mode": args.action_mode, "w_near": args.w_near,
                   "near_scale": args.near_scale, "w_success": args.w_success}
     fns = [make_env_fn(rank, args.seed, env_kwargs) for rank in range(args.n_envs)]
-    n_processes = args.n_processes or min(args.n_envs, os.cpu_count() or 1)
+    n_processes = args.processes
     venv = ShardedVecEnv(fns, n_processes) if n_processes > 1 else DummyVecEnv(fns)
     venv = VecMonitor(venv, info_keywords=("is_success",))
     eval_env = VecMonitor(DummyVecEnv([make_env_fn(0, VALIDATION_SEED, env_kwargs)]))
@@ -322,14 +328,20 @@ def atomic_checkpoint(save_freq: int, save_path: Path, name_prefix: str):
     return AtomicCheckpoint()
 
 
-def latest_checkpoint(run_dir: str | Path) -> Path | None:
-    """The checkpoint .zip with the most steps in ``run_dir/checkpoints`` (None if none)."""
+def checkpoints(run_dir: str | Path) -> list[tuple[int, Path]]:
+    """(steps, path) of every ``*_N_steps.zip`` in ``run_dir/checkpoints``, by steps."""
     found = []
     for p in Path(run_dir, "checkpoints").glob("*_steps.zip"):
         m = re.search(r"_(\d+)_steps\.zip$", p.name)
         if m:
             found.append((int(m.group(1)), p))
-    return max(found)[1] if found else None
+    return sorted(found)
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path | None:
+    """The checkpoint .zip with the most steps in ``run_dir/checkpoints`` (None if none)."""
+    found = checkpoints(run_dir)
+    return found[-1][1] if found else None
 
 
 def main(argv: Sequence[str] | None = None) -> int:

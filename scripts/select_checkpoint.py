@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -22,16 +21,7 @@ from pathlib import Path
 from controllers.rl_policy import load_policy
 from crawler_env.evaluation import evaluate, summarize, validation_tasks
 from crawler_env.io import atomic_open
-
-
-def checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
-    """(steps, path) of every ``*_N_steps.zip`` in ``run_dir/checkpoints``, by steps."""
-    found = []
-    for path in (run_dir / "checkpoints").glob("*_steps.zip"):
-        m = re.search(r"_(\d+)_steps\.zip$", path.name)
-        if m:
-            found.append((int(m.group(1)), path))
-    return sorted(found)
+from crawler_env.train import checkpoints
 
 
 def score(steps: int, path: Path, per_region: int) -> dict:

@@ -204,3 +204,11 @@ def test_learning_rate_anneals_linearly_unless_told_not_to(tmp_path):
                         learning_rate=3e-4, **TINY))
         model = PPO.load(run / "model.zip", device="cpu")
         assert model.lr_schedule(0.5) == pytest.approx(expected)  # half the run remaining
+
+
+def test_process_count_is_one_per_core_unless_given():
+    import os
+
+    assert TrainArgs(n_envs=16).processes == min(16, os.cpu_count() or 1)
+    assert TrainArgs(n_envs=1).processes == 1
+    assert TrainArgs(n_envs=16, n_processes=3).processes == 3

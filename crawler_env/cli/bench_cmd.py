@@ -14,6 +14,9 @@ if TYPE_CHECKING:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``crawler bench``."""
+    from crawler_env.benchmarks import BenchConfig
+
+    full, quick = BenchConfig.preset(), BenchConfig.preset(quick=True)
     p = subparsers.add_parser(
         "bench", help="benchmark physics, env, vector env, corrector, closed loop and training",
         description=(
@@ -27,19 +30,22 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "it with the machine and the command to --out. Progress goes to stderr. Exit code "
             "0 whatever the targets; 2 for bad options."))
     p.add_argument("--quick", action="store_true",
-                   help="small sizes for a check in under a minute (3 rounds, 100 steps, "
-                        "training skipped, the corrector's own quick timings); the options "
-                        "below override them")
+                   help=f"small sizes for a check in under a minute ({quick.repeats} rounds, "
+                        f"{quick.steps} steps, training skipped, the corrector's own quick "
+                        "timings); the options below override them")
     p.add_argument("--repeats", type=int, default=None, metavar="N",
                    help="timed rounds per section, >= 1: values are medians over the rounds, "
-                        "ratios medians of the per-round ratios (default 7, 3 with --quick)")
+                        f"ratios medians of the per-round ratios (default {full.repeats}, "
+                        f"{quick.repeats} with --quick)")
     p.add_argument("--steps", type=int, default=None, metavar="N",
                    help="control steps per timed block of the physics, env and vector-env "
                         "rows, >= 10; env blocks are capped at one episode (500 steps for the "
-                        "demo, 1,000 for Swimmer-v5) (default 500, 100 with --quick)")
+                        f"demo, 1,000 for Swimmer-v5) (default {full.steps}, {quick.steps} with "
+                        "--quick)")
     p.add_argument("--training-steps", type=int, default=None, metavar="N",
                    help="PPO env steps n of the training row, which runs n and 2n steps; 0 "
-                        "skips it, >= 0 (default 16384, 0 with --quick)")
+                        f"skips it, >= 0 (default {full.training_steps}, "
+                        f"{quick.training_steps} with --quick)")
     p.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"), metavar="FILE",
                    help="markdown report, written atomically; its folder must exist "
                         "(default BENCHMARKS.md in the current directory)")
