@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -27,12 +29,20 @@ def _rollout(env, seed: int, steps: int) -> np.ndarray:
 
 def test_gymnasium_check_env_passes():
     env = gym.make(ENV_ID)
-    check_env(env.unwrapped, skip_render_check=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=True)
+    # Only the unbounded observation Box is remarked on (as for Gymnasium's own MuJoCo envs).
+    remarks = [str(w.message) for w in caught]
+    assert all("infinity" in r for r in remarks), remarks
 
 
 def test_sb3_check_env_passes():
     sb3_env_checker = pytest.importorskip("stable_baselines3.common.env_checker")
-    sb3_env_checker.check_env(gym.make(ENV_ID).unwrapped, warn=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sb3_env_checker.check_env(gym.make(ENV_ID).unwrapped, warn=True)
+    assert not caught, [str(w.message) for w in caught]
 
 
 def test_make_vec_async():

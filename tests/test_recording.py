@@ -79,8 +79,7 @@ def _events(path) -> list[str]:
 def _rerun(*args) -> subprocess.CompletedProcess:
     """Run the ``rerun`` CLI (not ``python -m rerun_cli``, which drops the exit code)."""
     command = rerun_command()
-    if len(command) != 1:
-        pytest.skip("the rerun CLI script is not installed")
+    assert len(command) == 1, f"the rerun CLI script (from rerun-sdk) is missing: {command}"
     return subprocess.run([*command, *map(str, args)], capture_output=True, text=True,
                           timeout=60)
 
