@@ -18,10 +18,11 @@
 <mujoco model="telescopic_crawler">
   <compiler angle="radian" autolimits="true"/>
 
-  <!-- Warm start off: after the no-slip pass the previous step's qacc is a worse start for
-       Newton than the unconstrained one (measured: 7 % more solver time with it). -->
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"
-    noslip_iterations="1">
+  <!-- PGS, not the default Newton: with 4 point contacts and 13 dofs it gives the same demo
+       maneuver, support holding and sliding (the no-slip pass decides those) at 0.8x the step
+       time; warm start off: it made the step slower (see models/README.md). -->
+  <option timestep="0.002" integrator="implicitfast" solver="PGS" cone="elliptic"
+    impratio="10" noslip_iterations="1">
     <flag warmstart="disable"/>
   </option>
 
