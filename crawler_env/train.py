@@ -183,8 +183,7 @@ def train(args: TrainArgs) -> dict:
     env_kwargs = {"action_mode": args.action_mode, "w_near": args.w_near,
                   "near_scale": args.near_scale, "w_success": args.w_success}
     fns = [make_env_fn(rank, args.seed, env_kwargs) for rank in range(args.n_envs)]
-    n_processes = args.processes
-    venv = ShardedVecEnv(fns, n_processes) if n_processes > 1 else DummyVecEnv(fns)
+    venv = ShardedVecEnv(fns, args.processes)
     venv = VecMonitor(venv, info_keywords=("is_success",))
     eval_env = VecMonitor(DummyVecEnv([make_env_fn(0, VALIDATION_SEED, env_kwargs)]))
 

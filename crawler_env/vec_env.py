@@ -8,6 +8,9 @@ contiguous shards, each stepped in sequence by an SB3 ``DummyVecEnv``: shard 0 i
 process, the others in worker processes, so a step of the vector env is one message per worker
 each way, and the learner's core steps environments while the workers do.
 
+The shards skip ``DummyVecEnv``'s deep copy of the info dicts (20 µs per step of our env,
+measured), which protects nothing when, as ours, an env returns a fresh info dict each step.
+
 Semantics are those of ``DummyVecEnv`` (auto-reset, ``terminal_observation`` in ``info``,
 ``reset_infos``, ``seed``/``set_options`` before ``reset``), which ``tests/test_rl.py`` checks
 against a ``DummyVecEnv`` of the same environments, step by step.
@@ -31,9 +34,26 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 )
 
 
+class _Shard(DummyVecEnv):
+    """``DummyVecEnv`` returning its envs' info dicts themselves, not deep copies."""
+
+    def step_wait(self) -> VecEnvStepReturn:
+        for i, env in enumerate(self.envs):
+            obs, self.buf_rews[i], terminated, truncated, info = env.step(self.actions[i])
+            self.buf_dones[i] = terminated or truncated
+            info["TimeLimit.truncated"] = truncated and not terminated  # as DummyVecEnv
+            if self.buf_dones[i]:
+                info["terminal_observation"] = obs
+                obs, self.reset_infos[i] = env.reset()
+            self.buf_infos[i] = info
+            self._save_obs(i, obs)
+        return (self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones),
+                list(self.buf_infos))
+
+
 def _worker(remote, parent_remote, env_fns: CloudpickleWrapper) -> None:
     parent_remote.close()
-    venv = DummyVecEnv(env_fns.var)
+    venv = _Shard(env_fns.var)
     try:
         while True:
             cmd, data = remote.recv()
@@ -88,7 +108,7 @@ class ShardedVecEnv(VecEnv):
             work_remote.close()
             self.remotes.append(remote)
             self.processes.append(process)
-        self.local = DummyVecEnv(list(env_fns[self._slices[0]]))
+        self.local = _Shard(list(env_fns[self._slices[0]]))
         self.waiting = False
         self.closed = False
         super().__init__(n, self.local.observation_space, self.local.action_space)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -32,10 +34,16 @@ def test_sharded_steps_equal_dummy_vec_env_with_auto_reset():
             [i["task_region"] for i in dummy.reset_infos]
         rng = np.random.default_rng(0)
         episodes_done = 0
+        held = None  # last step's infos: not deep-copied by the shards, so check them
         for _ in range(160):  # two auto-resets per env
             action = rng.uniform(-1, 1, (n, 5)).astype(np.float32)
             o_s, r_s, d_s, i_s = sharded.step(action)
             o_d, r_d, d_d, i_d = dummy.step(action)
+            if held is not None:  # the new step left the infos it returned before alone
+                for (kept, copied) in held:
+                    assert kept.keys() == copied.keys()
+                    assert all(np.array_equal(kept[k], copied[k]) for k in kept)
+            held = [(a, copy.deepcopy(a)) for a in i_s]
             assert np.array_equal(o_s, o_d) and np.array_equal(r_s, r_d)
             assert np.array_equal(d_s, d_d)
             for a, b in zip(i_s, i_d, strict=True):
