@@ -94,6 +94,7 @@ def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
         if controller.motion_impossible:
             return result
         rows: list[tuple] = []
+        no_slip = np.full(4, np.nan)  # a diverged step's info has no slip
         start = time.perf_counter()
         if on_step is not None:
             on_step(env, obs, info, controller)
@@ -103,17 +104,16 @@ def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
             obs, _, terminated, truncated, info = env.step(action)
             done = terminated or truncated
             j = min(round(info["time_s"] / u.dt) + 1, len(traj.tau) - 1)
-            l_m, phi_rad, _, _ = physics.chain_state(u.model, u.data)
-            rows.append((info["time_s"], l_m, phi_rad, traj.l[j], traj.phi[j], traj.stage[j],
-                         info.get("slip_m", np.full(4, np.nan))))
+            rows.append((info["time_s"], u.data.qpos.copy(), traj.l[j], traj.phi[j],
+                         traj.stage[j], info["slip_m"] if "slip_m" in info else no_slip))
             if on_step is not None:
                 on_step(env, obs, info, controller)
         result.wall_time_s = time.perf_counter() - start
         cols = list(zip(*rows, strict=True))
         result.t_s = np.array(cols[0])
-        result.l_m, result.phi_rad = np.array(cols[1]), np.array(cols[2])
-        result.l_ref_m, result.phi_ref_rad = np.array(cols[3]), np.array(cols[4])
-        result.stage, result.slip_m = np.array(cols[5]), np.array(cols[6])
+        result.l_m, result.phi_rad = physics.chain_history(u.model, np.array(cols[1]))
+        result.l_ref_m, result.phi_ref_rad = np.array(cols[2]), np.array(cols[3])
+        result.stage, result.slip_m = np.array(cols[4]), np.array(cols[5])
         result.success = bool(info.get("is_success", False))
         return result
     finally:

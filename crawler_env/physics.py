@@ -141,6 +141,21 @@ def chain_state(model: mujoco.MjModel, data: mujoco.MjData
     return idx.l0_m + q[3:], phi, v[3:], dphi
 
 
+def chain_history(model: mujoco.MjModel, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(l_i [m], φ_i [rad]), shape (n, 3) each, of n recorded ``qpos`` rows (n, nq).
+
+    The values of ``chain_state`` row by row (the same arithmetic), in one numpy pass: a
+    recorder keeps ``qpos`` copies in its loop and converts them at the end.
+    """
+    idx = Indices.of(model)
+    q = np.asarray(qpos, dtype=float)[:, idx.chain_qpos]
+    phi = np.empty((len(q), 3))
+    phi[:, 0] = q[:, 0]
+    phi[:, 1] = q[:, 0] + q[:, 1]
+    phi[:, 2] = q[:, 0] + (q[:, 1] + q[:, 2])
+    return idx.l0_m + q[:, 3:], phi
+
+
 def link_length_rates(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """dl_i/dt [m/s], shape (3,)."""
     return data.qvel[Indices.of(model).slide_dof].copy()

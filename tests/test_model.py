@@ -160,3 +160,9 @@ def test_chain_state_equals_the_single_helpers_exactly():
     assert np.array_equal(phi, physics.link_angles(model, data))
     assert np.array_equal(dl, physics.link_length_rates(model, data))
     assert np.array_equal(dphi, physics.link_angle_rates(model, data))
+    history = np.array([data.qpos.copy(), np.zeros(model.nq), -data.qpos])
+    l_rows, phi_rows = physics.chain_history(model, history)
+    for row, l_row, phi_row in zip(history, l_rows, phi_rows, strict=True):
+        data.qpos[:] = row
+        l, phi, _, _ = physics.chain_state(model, data)
+        assert np.array_equal(l_row, l) and np.array_equal(phi_row, phi)
