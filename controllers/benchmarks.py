@@ -25,7 +25,10 @@ def _median_s(fn: Callable[[], object], repeats: int, inner: int = 1) -> float:
 
 
 def bench_corrector(quick: bool = False) -> dict[str, dict[str, float]]:
-    """Time one 1,000-sample trajectory, the Fig. 9 set and the Fig. 10 sweep.
+    """Time one 1,000-sample trajectory, the Fig. 9 set, the Fig. 10 sweep and a 3-sample plan.
+
+    The 3-sample plan (the fewest ``plan`` takes) is the fixed cost of the block's numpy calls,
+    the floor under any trajectory.
 
     Fig. 9 set: p = 0.5, 1, 2 × φ* = 10°..170° at 1° (161 values), boundaries to 1e-4.
     Fig. 10 sweep: p = 0.2..2 at 0.1 (19 values) on the same grid.
@@ -42,6 +45,7 @@ def bench_corrector(quick: bool = False) -> dict[str, dict[str, float]]:
         "trajectory_1000": (lambda: plan(task, 1000), 1e-4, reps[0], 20),
         "fig9_set": (lambda: boundary_sweep(np.array(FIG9_P), grid), 0.5, reps[1], 1),
         "fig10_sweep": (lambda: boundary_sweep(p_fig10, grid), float("nan"), reps[2], 1),
+        "trajectory_3": (lambda: plan(task, 3), float("nan"), reps[0], 20),
     }
     return {name: {"median_s": _median_s(fn, repeats, inner), "target_s": target,
                    "repeats": float(repeats)}

@@ -66,8 +66,9 @@ METHOD = """\
 - **4 Corrector.** `controllers.benchmarks.bench_corrector(quick)`, the corrector's own timings
   (medians over its own repeats, not interleaved: nothing to compare with but the targets): one
   1,000-sample `plan` of its busiest paper task (φ* = 30°, Δl_1m = 0.16, p = 1: stages 2, 1, 3,
-  1, 2), the Fig. 9 set (p = 0.5, 1, 2 × φ* = 10°..170° at 1°, boundaries to 1e-4) and the
-  Fig. 10 sweep (p = 0.2..2 at 0.1).
+  1, 2), the Fig. 9 set (p = 0.5, 1, 2 × φ* = 10°..170° at 1°, boundaries to 1e-4), the
+  Fig. 10 sweep (p = 0.2..2 at 0.1) and a 3-sample `plan` of the same task: the fixed cost of
+  the block's numpy calls, under any number of samples.
 - **5 Closed loop.** `crawler_env.maneuver.run_maneuver` of the demo task (what `crawler demo`
   runs), simulated time over its own `wall_time_s` (the control loop, without env creation and
   planning); beside it the same actions replayed open loop through `env.step`, and
@@ -357,6 +358,7 @@ _CORRECTOR_ROWS = {  # bench_corrector's cases: row label, target as text
     "trajectory_1000": ("corrector plan, 1,000 samples", "< 0.1 ms"),
     "fig9_set": ("Fig. 9 set, 3 p x 161 φ*, tol 1e-4", "< 0.5 s"),
     "fig10_sweep": ("Fig. 10 sweep, 19 p x 161 φ*", ""),
+    "trajectory_3": ("corrector plan, 3 samples (its fixed cost)", ""),
 }
 
 

@@ -13,7 +13,7 @@ import pytest
 from crawler_env import benchmarks, cli
 
 ROW_KEYS = ("1a", "1b", "2a", "2b", "2c", "2d", "2e", "2f", "2g", "3a", "3b", "3c", "4a", "4b",
-            "5a", "5b", "5c", "6a")
+            "4d", "5a", "5b", "5c", "6a")
 STATUSES = {"PASS", "MISS", "INFO", "SKIP"}
 
 
