@@ -23,6 +23,12 @@ def build_spec(params: RobotParams | None = None) -> mujoco.MjSpec:
     spec.option.timestep = p.timestep_s
     spec.option.impratio = p.impratio
     spec.option.noslip_iterations = int(p.noslip_iterations)
+    spec.option.solver = getattr(mujoco.mjtSolver, f"mjSOL_{p.solver.upper()}")
+    warmstart_off = int(mujoco.mjtDisableBit.mjDSBL_WARMSTART)
+    if p.warmstart:
+        spec.option.disableflags &= ~warmstart_off
+    else:
+        spec.option.disableflags |= warmstart_off
 
     r = p.support_radius_m
     spec.body(consts.LINK_BODIES[0]).pos = [0.0, 0.0, r]

@@ -14,6 +14,7 @@ from crawler_env.validation import check_scalar, check_vector
 
 # Issue #4: a shortening limit may not leave a link shorter than this fraction of l^0.
 MIN_LENGTH_FRACTION = 0.1
+SOLVERS = ("PGS", "CG", "Newton")  # MuJoCo's constraint solvers (mjtSolver), by name
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,9 @@ class RobotParams:
         timestep_s: Physics time step.
         impratio: Ratio of frictional to normal constraint impedance (elliptic cone).
         noslip_iterations: Iterations of MuJoCo's no-slip post-solver (0 = off).
+        solver: MuJoCo's constraint solver, one of ``SOLVERS`` ("PGS" by default;
+            ``scripts/solver_choice.py`` measures the three).
+        warmstart: Start the solver from the previous step's accelerations.
     """
 
     l0_m: tuple[float, float, float] = (0.2, 0.2, 0.2)
@@ -69,6 +73,8 @@ class RobotParams:
     timestep_s: float = 0.002
     impratio: float = 10.0
     noslip_iterations: int = 1
+    solver: str = "PGS"
+    warmstart: bool = False
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -100,6 +106,10 @@ class RobotParams:
         if int(self.noslip_iterations) != self.noslip_iterations:
             raise ValueError(
                 f"noslip_iterations must be an integer, got {self.noslip_iterations!r}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
+        if not isinstance(self.warmstart, bool):
+            raise ValueError(f"warmstart must be True or False, got {self.warmstart!r}")
 
     @property
     def l_max_m(self) -> tuple[float, float, float]:

@@ -141,12 +141,26 @@ def test_invalid_params_name_field_value_and_range():
         "f_max": dict(f_max=float("nan")),
         "timestep_s": dict(timestep_s=float("inf")),
         "dl_max_m[0]": dict(dl_max_m=(-0.01, 0.05, 0.05)),
+        "solver": dict(solver="pgs"),
+        "warmstart": dict(warmstart=1),
     }
     for field, kwargs in cases.items():
         with pytest.raises(ValueError, match=field.replace("[", r"\[").replace("]", r"\]")):
             RobotParams(**kwargs)
     with pytest.raises(ValueError, match=r"outside the allowed range \[0, 0.6\]"):
         RobotParams(f_min=0.7)
+
+
+@pytest.mark.parametrize("solver", ["PGS", "CG", "Newton"])
+@pytest.mark.parametrize("warmstart", [False, True])
+def test_solver_and_warm_start_reach_the_model(solver, warmstart):
+    model = build_model(RobotParams(solver=solver, warmstart=warmstart))
+    assert model.opt.solver == getattr(mujoco.mjtSolver, f"mjSOL_{solver.upper()}")
+    warm_off = bool(model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_WARMSTART)
+    assert warm_off is not warmstart
+    for default in (build_model(), mujoco.MjModel.from_xml_path(str(consts.SCENE_XML))):
+        assert default.opt.solver == mujoco.mjtSolver.mjSOL_PGS  # RobotParams' and the MJCF's
+        assert default.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_WARMSTART
 
 
 def test_chain_state_equals_the_single_helpers_exactly():
