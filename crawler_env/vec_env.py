@@ -8,8 +8,8 @@ contiguous shards, each stepped in sequence by an SB3 ``DummyVecEnv``: shard 0 i
 process, the others in worker processes, so a step of the vector env is one message per worker
 each way, and the learner's core steps environments while the workers do.
 
-The shards skip ``DummyVecEnv``'s deep copy of the info dicts (20 µs per step of our env,
-measured), which protects nothing when, as ours, an env returns a fresh info dict each step.
+The shards skip ``DummyVecEnv``'s deep copy of the info dicts, which protects nothing when, as
+ours, an env returns a fresh info dict (and fresh arrays in it) each step.
 
 Semantics are those of ``DummyVecEnv`` (auto-reset, ``terminal_observation`` in ``info``,
 ``reset_infos``, ``seed``/``set_options`` before ``reset``), which ``tests/test_rl.py`` checks

@@ -19,8 +19,9 @@
   <compiler angle="radian" autolimits="true"/>
 
   <!-- PGS, not the default Newton: with 4 point contacts and 13 dofs it gives the same demo
-       maneuver, support holding and sliding (the no-slip pass decides those) at 0.8x the step
-       time; warm start off: it made the step slower (see models/README.md). -->
+       maneuver, support holding and sliding (the no-slip pass decides those) in 1/1.35 of
+       Newton's closed-loop time; warm start off made it 6 % faster still. Measured by
+       scripts/solver_choice.py; see models/README.md. -->
   <option timestep="0.002" integrator="implicitfast" solver="PGS" cone="elliptic"
     impratio="10" noslip_iterations="1">
     <flag warmstart="disable"/>

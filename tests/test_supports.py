@@ -2,47 +2,22 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
 
 from crawler_env import RobotParams, build_model, consts, physics
+from crawler_env.holding import apply_at_o1, free_slide_m, hold_creep_m, push_o1, settled
 from crawler_env.physics import SupportMode
-
-FIXED_ONLY_O1 = ("fixed", "free", "free", "free")
-
-
-def _settled(params: RobotParams, modes) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    model = build_model(params)
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, 0)
-    physics.set_support_modes(model, modes)
-    data.ctrl[:] = 0.0
-    mujoco.mj_step(model, data, nstep=250)  # 0.5 s to settle on the pads
-    return model, data
-
-
-def _push_o1(model, data, force_n: float, seconds: float, watch: int = 0) -> float:
-    """Push O1 horizontally (along the chain) for ``seconds``; return how far support
-    ``watch`` moved [m]. (O1 itself also moves when link 1's servo yields under the load, so
-    whole-robot sliding is read at O4.)"""
-    start = physics.support_positions(model, data)[watch]
-    for _ in range(round(seconds / model.opt.timestep)):
-        _apply_at_o1(model, data, force_n)
-        mujoco.mj_step(model, data)
-    return float(np.linalg.norm(physics.support_positions(model, data)[watch] - start))
-
-
-def _apply_at_o1(model, data, force_n: float) -> None:
-    site = physics.Indices.of(model).support_sites[0]
-    data.qfrc_applied[:] = 0.0
-    mujoco.mj_applyFT(model, data, np.array([force_n, 0.0, 0.0]), np.zeros(3),
-                      data.site_xpos[site], int(model.site_bodyid[site]), data.qfrc_applied)
 
 
 def test_contact_uses_the_configured_coefficient():
-    model, data = _settled(RobotParams(f_max=0.7, f_min=0.05), ("fixed", "free", "fixed", "free"))
-    mujoco.mj_forward(model, data)
+    model, data = settled(RobotParams(f_max=0.7, f_min=0.05), ("fixed", "free", "fixed", "free"))
     floor = model.geom(consts.FLOOR_GEOM).id
     by_geom = {}
     for i in range(data.ncon):
@@ -56,8 +31,7 @@ def test_contact_uses_the_configured_coefficient():
 
 def test_normal_loads_are_shared_equally():
     params = RobotParams()
-    model, data = _settled(params, ("fixed",) * 4)
-    mujoco.mj_forward(model, data)
+    model, data = settled(params, ("fixed",) * 4)
     n = physics.support_normal_forces(model, data)
     weight = mujoco.mj_getTotalmass(model) * 9.81
     np.testing.assert_allclose(n.sum(), weight, rtol=1e-3)
@@ -66,37 +40,32 @@ def test_normal_loads_are_shared_equally():
 
 @pytest.mark.parametrize("f_max", [0.3, 0.6, 1.0])
 def test_fixed_support_holds_half_its_static_friction_for_2s(f_max):
-    # Free supports at f_min = 0 so that O1 alone resists the load.
-    params = RobotParams(f_max=f_max, f_min=0.0)
-    model, data = _settled(params, FIXED_ONLY_O1)
-    mujoco.mj_forward(model, data)
-    normal = physics.support_normal_forces(model, data)[0]
-    creep = _push_o1(model, data, 0.5 * f_max * normal, seconds=2.0)
-    assert creep < 1e-3 * params.l0_m[0]  # < 0.1 % of l^0
+    # O1 alone is fixed and the free supports are at f_min = 0, so O1 alone resists the load.
+    params = RobotParams(f_max=f_max)
+    assert hold_creep_m(params, share=0.5, seconds=2.0) < 1e-3 * params.l0_m[0]  # < 0.1 % l^0
 
 
 def test_free_support_slides_above_f_min_load():
     params = RobotParams(f_min=0.1)
-    model, data = _settled(params, ("free",) * 4)
-    mujoco.mj_forward(model, data)
-    total_normal = physics.support_normal_forces(model, data).sum()
-    moved = _push_o1(model, data, 1.5 * params.f_min * total_normal, seconds=0.5, watch=3)
+    moved, newton = free_slide_m(params, load=1.5, seconds=0.5)
     # a = (F − f_min N) / m = 0.5 f_min g: x = a t² / 2 = 61 mm in 0.5 s.
-    assert moved == pytest.approx(0.5 * 0.5 * params.f_min * 9.81 * 0.5**2, rel=0.1)
-    model, data = _settled(params, ("free",) * 4)
-    held = _push_o1(model, data, 0.5 * params.f_min * total_normal, seconds=0.5, watch=3)
+    assert newton == pytest.approx(0.5 * 0.5 * params.f_min * 9.81 * 0.5**2)
+    assert moved == pytest.approx(newton, rel=0.1)
+    model, data = settled(params, ("free",) * 4)
+    total_normal = physics.support_normal_forces(model, data).sum()
+    held = push_o1(model, data, 0.5 * params.f_min * total_normal, seconds=0.5, watch=3)
     assert held < 1e-5
 
 
 def test_switching_takes_effect_on_the_next_step():
     params = RobotParams(f_min=0.0)
-    model, data = _settled(params, ("fixed",) * 4)
+    model, data = settled(params, ("fixed",) * 4)
     mass = mujoco.mj_getTotalmass(model)
     force = 0.1 * params.f_max * mass * 9.81  # below O1's own share, 0.25 f_max W
     free_dv = force / mass * model.opt.timestep  # one step of unresisted acceleration
 
     def com_speed_after_one_step() -> float:
-        _apply_at_o1(model, data, force)
+        apply_at_o1(model, data, force)
         mujoco.mj_step(model, data)
         mujoco.mj_forward(model, data)
         mujoco.mj_subtreeVel(model, data)
@@ -116,3 +85,26 @@ def test_bad_modes_raise():
         physics.set_support_modes(model, ("fixed", "free"))
     with pytest.raises(ValueError, match="'fixed' or 'free'"):
         physics.set_support_modes(model, ("fixed", "free", "stuck", "free"))
+
+
+def test_every_solver_setting_holds_slides_and_runs_the_demo_alike():
+    """scripts/solver_choice.py: the solver changes the speed, not the physics we rely on."""
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run([sys.executable, str(root / "scripts" / "solver_choice.py"),
+                           "--rounds", "1", "--json"], capture_output=True, text=True,
+                          timeout=300, check=True)
+    rows = json.loads(proc.stdout)
+    shipped = rows["PGS (shipped)"]
+    l0 = RobotParams().l0_m[0]
+    for label, r in rows.items():
+        assert abs(r["free_slide_rel_error"]) < 0.05, label  # Newton's law, within 5 %
+        assert r["demo_success"] == 1.0, label
+        assert r["time_ratio_to_shipped"] > 0, label
+        if label != "PGS, no no-slip pass":
+            assert r["hold_creep_m"] < 1e-6 * l0, label  # the no-slip pass holds: < 0.2 µm
+            assert r["demo_final_phi_error_deg"] == pytest.approx(
+                shipped["demo_final_phi_error_deg"], abs=0.01), label
+            assert r["demo_slip_fixed_rel"] == pytest.approx(
+                shipped["demo_slip_fixed_rel"], rel=0.01), label
+    # without the no-slip pass MuJoCo's soft friction creeps (models/README.md)
+    assert rows["PGS, no no-slip pass"]["hold_creep_m"] > 1e4 * max(shipped["hold_creep_m"], 1e-12)
