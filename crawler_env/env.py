@@ -113,7 +113,7 @@ class CrawlerReconfigureEnv(MujocoEnv, utils.EzPickle):
     | argument | default | meaning |
     |---|---|---|
     | task | None | a fixed ``ReconfigurationTask``; None draws from the family |
-    | robot_params | RobotParams() | lengths, masses, friction, drives, time step |
+    | robot_params | RobotParams() | lengths, masses, friction, drives, time step, solver |
     | frame_skip | 10 | physics steps per env step (dt = 0.02 s) |
     | maneuver_time_s | 8 | T, the corrector's maneuver time |
     | settle_time_s | 2 | time after T; the episode lasts T + this |
