@@ -468,13 +468,17 @@ def bench_training(cfg: BenchConfig) -> list[Row]:
     if cfg.training_steps == 0:
         return [Row("6a", name, None, "steps/s", target=target, status="SKIP",
                     note="skipped (training steps 0; --quick skips it by default)")]
+    cpu_start = cpu_times()
     rate = measure_training_throughput(cfg.training_steps)
     if rate is None:
         return [Row("6a", name, None, "steps/s", target=target, status="SKIP",
                     note="not available yet: crawler_env.train is missing")]
+    steal = steal_share(cpu_start, cpu_times())  # the row most sensitive to the host's load
+    note = f"n = {cfg.training_steps}: rate from runs of n and 2n steps"
+    if steal is not None:
+        note += f"; CPU steal {100 * steal:.1f} % during this row"
     return [Row("6a", name, rate, "steps/s", rate / TARGET_TRAINING, "rate / target", target,
-                _status(rate >= TARGET_TRAINING),
-                f"n = {cfg.training_steps}: rate from runs of n and 2n steps")]
+                _status(rate >= TARGET_TRAINING), note)]
 
 
 def run_benchmarks(cfg: BenchConfig,

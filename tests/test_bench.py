@@ -116,6 +116,15 @@ def test_training_row_calls_train_with_its_defaults(monkeypatch):
     assert rate == pytest.approx(1000.0)  # the start-up cancels
     (row,) = benchmarks.bench_training(benchmarks.BenchConfig(training_steps=1000))
     assert row.status in {"PASS", "MISS"} and row.value > 0
+    # The row says what the host took meanwhile: /proc/stat before and after (here 25 of 200
+    # jiffies stolen), or nothing where there is no /proc/stat.
+    readings = iter([[0] * 10, [100, 0, 50, 25, 0, 0, 0, 25, 0, 0]])
+    monkeypatch.setattr(benchmarks, "cpu_times", lambda: next(readings))
+    (row,) = benchmarks.bench_training(benchmarks.BenchConfig(training_steps=1000))
+    assert row.note.endswith("; CPU steal 12.5 % during this row")
+    monkeypatch.setattr(benchmarks, "cpu_times", lambda: None)
+    (row,) = benchmarks.bench_training(benchmarks.BenchConfig(training_steps=1000))
+    assert "steal" not in row.note
 
 
 def test_steal_share_reads_proc_stat_deltas():
