@@ -84,6 +84,10 @@ class ReferenceController:
         self.damping = self.model.dof_damping[self.idx.driven_dof].copy()
         self.armature = self.model.dof_armature[self.idx.driven_dof].copy()
         self._views = (self.data.qpos, self.data.qvel, self.data.qacc)  # live MjData views
+        # Zero once: _feedforward writes only the chain's entries (root x, y, z and the pads
+        # stay at 0) and this MjData is the controller's own.
+        self.data.qpos[:] = 0.0
+        self.data.qvel[:] = 0.0
         self._rne = np.zeros(self.model.nv)  # M(q) q'' + c(q, q') of the driven rows' model
         # The state's addresses, read in the order _feedforward writes them.
         self._q_adr = [int(self.idx.root_qpos[3]), *self.idx.slide_qpos.tolist(),
@@ -210,8 +214,6 @@ class ReferenceController:
         qpos, qvel, qacc = self._views
         (e1, e2, e3, phi1, phi2, phi3, v1, v2, v3, w1, w2, w3), (l01, l02, l03) = (
             obs[:12].tolist(), self.l0)
-        qpos[:] = 0.0
-        qvel[:] = 0.0
         y, s1, s2, s3, h2, h3 = self._q_adr  # yaw, slides, hinges (relative angles)
         qpos[y], qpos[s1], qpos[s2], qpos[s3] = phi1, e1 * l01, e2 * l02, e3 * l03
         qpos[h2], qpos[h3] = phi2 - phi1, phi3 - phi2

@@ -113,6 +113,13 @@ def evaluate(make_policy: Callable[[gym.Env], Policy], tasks: Sequence[Reconfigu
         env.close()
 
 
+def success_rate_in(summary: dict, regions: Sequence[int] = (2, 1, 3)) -> float:
+    """Success over the episodes of ``summary`` whose task lies in ``regions`` (default 2, 1,
+    3: issue #5's target); NaN when there are none."""
+    hits = [e["success"] for e in summary["episodes"] if e["region"] in regions]
+    return float(np.mean(hits)) if hits else float("nan")
+
+
 def summarize(metrics: Sequence[EpisodeMetrics]) -> dict:
     """Success rate and mean metrics overall and per region (JSON-ready)."""
 

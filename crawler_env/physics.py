@@ -125,35 +125,32 @@ def chain_state(model: mujoco.MjModel, data: mujoco.MjData
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(l_i [m], φ_i [rad], dl_i/dt [m/s], dφ_i/dt [rad/s]) in one read of qpos and qvel.
 
-    The same values as ``link_lengths``, ``link_angles`` and their rates, for hot loops.
+    The same values as ``link_lengths``, ``link_angles`` and their rates.
     """
     idx = Indices.of(model)
     q = data.qpos[idx.chain_qpos]  # yaw, hinge_2, hinge_3, slide_1..3
     v = data.qvel[idx.chain_dof]
-    phi = np.empty(3)
-    phi[0] = q[0]
-    phi[1] = q[0] + q[1]
-    phi[2] = q[0] + (q[1] + q[2])
-    dphi = np.empty(3)
-    dphi[0] = v[0]
-    dphi[1] = v[0] + v[1]
-    dphi[2] = v[0] + (v[1] + v[2])
-    return idx.l0_m + q[3:], phi, v[3:], dphi
+    return idx.l0_m + q[3:], _absolute_angles(q[:3]), v[3:], _absolute_angles(v[:3])
 
 
 def chain_history(model: mujoco.MjModel, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(l_i [m], φ_i [rad]), shape (n, 3) each, of n recorded ``qpos`` rows (n, nq).
 
-    The values of ``chain_state`` row by row (the same arithmetic), in one numpy pass: a
-    recorder keeps ``qpos`` copies in its loop and converts them at the end.
+    ``chain_state``'s lengths and angles row by row, in one numpy pass: a recorder keeps
+    ``qpos`` copies in its loop and converts them at the end.
     """
     idx = Indices.of(model)
     q = np.asarray(qpos, dtype=float)[:, idx.chain_qpos]
-    phi = np.empty((len(q), 3))
-    phi[:, 0] = q[:, 0]
-    phi[:, 1] = q[:, 0] + q[:, 1]
-    phi[:, 2] = q[:, 0] + (q[:, 1] + q[:, 2])
-    return idx.l0_m + q[:, 3:], phi
+    return idx.l0_m + q[:, 3:], _absolute_angles(q[:, :3])
+
+
+def _absolute_angles(rel: np.ndarray) -> np.ndarray:
+    """(yaw, hinge_2, hinge_3) → (φ1, φ2, φ3) along the last axis (angles or their rates)."""
+    out = np.empty(rel.shape)
+    out[..., 0] = rel[..., 0]
+    out[..., 1] = rel[..., 0] + rel[..., 1]
+    out[..., 2] = rel[..., 0] + (rel[..., 1] + rel[..., 2])
+    return out
 
 
 def link_length_rates(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:

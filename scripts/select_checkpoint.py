@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from controllers.rl_policy import load_policy
-from crawler_env.evaluation import evaluate, summarize, validation_tasks
+from crawler_env.evaluation import evaluate, success_rate_in, summarize, validation_tasks
 from crawler_env.io import atomic_open
 from crawler_env.train import checkpoints
 
@@ -32,12 +32,9 @@ def score(steps: int, path: Path, per_region: int) -> dict:
     policy = load_policy(path)
     summary = summarize(evaluate(lambda env: policy, validation_tasks(per_region),
                                  env_kwargs=policy.env_kwargs))
-    by = summary["by_region"]
-    n213 = sum(by[r]["episodes"] for r in ("2", "1", "3"))
-    s213 = sum(by[r]["success_rate"] * by[r]["episodes"] for r in ("2", "1", "3")) / n213
-    return {"steps": steps, "checkpoint": str(path), "success_213": s213,
+    return {"steps": steps, "checkpoint": str(path), "success_213": success_rate_in(summary),
             "success_all": summary["overall"]["success_rate"],
-            "success_4": by["4"]["success_rate"]}
+            "success_4": success_rate_in(summary, (4,))}
 
 
 def main(argv: list[str] | None = None) -> int:

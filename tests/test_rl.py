@@ -14,7 +14,7 @@ pytest.importorskip("stable_baselines3")
 
 from controllers.rl_policy import OBS_SIZE, load_policy
 from crawler_env.cli import main
-from crawler_env.evaluation import evaluate, held_out_tasks, summarize
+from crawler_env.evaluation import evaluate, held_out_tasks, success_rate_in, summarize
 from crawler_env.train import TrainArgs, latest_checkpoint, train
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -167,12 +167,14 @@ class _RandomPolicy:
 def test_shipped_policy_loads_and_beats_a_random_policy_clearly():
     policy = load_policy()  # controllers/policies/ppo_crawler, shipped in the package
     tasks = held_out_tasks(n_per_region=2)
-    rl = summarize(evaluate(lambda env: policy, tasks, env_kwargs=policy.env_kwargs))["overall"]
-    rand = summarize(evaluate(lambda env: _RandomPolicy(), tasks,
-                              env_kwargs=policy.env_kwargs))["overall"]
+    rl_summary = summarize(evaluate(lambda env: policy, tasks, env_kwargs=policy.env_kwargs))
+    rand_summary = summarize(evaluate(lambda env: _RandomPolicy(), tasks,
+                                      env_kwargs=policy.env_kwargs))
+    rl, rand = rl_summary["overall"], rand_summary["overall"]
     assert rl["mean_final_phi_error_deg"] < 0.5 * rand["mean_final_phi_error_deg"]
     assert rl["mean_max_slip_fixed_rel"] < rand["mean_max_slip_fixed_rel"]
-    assert rl["success_rate"] >= rand["success_rate"]
+    assert rl["success_rate"] >= rand["success_rate"] + 0.5  # a clear margin (issue #5)
+    assert success_rate_in(rl_summary) >= 0.8  # the issue's target on these 6 region-2/1/3 tasks
 
 
 def test_validation_tasks_are_disjoint_from_the_held_out_set():
@@ -212,3 +214,16 @@ def test_process_count_is_one_per_core_unless_given():
     assert TrainArgs(n_envs=16).processes == min(16, os.cpu_count() or 1)
     assert TrainArgs(n_envs=1).processes == 1
     assert TrainArgs(n_envs=16, n_processes=3).processes == 3
+
+
+def test_success_rate_in_counts_only_the_given_regions():
+    from crawler_env.evaluation import EpisodeMetrics
+
+    fields = {f: 0.0 for f in ("final_phi_error_deg", "final_l_error_rel", "max_slip_fixed_rel",
+                               "energy_j", "episode_time_s")}
+    rows = [EpisodeMetrics(region=r, phi_star_deg=30.0, dl1m=0.2, p=1.0, success=s, **fields)
+            for r, s in ((2, True), (1, False), (3, True), (4, True), (4, False))]
+    summary = summarize(rows)
+    assert success_rate_in(summary) == pytest.approx(2 / 3)
+    assert success_rate_in(summary, (4,)) == 0.5
+    assert np.isnan(success_rate_in(summarize(rows[3:])))

@@ -46,10 +46,9 @@ def test_sharded_steps_equal_dummy_vec_env_with_auto_reset():
             held = [(a, copy.deepcopy(a)) for a in i_s]
             assert np.array_equal(o_s, o_d) and np.array_equal(r_s, r_d)
             assert np.array_equal(d_s, d_d)
-            for a, b in zip(i_s, i_d, strict=True):
-                assert a.keys() == b.keys() and a["is_success"] == b["is_success"]
-                if "terminal_observation" in b:
-                    assert np.array_equal(a["terminal_observation"], b["terminal_observation"])
+            for a, b in zip(i_s, i_d, strict=True):  # every entry, terminal obs included
+                assert a.keys() == b.keys()
+                assert all(np.array_equal(a[k], b[k]) for k in b), sorted(b)
             episodes_done += int(d_d.sum())
         assert episodes_done >= 2 * n
     finally:
