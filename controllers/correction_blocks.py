@@ -14,13 +14,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-STAGE_LINK2, STAGE_LINK1, STAGE_LINK3, STAGE_SINGULAR = 2, 1, 3, 4
-"""Stage / region codes as in the paper: the number of the link being corrected, 4 = singular."""
+STAGE_OPEN, STAGE_LINK2, STAGE_LINK1, STAGE_LINK3, STAGE_SINGULAR = 0, 2, 1, 3, 4
+"""Stage / region codes as in the paper: the number of the link being corrected, 4 = singular;
+0 = open chain (no closed chain between fixed supports, nothing to correct)."""
 
-STAGES_BY_SEVERITY: tuple[int, ...] = (STAGE_LINK2, STAGE_LINK1, STAGE_LINK3, STAGE_SINGULAR)
+STAGES_BY_SEVERITY: tuple[int, ...] = (STAGE_OPEN, STAGE_LINK2, STAGE_LINK1, STAGE_LINK3,
+                                       STAGE_SINGULAR)
 """Stage codes from the mildest to the most severe (the paper's order 2, 1, 3, 4)."""
 
-_SEVERITY = np.array([-1, 1, 0, 2, 3], dtype=np.int8)  # severity of stage code 0..4
+_SEVERITY = np.array([0, 2, 1, 3, 4], dtype=np.int8)  # severity of stage code 0..4
 
 
 # --- geometry module ---------------------------------------------------------------------------
@@ -37,13 +39,6 @@ def support_o4(o1: np.ndarray, l0: np.ndarray, phi_rad: np.ndarray) -> np.ndarra
     ``o1`` is complex (...,), ``l0`` and ``phi_rad`` are (..., 3).
     """
     return o1 + np.sum(l0 * np.exp(1j * phi_rad), axis=-1)
-
-
-def paper_angles_rad(phi_star_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return (φ^0n, φ^0k), shape (..., 3), of the paper's experiment (section 8)."""
-    phi1 = np.asarray(phi_star_rad, dtype=float) - np.pi
-    zero = np.zeros_like(phi1)
-    return np.stack([phi1, zero, zero], axis=-1), np.stack([zero, zero, phi1], axis=-1)
 
 
 # --- correction blocks for links 2, 1, 3 and the comparator ----------------------------------
@@ -73,14 +68,18 @@ class SideLinkBlocks(NamedTuple):
 
 
 def side_link_units(phi_initial_rad: np.ndarray, phi_target_rad: np.ndarray,
-                    s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return u(φ1^law), u(φ3^law) = exp(i φ^law) for the law φ^0n + s (φ^0k − φ^0n).
+                    s: np.ndarray, s3: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Return u(φ1^law), u(φ3^law) = exp(i φ^law) for the laws φ^0n + s (φ^0k − φ^0n).
 
-    ``phi_*`` are (3,) with ``s`` (N,), or (B, 3) with ``s`` (N,) or (B, N); the results have
-    the shape of ``s`` broadcast to the batch. Each is exp(i φ^0n) w with w = exp(i s Δφ);
-    when the side links turn by opposite angles (eq. 46: φ1*' = −φ3*', the paper's case) they
+    ``s`` is link 1's law and ``s3`` link 3's (the same law when None). ``phi_*`` are (3,) with
+    ``s`` (N,), or (B, 3) with ``s`` (N,) or (B, N); the results have the shape of ``s``
+    broadcast to the batch. Each is exp(i φ^0n) w with w = exp(i s Δφ); when the side links
+    follow one law and turn by opposite angles (eq. 46: φ1*' = −φ3*', the paper's case) they
     share one complex exponential, which is most of the cost of a trajectory.
     """
+    same_law = s3 is None or s3 is s
+    s3 = s if s3 is None else s3
     if np.ndim(phi_initial_rad) == 1:      # one task: per-link constants are Python scalars
         d1, d3 = (float(phi_target_rad[i] - phi_initial_rad[i]) for i in (0, 2))
         start1, start3 = (cmath.exp(1j * float(phi_initial_rad[i])) for i in (0, 2))
@@ -89,8 +88,8 @@ def side_link_units(phi_initial_rad: np.ndarray, phi_target_rad: np.ndarray,
         d1, d3 = ((phi_target_rad[:, i] - phi_initial_rad[:, i])[:, None] for i in (0, 2))
         start1, start3 = (np.exp(1j * phi_initial_rad[:, i])[:, None] for i in (0, 2))
         opposite = np.array_equal(d1, -d3)
-    w3 = np.exp(1j * (s * d3))
-    w1 = np.conj(w3) if opposite else np.exp(1j * (s * d1))
+    w3 = np.exp(1j * (s3 * d3))
+    w1 = np.conj(w3) if opposite and same_law else np.exp(1j * (s * d1))
     return start1 * w1, start3 * w3
 
 

@@ -1,42 +1,208 @@
-"""Gait control block (section 4), for the one maneuver the paper studies.
+"""The gait control block's vocabulary (paper, sections 3-4 and 7): supports, stages, gaits.
 
-The gait block decides the next target configuration and how it is reached: which supports are
-fixed, which links move, which laws the side-link angles follow. Here it is the configuration
-change with both end supports fixed, eq. (4)-(5).
+The gait block "determines the final position the robot must move to at this stage of motion
+and how that motion is realised (which supports are fixed, which links move, the
+constraints)"; when a stage ends (eq. 38-39) "the final position becomes the initial one for
+the next stage of the gait". Here:
+
+* ``SupportMode``: a support on its f_max pad (fixed) or its f_min pad (free), eq. (2)-(3);
+* ``ChainState``: where the chain is at the start of a stage (measured, not planned);
+* ``Stage``: which supports are fixed, the target configuration, the angle laws, the
+  duration. ``Stage.corrector_task`` hands it to the reference-input block with the anchored
+  pair of supports that the fixed ones define;
+* ``Gait``: chooses the stages one by one from the measured state, and answers the message
+  module's "motion impossible" with another stage (or none).
+
+``ConfigurationChange`` is the paper's one-stage gait (section 4, eq. 4-5). Pure numpy.
 """
 
 from __future__ import annotations
 
+import enum
+import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
-from controllers.angle_laws import AngleLaw, resolve_law
-from controllers.corrector import CorrectorTask
+from controllers.angle_laws import resolve_law
+from controllers.corrector import CorrectorTask, Laws
+from controllers.validation import check_array, check_scalar
 
-FIXED = "fixed"  # f = f_max, eq. (2)
-FREE = "free"  # f = f_min
+
+class SupportMode(enum.StrEnum):
+    """Friction mode of one support, eq. (2)."""
+
+    FIXED = "fixed"  # pad 9 on the floor: f = f_max, the support is meant to stay put (eq. 3)
+    FREE = "free"  # pad 10 on the floor: f = f_min, the support slides
+
+
+PAPER_MODES: tuple[SupportMode, ...] = (SupportMode.FIXED, SupportMode.FREE, SupportMode.FREE,
+                                        SupportMode.FIXED)
+"""The paper's maneuver (eq. 5): end supports fixed, middle supports free."""
+
+
+def parse_modes(modes: Sequence[SupportMode | str | bool]) -> tuple[SupportMode, ...]:
+    """Four support modes ("fixed"/"free", or True for fixed) as ``SupportMode``."""
+    if isinstance(modes, str) or len(modes) != 4:
+        raise ValueError(f"support modes must be 4 values for O1..O4, got {modes!r}")
+    out = []
+    for m in modes:
+        if isinstance(m, bool | np.bool_):
+            out.append(SupportMode.FIXED if m else SupportMode.FREE)
+            continue
+        try:
+            out.append(SupportMode(m))
+        except ValueError:
+            raise ValueError(f"support modes must each be 'fixed' or 'free', got "
+                             f"{list(modes)!r}") from None
+    return tuple(out)
+
+
+def anchors_of(modes: Sequence[SupportMode | str | bool]) -> tuple[int, int]:
+    """The anchored pair (a, b) of supports for the corrector, from the fixed supports.
+
+    The pair that encloses links able to move (two or three links between consecutive fixed
+    supports); without one, (k, k) for the first fixed support O_k (an open chain about it).
+    """
+    fixed = [k + 1 for k, m in enumerate(parse_modes(modes)) if m is SupportMode.FIXED]
+    if not fixed:
+        raise ValueError("a stage needs at least one fixed support (all four are free)")
+    for a, b in itertools.pairwise(fixed):
+        if b - a >= 2:
+            return a, b
+    return fixed[0], fixed[0]
 
 
 @dataclass(frozen=True)
-class ConfigurationChangeGait:
-    """O1 and O4 fixed, O2 and O3 free (eq. 5); links 1 and 3 turn by ``law`` (eq. 46).
+class ChainState:
+    """The chain at the start of a stage (SI units, radians).
 
     Attributes:
-        law: The angle law s(τ) of the side links (a name in ``ANGLE_LAWS`` or a callable).
-        support_modes: Friction mode of O1..O4 during the maneuver.
+        o1_m: (2,) position of O1.
+        l_m: (3,) link lengths.
+        phi_rad: (3,) absolute link angles.
     """
 
-    law: str | AngleLaw = "linear"
-    support_modes: tuple[str, str, str, str] = (FIXED, FREE, FREE, FIXED)
+    o1_m: np.ndarray
+    l_m: np.ndarray
+    phi_rad: np.ndarray
 
     def __post_init__(self) -> None:
-        resolve_law(self.law)
+        object.__setattr__(self, "o1_m", check_array("ChainState.o1_m", self.o1_m, (2,)))
+        object.__setattr__(self, "l_m", check_array("ChainState.l_m", self.l_m, (3,), 0.0,
+                                                    lo_open=True))
+        object.__setattr__(self, "phi_rad", check_array("ChainState.phi_rad", self.phi_rad,
+                                                        (3,)))
 
-    def task(self, phi_initial_rad: np.ndarray, phi_target_rad: np.ndarray, l0: np.ndarray,
-             dl_max: np.ndarray, dl_min: np.ndarray) -> CorrectorTask:
-        """The corrector's input for this maneuver, with O1 at the origin."""
-        return CorrectorTask(phi_initial_rad=np.asarray(phi_initial_rad, dtype=float),
-                             phi_target_rad=np.asarray(phi_target_rad, dtype=float),
-                             l0=np.asarray(l0, dtype=float), dl_max=np.asarray(dl_max, dtype=float),
-                             dl_min=np.asarray(dl_min, dtype=float), o1=np.zeros(2))
+    def points(self) -> np.ndarray:
+        """(4, 2) positions of O1..O4 (eq. 6-11)."""
+        steps = self.l_m[:, None] * np.stack([np.cos(self.phi_rad), np.sin(self.phi_rad)], -1)
+        return np.concatenate([self.o1_m[None], self.o1_m + np.cumsum(steps, axis=0)])
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage of a gait.
+
+    Attributes:
+        modes: Friction mode of O1..O4 during the stage (eq. 2).
+        phi_target_rad: (3,) absolute link angles at the end.
+        l_target_m: (3,) link lengths at the end; None keeps the lengths of the start.
+        law: Time profile s(τ) of the angles (and nominal lengths), one or one per link.
+        duration_s: Time T of the motion.
+        settle_s: Time held at the target after T, before the next stage switches the pads.
+        name: A label for plots and recordings.
+    """
+
+    modes: tuple[SupportMode, ...]
+    phi_target_rad: tuple[float, float, float]
+    l_target_m: tuple[float, float, float] | None = None
+    law: Laws = "linear"
+    duration_s: float = 8.0
+    settle_s: float = 0.0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "modes", parse_modes(self.modes))
+        anchors_of(self.modes)
+        object.__setattr__(self, "phi_target_rad", tuple(
+            check_array("Stage.phi_target_rad", self.phi_target_rad, (3,)).tolist()))
+        if self.l_target_m is not None:
+            object.__setattr__(self, "l_target_m", tuple(check_array(
+                "Stage.l_target_m", self.l_target_m, (3,), 0.0, lo_open=True).tolist()))
+        for law in (self.law if isinstance(self.law, tuple) else (self.law,)):
+            resolve_law(law)
+        check_scalar("Stage.duration_s", self.duration_s, 0.0, 3600.0, lo_open=True)
+        check_scalar("Stage.settle_s", self.settle_s, 0.0, 3600.0)
+
+    @property
+    def anchors(self) -> tuple[int, int]:
+        """The anchored pair of supports (``anchors_of`` the modes)."""
+        return anchors_of(self.modes)
+
+    @property
+    def fixed(self) -> tuple[bool, ...]:
+        """True for each support on its f_max pad."""
+        return tuple(m is SupportMode.FIXED for m in self.modes)
+
+    def corrector_task(self, start: ChainState, dl_max_m: Sequence[float],
+                       dl_min_m: Sequence[float]) -> CorrectorTask:
+        """The reference-input block's task for this stage from the measured ``start``.
+
+        ``dl_max_m``, ``dl_min_m`` are the limits Δl_i,max, Δl_i,min relative to the start
+        lengths (eq. 18); ``limits_from`` turns the drives' absolute limits into them.
+        """
+        l_target = None if self.l_target_m is None else np.asarray(self.l_target_m)
+        return CorrectorTask(phi_initial_rad=start.phi_rad,
+                             phi_target_rad=np.asarray(self.phi_target_rad), l0=start.l_m,
+                             dl_max=dl_max_m, dl_min=dl_min_m, o1=start.o1_m,
+                             l_target=l_target, anchors=self.anchors)
+
+
+def limits_from(start: ChainState, l_min_m: Sequence[float], l_max_m: Sequence[float]
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(Δl_max, Δl_min) relative to the start lengths from absolute limits (eq. 18); a
+    measured length a hair beyond a limit counts as at the limit."""
+    return (np.maximum(np.asarray(l_max_m, dtype=float) - start.l_m, 0.0),
+            np.maximum(start.l_m - np.asarray(l_min_m, dtype=float), 0.0))
+
+
+class Gait(Protocol):
+    """The gait block: the next stage from the measured state, and what to do instead of a
+    stage the message module declares impossible."""
+
+    name: str
+
+    def stage(self, index: int, start: ChainState) -> Stage | None:
+        """The ``index``-th stage (0, 1, ...) starting from ``start``; None when done."""
+        ...
+
+    def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
+        """Another stage for one that is impossible (``message`` says why); None: stop."""
+        ...
+
+
+@dataclass(frozen=True)
+class ConfigurationChange:
+    """The paper's gait (section 4): one stage, O1 and O4 fixed, O2 and O3 free (eq. 5).
+
+    Links 1 and 3 turn by ``law`` (eq. 46 for the linear law) to ``phi_target_rad``; every
+    link ends at its initial length. "Motion impossible" ends the gait: the paper's message
+    module reports to the gait block, which here has no other target to offer.
+    """
+
+    phi_target_rad: tuple[float, float, float]
+    law: Laws = "linear"
+    duration_s: float = 8.0
+    name: str = "configuration change"
+
+    def stage(self, index: int, start: ChainState) -> Stage | None:
+        if index > 0:
+            return None
+        return Stage(modes=PAPER_MODES, phi_target_rad=self.phi_target_rad, law=self.law,
+                     duration_s=self.duration_s, name=self.name)
+
+    def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
+        return None

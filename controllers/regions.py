@@ -38,53 +38,44 @@ from controllers.correction_blocks import (
     Link2Block,
     length_limits,
     link2_correction_block,
-    paper_angles_rad,
     severity,
     side_link_correction_blocks,
     side_link_units,
     stage_codes,
     support_o4,
 )
-from controllers.corrector import DEFAULT_EPS_L, _scalar
+from controllers.corrector import DEFAULT_EPS_L, MAX_SAMPLES
+from controllers.paper import paper_angles_rad, paper_limits
+from controllers.validation import check_array, check_int, check_scalar
 
 REGION_SAMPLES = 401
 """Default number of samples of s in [0, 1] for region work (see the module docstring)."""
 DEFAULT_TOL = 1e-4
 """Default accuracy of the boundaries in Δl_1m."""
+MAX_GRID_POINTS = 20_001
+"""Largest φ* grid of ``phi_grid_deg`` (160° at 0.008°; about 20 s per p on one core)."""
 _CHUNK = 1 << 15  # samples per batch block: keeps temporaries in cache, memory bounded
 _K_MAX = 1.0      # boundaries are capped at Δl_1m = 1 (the paper's sweep range)
-
-
-def _check_array(name: str, value: object, low: float, high: float, bounds: str) -> np.ndarray:
-    """Return ``value`` as a float array with every element in the interval, or raise."""
-    arr = np.asarray(value, dtype=float)
-    above = arr > low if bounds[0] == "(" else arr >= low
-    below = arr < high if bounds[1] == ")" else arr <= high
-    bad = ~(np.isfinite(arr) & above & below)
-    if bad.any():                           # let _scalar word the error for the first one
-        _scalar("regions", name, arr[bad].reshape(-1)[0], low, high, bounds)
-    return arr
-
-
-def _check_samples(n_samples: int) -> int:
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) \
-            or n_samples < 3:
-        raise ValueError(f"n_samples={n_samples!r} must be an integer >= 3")
-    return int(n_samples)
 
 
 def phi_grid_deg(start: float = 10.0, stop: float = 170.0, step: float = 1.0) -> np.ndarray:
     """Return the φ* grid start, start + step, ... <= stop [deg] (stop kept when on the grid).
 
+    At most ``MAX_GRID_POINTS`` values.
+
     Raises:
-        ValueError: bounds outside (0, 180), start > stop, or step not > 0.
+        ValueError: bounds outside (0, 180), start > stop, step not > 0, or too many points.
     """
-    start = _scalar("phi_grid_deg", "start", start, 0.0, 180.0, "()")
-    stop = _scalar("phi_grid_deg", "stop", stop, 0.0, 180.0, "()")
-    step = _scalar("phi_grid_deg", "step", step, 0.0, 180.0, "(]")
+    start = check_scalar("phi_grid_deg: start", start, 0.0, 180.0, lo_open=True, hi_open=True)
+    stop = check_scalar("phi_grid_deg: stop", stop, 0.0, 180.0, lo_open=True, hi_open=True)
+    step = check_scalar("phi_grid_deg: step", step, 0.0, 180.0, lo_open=True)
     if start > stop:
         raise ValueError(f"phi_grid_deg: start={start:g} must be <= stop={stop:g}")
     n = math.floor((stop - start) / step + 1e-9) + 1
+    if n > MAX_GRID_POINTS:
+        raise ValueError(f"phi_grid_deg: step={step:g} gives {n} values of φ* in "
+                         f"[{start:g}, {stop:g}]; at most {MAX_GRID_POINTS} are allowed "
+                         f"(step >= {(stop - start) / (MAX_GRID_POINTS - 1):.3g})")
     return start + step * np.arange(n)
 
 
@@ -103,10 +94,9 @@ def paper_link2_geometry(phi_star_deg: np.ndarray,
 
 
 def _paper_limits(dl1m: np.ndarray, p: np.ndarray) -> tuple[tuple, tuple]:
-    """Per-link (l_min, l_max) of the paper's sweep: Δl_1m = Δl_3m, Δl_2m = Δl_1m / p."""
-    side_min, side_max = length_limits(1.0, dl1m, dl1m)
-    mid_min, mid_max = length_limits(1.0, dl1m / p, dl1m / p)
-    return (side_min, mid_min, side_min), (side_max, mid_max, side_max)
+    """Per-link (l_min, l_max) of the paper's sweep (eq. 47, symmetric limits, l^0 = 1)."""
+    bounds = [length_limits(1.0, dl, dl) for dl in paper_limits(dl1m, p)]
+    return tuple(b[0] for b in bounds), tuple(b[1] for b in bounds)
 
 
 def _passes(g: Link2Block, o4: np.ndarray, dl1m: np.ndarray, p: np.ndarray,
@@ -155,10 +145,11 @@ def boundary_sweep(p_values: np.ndarray, phi_star_deg: np.ndarray,
 
     The stage-2 geometry depends on φ* only and is computed once per block of φ*.
     """
-    p_arr = _check_array("p", p_values, 0.0, np.inf, "()").reshape(-1)
-    phi = _check_array("phi_star_deg", phi_star_deg, 0.0, 180.0, "()").reshape(-1)
-    n = _check_samples(n_samples)
-    tol = _scalar("regions", "tol", tol, 1e-12, 0.1)
+    p_arr = check_array("p", p_values, None, 0.0, lo_open=True).reshape(-1)
+    phi = check_array("phi_star_deg", phi_star_deg, None, 0.0, 180.0, lo_open=True,
+                      hi_open=True).reshape(-1)
+    n = check_int("n_samples", n_samples, 3, MAX_SAMPLES)
+    tol = check_scalar("tol", tol, 1e-12, 0.1)
     out = {key: np.empty((p_arr.size, phi.size)) for key in ("k21", "k13", "k34")}
     rows = max(1, _CHUNK // n)
     for start in range(0, phi.size, rows):
@@ -184,7 +175,7 @@ def region_boundaries(p: float, phi_star_deg: np.ndarray, n_samples: int = REGIO
     Returns:
         dict with "phi_star_deg", "k21", "k13", "k34", each (F,).
     """
-    p = _scalar("regions", "p", p, 0.0, np.inf, "()")
+    p = check_scalar("p", p, 0.0, lo_open=True)
     phi = np.atleast_1d(np.asarray(phi_star_deg, dtype=float))
     sweep = boundary_sweep(np.array([p]), phi, n_samples, tol)
     return {"phi_star_deg": phi.copy(), **{key: v[0] for key, v in sweep.items()}}
@@ -193,10 +184,11 @@ def region_boundaries(p: float, phi_star_deg: np.ndarray, n_samples: int = REGIO
 def classify(phi_star_deg: np.ndarray, dl1m: np.ndarray, p: np.ndarray | float,
              n_samples: int = REGION_SAMPLES) -> np.ndarray:
     """Return the worst region (2, 1, 3 or 4) of each paper task; the arguments broadcast."""
-    phi = _check_array("phi_star_deg", phi_star_deg, 0.0, 180.0, "()")
-    dl = _check_array("dl1m", dl1m, 0.0, np.inf, "[)")
-    ratio = _check_array("p", p, 0.0, np.inf, "()")
-    n = _check_samples(n_samples)
+    phi = check_array("phi_star_deg", phi_star_deg, None, 0.0, 180.0, lo_open=True,
+                      hi_open=True)
+    dl = check_array("dl1m", dl1m, None, 0.0)
+    ratio = check_array("p", p, None, 0.0, lo_open=True)
+    n = check_int("n_samples", n_samples, 3, MAX_SAMPLES)
     phi, dl, ratio = np.broadcast_arrays(phi, dl, ratio)
     flat = [a.reshape(-1) for a in (phi, dl, ratio)]
     worst = np.empty(flat[0].size, dtype=np.int8)

@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.registry import ControllerSpec
 from crawler_env import consts
-from crawler_env.env import OBS_SIZE  # one source of the observation layout
+from crawler_env.envs.reconfigure import OBS_SIZE  # one source of the observation layout
 
 ACTION_SIZE = len(consts.ACTUATORS)
 SHIPPED_POLICY = "ppo_crawler"
@@ -130,3 +131,10 @@ def _env_kwargs(folder: Path) -> dict:
         return dict(json.loads(config.read_text()).get("env_kwargs", {"action_mode": "absolute"}))
     except (ValueError, AttributeError) as exc:
         raise ValueError(f"{str(config)!r} is not a valid run config: {exc}") from None
+
+
+def spec(model: str | Path | None = None) -> ControllerSpec:
+    """The registry's entry: a trained policy (the shipped one when ``model`` is None), with
+    the env settings it was trained with."""
+    policy = load_policy(model)
+    return ControllerSpec(make=lambda env: policy, env_kwargs=policy.env_kwargs)

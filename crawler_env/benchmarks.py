@@ -1,4 +1,4 @@
-"""Benchmark suite (issue #7): physics, env, vector env, corrector, closed loop and training.
+"""Benchmark suite: physics, env, vector env, corrector, closed loop and training.
 
 Every comparison is measured in the same run and interleaved: each round runs every case of a
 section once, in order (A, B, A, B, ...), after one untimed warm-up round. A value is the
@@ -26,9 +26,11 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from crawler_env import ENV_ID
+from controllers.corrector import paper_task, plan
+from controllers.regions import boundary_sweep, phi_grid_deg
+from crawler_env import ENV_ID, make
+from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.io import atomic_open
-from crawler_env.tasks import ReconfigurationTask
 
 SWIMMER_ID = "Swimmer-v5"
 DEMO_TASK = (30.0, 0.25, 1.0)  # φ* [deg], Δl_1m, p of `crawler demo`
@@ -53,9 +55,9 @@ METHOD = """\
   `_step_mujoco_simulation` (which `MujocoEnv.do_simulation` calls: `mj_step(nstep=
   frame_skip)` + `mj_rnePostConstraint` for Swimmer-v5; ours overrides it without
   `mj_rnePostConstraint`, which nothing reads) is wrapped by a timer for the round. Python
-  overhead of a step = its env.step time − its physics time. (An earlier version timed the
-  same physics on a copy of the state right after each step; that copy ran on a cache the
-  env's call had just warmed and came out about 30 µs faster for our model.) Each round
+  overhead of a step = its env.step time − its physics time (timing the same physics on a
+  copy of the state after the step would run on a cache the env's call had just warmed, about
+  30 µs faster for our model). Each round
   reports the medians over its steps (robust to the preemptions of a shared machine, which
   hit single steps); env.step rate = 1 / median step time.
 - **3 Vector env.** `gymnasium.make_vec(ID, num_envs=n, vectorization_mode="async")`, seeded
@@ -63,7 +65,7 @@ METHOD = """\
   them the training's `crawler_env.vec_env.ShardedVecEnv` in `TrainArgs`' default layout (16
   envs, one process per core, the caller's among them), seeded random actions; its ratio is to
   make_vec's 2 workers.
-- **4 Corrector.** `controllers.benchmarks.bench_corrector(quick)`, the corrector's own timings
+- **4 Corrector.** `crawler_env.benchmarks.corrector_timings(quick)`, the corrector's own timings
   (medians over its own repeats, not interleaved: nothing to compare with but the targets): one
   1,000-sample `plan` of its busiest paper task (φ* = 30°, Δl_1m = 0.16, p = 1: stages 2, 1, 3,
   1, 2), the Fig. 9 set (p = 0.5, 1, 2 × φ* = 10°..170° at 1°, boundaries to 1e-4), the
@@ -72,7 +74,7 @@ METHOD = """\
 - **5 Closed loop.** `crawler_env.maneuver.run_maneuver` of the demo task (what `crawler demo`
   runs), simulated time over its own `wall_time_s` (the control loop, without env creation and
   planning); beside it the same actions replayed open loop through `env.step`, and
-  `ReferenceController.predict` alone on the recorded observations.
+  `AnalyticController.predict` alone on the recorded observations.
 - **6 Training.** `crawler_env.train.train` with its `TrainArgs` defaults but
   `total_timesteps`, run for n and 2n env steps in a temporary directory: rate = Δsteps / Δwall
   of the two runs (steps and wall time as `train` reports them), so start-up cancels.
@@ -181,11 +183,11 @@ def _get_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 
 
 def record_demo(env: gym.Env) -> DemoRecording:
-    """Run the demo maneuver on ``env`` with the reference controller; record it."""
-    from controllers.reference import ReferenceController
+    """Run the demo maneuver on ``env`` with the analytic controller; record it."""
+    from controllers.analytic import AnalyticController
 
     task = ReconfigurationTask.from_paper(*DEMO_TASK)
-    controller = ReferenceController.for_env(env)
+    controller = AnalyticController.for_env(env)
     obs, _ = env.reset(seed=0, options={"task": task})
     u = env.unwrapped
     state0, ctrl0 = _get_state(u.model, u.data), u.data.ctrl.copy()
@@ -354,7 +356,49 @@ def _vector_case(step: Callable[[np.ndarray], object], acts: np.ndarray) -> Call
     return case
 
 
-_CORRECTOR_ROWS = {  # bench_corrector's cases: row label, target as text
+FIG9_P = (0.5, 1.0, 2.0)
+
+
+def _median_s(fn: Callable[[], object], repeats: int, inner: int = 1) -> float:
+    """Median over ``repeats`` of the time of one call, each repeat averaging ``inner`` calls."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        times.append((time.perf_counter() - start) / inner)
+    return float(np.median(times))
+
+
+def corrector_timings(quick: bool = False) -> dict[str, dict[str, float]]:
+    """Time one 1,000-sample trajectory, the Fig. 9 set, the Fig. 10 sweep and a 3-sample plan.
+
+    The 3-sample plan (the fewest ``plan`` takes) is the fixed cost of the block's numpy calls,
+    the floor under any trajectory.
+
+    Fig. 9 set: p = 0.5, 1, 2 × φ* = 10°..170° at 1° (161 values), boundaries to 1e-4.
+    Fig. 10 sweep: p = 0.2..2 at 0.1 (19 values) on the same grid.
+
+    Returns:
+        {name: {"median_s", "target_s" (NaN when none), "repeats"}}.
+    """
+    task = paper_task(30.0, 0.16, 1.0)          # the busiest case: stages 2, 1, 3, 1, 2
+    grid = phi_grid_deg(10.0, 170.0, 1.0)
+    p_fig10 = np.round(np.arange(0.2, 2.0 + 1e-9, 0.1), 10)
+    reps = (3, 1, 1) if quick else (15, 3, 2)
+    plan(task, 1000)                            # warm-up
+    cases = {
+        "trajectory_1000": (lambda: plan(task, 1000), 1e-4, reps[0], 20),
+        "fig9_set": (lambda: boundary_sweep(np.array(FIG9_P), grid), 0.5, reps[1], 1),
+        "fig10_sweep": (lambda: boundary_sweep(p_fig10, grid), float("nan"), reps[2], 1),
+        "trajectory_3": (lambda: plan(task, 3), float("nan"), reps[0], 20),
+    }
+    return {name: {"median_s": _median_s(fn, repeats, inner), "target_s": target,
+                   "repeats": float(repeats)}
+            for name, (fn, target, repeats, inner) in cases.items()}
+
+
+_CORRECTOR_ROWS = {  # corrector_timings' cases: row label, target as text
     "trajectory_1000": ("corrector plan, 1,000 samples", "< 0.1 ms"),
     "fig9_set": ("Fig. 9 set, 3 p x 161 φ*, tol 1e-4", "< 0.5 s"),
     "fig10_sweep": ("Fig. 10 sweep, 19 p x 161 φ*", ""),
@@ -363,14 +407,12 @@ _CORRECTOR_ROWS = {  # bench_corrector's cases: row label, target as text
 
 
 def bench_corrector(cfg: BenchConfig) -> list[Row]:
-    """Section 4: the corrector's own timings (``controllers.benchmarks.bench_corrector``)."""
-    from controllers.benchmarks import bench_corrector as corrector_timings
-
+    """Section 4: the corrector's own timings (``corrector_timings``)."""
     rows = []
     for k, (name, r) in enumerate(corrector_timings(quick=cfg.quick).items()):
         label, target = _CORRECTOR_ROWS.get(name, (name, ""))
         median_s, target_s = float(r["median_s"]), float(r["target_s"])
-        note = f"median of {int(r['repeats'])} by bench_corrector"
+        note = f"median of {int(r['repeats'])} by corrector_timings"
         scale, unit = (1e3, "ms") if median_s < 0.1 else (1.0, "s")
         if math.isfinite(target_s):
             rows.append(Row(f"4{'abcdefgh'[k]}", label, scale * median_s, unit,
@@ -383,7 +425,7 @@ def bench_corrector(cfg: BenchConfig) -> list[Row]:
 
 def bench_closed_loop(env: gym.Env, rec: DemoRecording, cfg: BenchConfig) -> list[Row]:
     """Section 5: the ``crawler demo`` maneuver, its open-loop replay and the controller alone."""
-    from controllers.reference import ReferenceController
+    from controllers.analytic import AnalyticController
     from crawler_env.maneuver import run_maneuver
 
     dt = env.unwrapped.dt
@@ -399,7 +441,7 @@ def bench_closed_loop(env: gym.Env, rec: DemoRecording, cfg: BenchConfig) -> lis
             env.step(a)
         return (time.perf_counter() - start) / (len(rec.actions) * dt)
 
-    controller = ReferenceController.for_env(env)
+    controller = AnalyticController.for_env(env)
 
     def predict() -> float:
         controller.predict(rec.obs[0])  # plans at t = 0, untimed
@@ -417,7 +459,7 @@ def bench_closed_loop(env: gym.Env, rec: DemoRecording, cfg: BenchConfig) -> lis
             f"{len(rec.actions)} control steps, {len(rec.actions) * dt:g} s simulated"),
         Row("5b", "open loop, same actions via env.step", 1.0 / _med(v["open"]), "sim s / s",
             paired_ratio(v["open"], v["closed"]), "closed / open loop"),
-        Row("5c", "ReferenceController.predict", 1e6 * _med(v["predict"]), "µs",
+        Row("5c", "AnalyticController.predict", 1e6 * _med(v["predict"]), "µs",
             paired_ratio(v["predict"], step_s), "predict / closed-loop step"),
     ]
 
@@ -489,7 +531,7 @@ def run_benchmarks(cfg: BenchConfig,
                          started=datetime.datetime.now().astimezone().isoformat(timespec="seconds"))
     start = time.perf_counter()
     cpu_start = cpu_times()
-    env = gym.make(ENV_ID, **DEMO_ENV_KWARGS)
+    env = make(ENV_ID, **DEMO_ENV_KWARGS)
     try:
         say(f"[bench 1/{_SECTIONS}] raw physics (recording the demo maneuver first)")
         rec = record_demo(env)
@@ -593,7 +635,7 @@ def markdown(report: BenchReport, command: str) -> str:
              f"Measured by `crawler bench` (`crawler_env/benchmarks.py`) on {report.started}, "
              f"{report.wall_s:.0f} s in all{' (--quick sizes)' if cfg.quick else ''}: "
              f"{cfg.repeats} interleaved rounds per section after a warm-up round. PASS/MISS "
-             "compare with the targets of issue #7; INFO rows have none.", "",
+             "compare with the targets; INFO rows have none.", "",
              "## Results", "", "| " + " | ".join(_COLUMNS) + " |",
              "|" + "|".join("---" for _ in _COLUMNS) + "|"]
     lines += ["| " + " | ".join(_cells(r)) + " |" for r in report.rows]

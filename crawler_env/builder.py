@@ -1,6 +1,14 @@
-"""Build the ``MjModel`` from the MJCF files and a ``RobotParams`` (via ``mujoco.MjSpec``)."""
+"""Build the ``MjModel`` from the MJCF files and a ``RobotParams`` (via ``mujoco.MjSpec``).
+
+``models/scene.xml`` loaded as it is and ``build_model(RobotParams())`` are the same model
+(the XML holds the defaults; a test compares every array). A scene file of one's own that
+includes ``crawler.xml`` (a corridor, obstacles) gets the same parameters applied.
+"""
 
 from __future__ import annotations
+
+import os
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -15,10 +23,17 @@ LINK_AXIS_HEIGHT_M = 0.006
 ZERO_STROKE_SLACK_M = 1e-9
 
 
-def build_spec(params: RobotParams | None = None) -> mujoco.MjSpec:
-    """Return the scene's ``MjSpec`` with every parameter of ``params`` applied."""
+def build_spec(params: RobotParams | None = None,
+               xml_file: str | os.PathLike[str] | None = None) -> mujoco.MjSpec:
+    """Return the scene's ``MjSpec`` with every parameter of ``params`` applied.
+
+    Args:
+        params: The robot's parameters (``RobotParams()`` if None).
+        xml_file: A scene that includes the robot (``models/scene.xml`` if None).
+    """
     p = RobotParams() if params is None else params
-    spec = mujoco.MjSpec.from_file(str(consts.SCENE_XML))
+    path = consts.SCENE_XML if xml_file is None else resolve_scene(xml_file)
+    spec = mujoco.MjSpec.from_file(str(path))
 
     spec.option.timestep = p.timestep_s
     spec.option.impratio = p.impratio
@@ -78,16 +93,35 @@ def build_spec(params: RobotParams | None = None) -> mujoco.MjSpec:
         pad.stiffness = [p.pad_stiffness_n_per_m, 0.0, 0.0]
         pad.damping = [p.pad_damping_ns_per_m, 0.0, 0.0]
 
-    spec.add_numeric(name=consts.NUMERIC_F_MAX, data=[p.f_max])
-    spec.add_numeric(name=consts.NUMERIC_F_MIN, data=[p.f_min])
-    spec.add_numeric(name=consts.NUMERIC_L0, data=list(p.l0_m))
+    for name, data in ((consts.NUMERIC_F_MAX, [p.f_max]), (consts.NUMERIC_F_MIN, [p.f_min]),
+                       (consts.NUMERIC_L0, list(p.l0_m))):
+        numeric = spec.numeric(name)
+        if numeric is None:
+            numeric = spec.add_numeric(name=name)
+        numeric.data = data
     return spec
 
 
-def build_model(params: RobotParams | None = None) -> mujoco.MjModel:
+def resolve_scene(xml_file: str | os.PathLike[str]) -> Path:
+    """The scene file ``xml_file``: a path, or the name of a file in ``models/``."""
+    path = Path(xml_file).expanduser()
+    if not path.is_file() and not path.is_absolute() and (consts.MODELS_DIR / path).is_file():
+        path = consts.MODELS_DIR / path
+    if not path.is_file():
+        raise FileNotFoundError(f"xml_file {str(xml_file)!r} is not a file (nor a scene in "
+                                f"{consts.MODELS_DIR})")
+    return path.resolve()
+
+
+def build_model(params: RobotParams | None = None,
+                xml_file: str | os.PathLike[str] | None = None) -> mujoco.MjModel:
     """Compile the scene for ``params`` (defaults if ``None``); supports start fixed (f_max)."""
     p = RobotParams() if params is None else params
-    model = build_spec(p).compile()
+    try:
+        model = build_spec(p, xml_file).compile()
+    except ValueError as exc:  # MuJoCo's compile error, e.g. a scene that does not parse
+        raise ValueError(f"the scene {str(xml_file or consts.SCENE_XML)!r} does not compile: "
+                         f"{exc}") from None
     for i in range(3):
         exact = (-p.dl_min_m[i], p.dl_max_m[i])
         model.jnt_range[model.joint(consts.SLIDE_JOINTS[i]).id] = exact

@@ -53,3 +53,7 @@ NUMERIC_L0 = "l0_m"
 # Support visual colours by friction mode (rgba).
 RGBA_FIXED: tuple[float, ...] = (0.85, 0.15, 0.10, 1.0)  # f_max: pad 9 on the floor
 RGBA_FREE: tuple[float, ...] = (0.15, 0.55, 0.95, 1.0)  # f_min: pad 10 on the floor
+
+# Corrector stages (2, 1, 3; 4 = singular; 0 = open chain) in plots and recordings.
+STAGE_COLORS: dict[int, str] = {0: "#ffffff", 2: "#d9ead3", 1: "#fff2cc", 3: "#f4cccc",
+                                4: "#cccccc"}

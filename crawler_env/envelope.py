@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.validation import check_scalar
+from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.io import atomic_open, atomic_path
 from crawler_env.params import RobotParams
-from crawler_env.tasks import ReconfigurationTask
-from crawler_env.validation import check_scalar
 
 SLIP_LIMIT_REL = 0.005  # the demo's target: 0.5 % of l^0
 

@@ -10,38 +10,33 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
-from typing import Protocol
 
 import gymnasium as gym
 import numpy as np
 
-from controllers.corrector import plan
-from controllers.gait import ConfigurationChangeGait
-from crawler_env import ENV_ID
-from crawler_env.tasks import ReconfigurationTask
+from controllers.registry import Controller
+from controllers.validation import check_int
+from crawler_env import ENV_ID, make
+from crawler_env.envs.reconfigure import ReconfigurationTask
+from crawler_env.rollout import rollout
 
 EVAL_SEED = 20200531  # the paper's publication date
 VALIDATION_SEED = 777
 REGIONS: tuple[int, ...] = (2, 1, 3, 4)
 
 
-def task_region(task: ReconfigurationTask, n_samples: int = 1001) -> int:
-    """The corrector's worst region (2, 1, 3 or 4) for ``task`` (scale-free, l^0 = 1)."""
-    one = np.ones(3)
-    ct = ConfigurationChangeGait().task(task.phi_initial_rad, task.phi_target_rad, one,
-                                        np.asarray(task.dl_max_rel), np.asarray(task.dl_min_rel))
-    return plan(ct, n_samples=n_samples).worst_region
+MAX_PER_REGION = 2500
+"""Largest ``n_per_region`` of ``held_out_tasks`` (10,000 episodes: about 2 h on one core)."""
 
 
 def held_out_tasks(n_per_region: int = 25, seed: int = EVAL_SEED) -> list[ReconfigurationTask]:
     """``n_per_region`` tasks of each region, drawn from the family with generator ``seed``."""
-    if n_per_region < 1:
-        raise ValueError(f"n_per_region must be >= 1, got {n_per_region}")
+    check_int("n_per_region", n_per_region, 1, MAX_PER_REGION)
     rng = np.random.default_rng(seed)
     buckets: dict[int, list[ReconfigurationTask]] = {r: [] for r in REGIONS}
     for _ in range(200 * n_per_region * len(REGIONS)):
         task = ReconfigurationTask.sample(rng)
-        bucket = buckets[task_region(task)]
+        bucket = buckets[task.region()]
         if len(bucket) < n_per_region:
             bucket.append(task)
         if all(len(b) == n_per_region for b in buckets.values()):
@@ -71,22 +66,10 @@ class EpisodeMetrics:
     episode_time_s: float
 
 
-class Policy(Protocol):
-    """Anything with an SB3-style ``predict(obs, deterministic=True) -> (action, state)``."""
-
-    def predict(self, obs: np.ndarray, state=None, episode_start=None,
-                deterministic: bool = True) -> tuple[np.ndarray, object]: ...
-
-
-def run_episode(env: gym.Env, policy: Policy, task: ReconfigurationTask) -> EpisodeMetrics:
+def run_episode(env: gym.Env, policy: Controller, task: ReconfigurationTask) -> EpisodeMetrics:
     """Roll ``policy`` out on ``task`` until the episode ends."""
-    obs, info = env.reset(options={"task": task})
-    region = int(info["task_region"])
-    done = False
-    while not done:
-        action, _ = policy.predict(obs, deterministic=True)
-        obs, _, terminated, truncated, info = env.step(action)
-        done = terminated or truncated
+    episode = rollout(env, policy, options={"task": task}, history=False)
+    region, info = int(episode.reset_info["task_region"]), episode.final_info
     return EpisodeMetrics(
         region=region, phi_star_deg=float(task.phi_star_deg), dl1m=float(task.dl1m),
         p=float(task.p), success=bool(info["is_success"]),
@@ -97,10 +80,11 @@ def run_episode(env: gym.Env, policy: Policy, task: ReconfigurationTask) -> Epis
         energy_j=float(info.get("energy_j", np.nan)), episode_time_s=float(info["time_s"]))
 
 
-def evaluate(make_policy: Callable[[gym.Env], Policy], tasks: Sequence[ReconfigurationTask],
-             env_kwargs: dict | None = None, progress: bool = False) -> list[EpisodeMetrics]:
+def evaluate(make_policy: Callable[[gym.Env], Controller],
+             tasks: Sequence[ReconfigurationTask], env_kwargs: dict | None = None,
+             progress: bool = False) -> list[EpisodeMetrics]:
     """Evaluate the policy built by ``make_policy(env)`` on every task."""
-    env = gym.make(ENV_ID, **(env_kwargs or {}))
+    env = make(ENV_ID, **(env_kwargs or {}))
     try:
         policy = make_policy(env)
         iterator = tasks
@@ -115,7 +99,7 @@ def evaluate(make_policy: Callable[[gym.Env], Policy], tasks: Sequence[Reconfigu
 
 def success_rate_in(summary: dict, regions: Sequence[int] = (2, 1, 3)) -> float:
     """Success over the episodes of ``summary`` whose task lies in ``regions`` (default 2, 1,
-    3: issue #5's target); NaN when there are none."""
+    3, where the paper's laws can plan); NaN when there are none."""
     hits = [e["success"] for e in summary["episodes"] if e["region"] in regions]
     return float(np.mean(hits)) if hits else float("nan")
 

@@ -1,8 +1,7 @@
-"""Run the paper's maneuver in MuJoCo with the reference controller and collect its history."""
+"""Run the paper's maneuver in MuJoCo with the analytic controller and collect its history."""
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -10,10 +9,11 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from controllers.reference import ReferenceController
-from crawler_env import ENV_ID, physics
+from controllers.analytic import AnalyticController
+from crawler_env import ENV_ID, consts, make, physics
+from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.io import atomic_path
-from crawler_env.tasks import ReconfigurationTask
+from crawler_env.rollout import StepHook, rollout
 
 
 @dataclass
@@ -67,23 +67,24 @@ class ManeuverResult:
 
 def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
                  settle_time_s: float = 2.0, law: str = "linear", seed: int = 0,
-                 env_kwargs: dict | None = None, on_step=None,
+                 env_kwargs: dict | None = None, on_step: StepHook | None = None,
                  wrap_env: Callable[[gym.Env], gym.Env] | None = None) -> ManeuverResult:
-    """Drive ``CrawlerReconfigure-v0`` through ``task`` with the reference controller.
+    """Drive ``CrawlerReconfigure-v0`` through ``task`` with the analytic controller.
 
     The episode runs for the whole ``maneuver_time_s + settle_time_s`` (no early stop on
     success); success is judged on the final state. A task the corrector finds impossible is
     refused before any motion: the result has no history and ``motion_impossible`` set.
-    ``on_step(env, obs, info, controller)`` is called after reset and after every step.
-    ``wrap_env(env)`` wraps the env before reset (e.g. a ``RerunRecorder``); the episode runs
-    through the wrapper, which is closed with the env, also when the run is interrupted.
+    ``on_step(env, obs, action, info)`` is called after reset and after every step (see
+    ``crawler_env.rollout``). ``wrap_env(env)`` wraps the env before reset (e.g. a
+    ``RerunRecorder``); the episode runs through the wrapper, which is closed with the env,
+    also when the run is interrupted.
     """
-    env = gym.make(ENV_ID, maneuver_time_s=maneuver_time_s, settle_time_s=settle_time_s,
-                   terminate_on_success=False, **(env_kwargs or {}))
+    env = make(ENV_ID, maneuver_time_s=maneuver_time_s, settle_time_s=settle_time_s,
+               terminate_on_success=False, **(env_kwargs or {}))
     try:
         if wrap_env is not None:
             env = wrap_env(env)
-        controller = ReferenceController.for_env(env, law=law)
+        controller = AnalyticController.for_env(env, law=law)
         obs, info = env.reset(seed=seed, options={"task": task})
         traj = controller.plan(obs)
         u = env.unwrapped
@@ -93,34 +94,19 @@ def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
                                 message=controller.message)
         if controller.motion_impossible:
             return result
-        rows: list[tuple] = []
-        no_slip = np.full(4, np.nan)  # a diverged step's info has no slip
-        start = time.perf_counter()
-        if on_step is not None:
-            on_step(env, obs, info, controller)
-        done = False
-        while not done:
-            action, _ = controller.predict(obs)
-            obs, _, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-            j = min(round(info["time_s"] / u.dt) + 1, len(traj.tau) - 1)
-            rows.append((info["time_s"], u.data.qpos.copy(), traj.l[j], traj.phi[j],
-                         traj.stage[j], info["slip_m"] if "slip_m" in info else no_slip))
-            if on_step is not None:
-                on_step(env, obs, info, controller)
-        result.wall_time_s = time.perf_counter() - start
-        cols = list(zip(*rows, strict=True))
-        result.t_s = np.array(cols[0])
-        result.l_m, result.phi_rad = physics.chain_history(u.model, np.array(cols[1]))
-        result.l_ref_m, result.phi_ref_rad = np.array(cols[2]), np.array(cols[3])
-        result.stage, result.slip_m = np.array(cols[4]), np.array(cols[5])
-        result.success = bool(info.get("is_success", False))
+        episode = rollout(env, controller, start=(obs, info), record_qpos=True,
+                          on_step=on_step)
+        result.wall_time_s = episode.wall_time_s
+        result.t_s = np.array([i["time_s"] for i in episode.infos])
+        rows = np.minimum(np.round(result.t_s / u.dt).astype(int) + 1, len(traj.tau) - 1)
+        result.l_m, result.phi_rad = physics.chain_history(u.model, episode.qpos[1:])
+        result.l_ref_m, result.phi_ref_rad = traj.l[rows], traj.phi[rows]
+        result.stage = traj.stage[rows]
+        result.slip_m = np.array([i["slip_m"] for i in episode.infos])
+        result.success = episode.success
         return result
     finally:
         env.close()
-
-
-STAGE_COLORS = {2: "#d9ead3", 1: "#fff2cc", 3: "#f4cccc", 4: "#cccccc"}
 
 
 def plot_maneuver(result: ManeuverResult, path: str | Path) -> Path:
@@ -155,7 +141,8 @@ def plot_maneuver(result: ManeuverResult, path: str | Path) -> Path:
         ax.legend(loc="best", fontsize=9)
     from matplotlib.patches import Patch
 
-    handles = [Patch(color=STAGE_COLORS[s], label=f"stage {s}") for s in sorted(set(result.stage))]
+    handles = [Patch(color=consts.STAGE_COLORS[s], label=f"stage {s}")
+               for s in sorted(set(result.stage))]
     ax_phi.legend(handles=ax_phi.get_legend_handles_labels()[0] + handles, loc="best", fontsize=9)
     fig.tight_layout()
     with atomic_path(path) as tmp:
@@ -169,5 +156,5 @@ def _shade_stages(ax, t: np.ndarray, stage: np.ndarray) -> None:
     for k in range(1, len(stage) + 1):
         if k == len(stage) or stage[k] != stage[start]:
             ax.axvspan(t[start], t[min(k, len(t) - 1)],
-                       color=STAGE_COLORS.get(int(stage[start]), "white"), lw=0)
+                       color=consts.STAGE_COLORS.get(int(stage[start]), "white"), lw=0)
             start = k

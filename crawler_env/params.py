@@ -10,10 +10,11 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from crawler_env.validation import check_scalar, check_vector
+from controllers.paper import MAX_SHORTENING_REL, MIN_LENGTH_FRACTION, paper_limits
+from controllers.validation import check_choice, check_int, check_scalar, check_vector
 
-# Issue #4: a shortening limit may not leave a link shorter than this fraction of l^0.
-MIN_LENGTH_FRACTION = 0.1
+__all__ = ["MIN_LENGTH_FRACTION", "SOLVERS", "RobotParams"]
+
 SOLVERS = ("PGS", "CG", "Newton")  # MuJoCo's constraint solvers (mjtSolver), by name
 
 
@@ -101,13 +102,9 @@ class RobotParams:
                      "hinge_damping_nms_per_rad"):
             check_scalar(name, getattr(self, name), 0.0, None)
         check_scalar("hinge_range_rad", self.hinge_range_rad, 0.0, 3.14159, lo_open=True)
-        check_scalar("timestep_s", self.timestep_s, 0.0, 0.01, lo_open=True)
-        check_scalar("noslip_iterations", self.noslip_iterations, 0, 1000)
-        if int(self.noslip_iterations) != self.noslip_iterations:
-            raise ValueError(
-                f"noslip_iterations must be an integer, got {self.noslip_iterations!r}")
-        if self.solver not in SOLVERS:
-            raise ValueError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
+        check_scalar("timestep_s", self.timestep_s, 1e-5, 0.01)
+        check_int("noslip_iterations", self.noslip_iterations, 0, 100)
+        check_choice("solver", self.solver, SOLVERS)
         if not isinstance(self.warmstart, bool):
             raise ValueError(f"warmstart must be True or False, got {self.warmstart!r}")
 
@@ -129,12 +126,12 @@ class RobotParams:
         """Set the limits of the paper's experiment (section 8), scaled by l^0.
 
         Symmetric limits Δl_i,max = Δl_i,min = Δl_im with Δl_1m = Δl_3m = ``dl1m`` · l^0 and
-        Δl_2m = Δl_1m / p (eq. 47). A shortening limit that would leave a link shorter than
-        ``MIN_LENGTH_FRACTION`` · l^0 is capped there (the paper's sweep allows Δl_2m > l^0).
+        Δl_2m = Δl_1m / p (eq. 47, ``controllers.paper``). A shortening limit that would leave
+        a link shorter than ``MIN_LENGTH_FRACTION`` · l^0 is capped there (the paper's sweep
+        allows Δl_2m > l^0).
         """
-        dl1m = check_scalar("dl1m", dl1m, 0.0, None)
-        p = check_scalar("p", p, 0.0, None, lo_open=True)
-        dl = tuple(l * f for l, f in zip(self.l0_m, (dl1m, dl1m / p, dl1m), strict=True))
-        dl_min = tuple(min(d, (1.0 - MIN_LENGTH_FRACTION) * l)
-                       for d, l in zip(dl, self.l0_m, strict=True))
+        dl1m = check_scalar("dl1m", dl1m, 0.0, 1e3)
+        p = check_scalar("p", p, 0.0, 1e6, lo_open=True)
+        dl = tuple(l * float(f) for l, f in zip(self.l0_m, paper_limits(dl1m, p), strict=True))
+        dl_min = tuple(min(d, MAX_SHORTENING_REL * l) for d, l in zip(dl, self.l0_m, strict=True))
         return self.replace(dl_max_m=dl, dl_min_m=dl_min)

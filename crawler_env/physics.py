@@ -5,26 +5,19 @@ Used alike by the environment, the controllers' adapters, the recorder and the t
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from controllers.gait import PAPER_MODES, SupportMode, parse_modes
 from crawler_env import consts
 
-
-class SupportMode(enum.StrEnum):
-    """Friction mode of one support, eq. (2)."""
-
-    FIXED = "fixed"  # pad 9 on the floor: f = f_max, the support is meant to stay put (eq. 3)
-    FREE = "free"  # pad 10 on the floor: f = f_min, the support slides
-
-
-# The paper's maneuver (eq. 5): end supports fixed, middle supports free.
-PAPER_MODES: tuple[SupportMode, ...] = (SupportMode.FIXED, SupportMode.FREE, SupportMode.FREE,
-                                        SupportMode.FIXED)
+__all__ = ["PAPER_MODES", "Indices", "SupportMode", "chain_history", "chain_points",
+           "chain_state", "link_angle_rates", "link_angles", "link_length_rates", "link_lengths",
+           "parse_modes", "set_support_modes", "support_modes", "support_normal_forces",
+           "support_positions", "unit"]
 
 
 @dataclass(frozen=True)
@@ -186,17 +179,6 @@ def support_normal_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndar
 
 
 # --- friction switching, eq. (2)-(3) -----------------------------------------------------------
-
-def parse_modes(modes: Sequence[SupportMode | str]) -> tuple[SupportMode, ...]:
-    """Validate four support modes ("fixed"/"free") and return them as ``SupportMode``."""
-    if isinstance(modes, str) or len(modes) != 4:
-        raise ValueError(f"support modes must be 4 values for O1..O4, got {modes!r}")
-    try:
-        return tuple(SupportMode(m) for m in modes)
-    except ValueError:
-        raise ValueError(
-            f"support modes must each be 'fixed' or 'free', got {list(modes)!r}") from None
-
 
 def set_support_modes(model: mujoco.MjModel, modes: Sequence[SupportMode | str]) -> None:
     """Switch each support's friction to f_max ("fixed") or f_min ("free").

@@ -1,6 +1,6 @@
 """Rerun recordings of ``CrawlerReconfigure`` episodes: a Gymnasium wrapper that logs every frame.
 
-``RerunRecorder(env, "run.rrd")`` works with any rollout (the reference controller, an RL
+``RerunRecorder(env, "run.rrd")`` works with any rollout (the analytic controller, an RL
 policy, a random agent) because it only reads the env's public state after ``reset`` and each
 ``step``. Open the file with ``crawler playback run.rrd`` or ``rerun run.rrd``.
 
@@ -44,7 +44,7 @@ except ImportError as exc:  # rerun-sdk is the optional extra "rerun"
                       "pip install 'telescopic-crawler[rerun]'") from exc
 
 from crawler_env import consts, physics
-from crawler_env.env import CrawlerReconfigureEnv
+from crawler_env.envs.reconfigure import CrawlerReconfigureEnv
 from crawler_env.physics import SupportMode
 
 APPLICATION_ID = "crawler"

@@ -6,10 +6,9 @@ import gc
 import os
 import time
 
-import gymnasium as gym
 import numpy as np
 
-from crawler_env import ENV_ID
+from crawler_env import ENV_ID, make
 
 
 def rss_bytes() -> int:
@@ -31,7 +30,7 @@ def soak(steps: int, seed: int = 0, warmup_steps: int = 2_000, progress: bool = 
     """
     if steps < 1 or warmup_steps < 0:
         raise ValueError(f"steps must be >= 1 and warmup_steps >= 0, got {steps}, {warmup_steps}")
-    env = gym.make(ENV_ID, disable_env_checker=True)
+    env = make(ENV_ID, disable_env_checker=True)
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     episodes = 0

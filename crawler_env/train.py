@@ -148,11 +148,10 @@ def make_env_fn(rank: int, seed: int, env_kwargs: dict | None = None):
     """A thunk creating one monitored training environment seeded ``seed * 1000 + rank``."""
 
     def _init():
-        import gymnasium as gym
-
         import crawler_env
 
-        env = gym.make(crawler_env.ENV_ID, disable_env_checker=True, **(env_kwargs or {}))
+        env = crawler_env.make(crawler_env.ENV_ID, disable_env_checker=True,
+                               **(env_kwargs or {}))
         env.reset(seed=seed * TRAIN_SEED_STRIDE + rank)
         env.action_space.seed(seed * TRAIN_SEED_STRIDE + rank)
         return env

@@ -1,10 +1,11 @@
 """A vector env for few cores: n environments in k processes, the calling process one of them.
 
 SB3's ``SubprocVecEnv`` runs one environment per process and pays one pipe round trip per
-environment per step, while the learner's process sits idle. On this project's 2-core machine
-the pipes cost more than the physics (measured: two single-env workers step slower than one
-env in the main process). ``ShardedVecEnv`` splits the environments into ``n_processes``
-contiguous shards, each stepped in sequence by an SB3 ``DummyVecEnv``: shard 0 in the calling
+environment per step, while the learner's process sits idle. On a machine with few cores
+the pipes cost more than the physics (measured on two cores: two single-env workers step
+slower than one env in the main process). ``ShardedVecEnv`` splits the environments into
+``n_processes`` contiguous shards, each stepped in sequence by an SB3 ``DummyVecEnv``: shard
+0 in the calling
 process, the others in worker processes, so a step of the vector env is one message per worker
 each way, and the learner's core steps environments while the workers do.
 

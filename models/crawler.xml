@@ -11,9 +11,11 @@
   The root body (link_1) carries planar translation, vertical translation and yaw, so gravity
   loads the supports and friction, not a kinematic constraint, holds or releases them.
 
-  Values here are the defaults of crawler_env.params.RobotParams; crawler_env.builder rewrites
-  lengths, limits, masses, gains and friction from a RobotParams instance via MjSpec.
-  See README.md in this folder for where each number comes from.
+  Values here are exactly the defaults of crawler_env.params.RobotParams: this file, loaded
+  as it is, is the robot that RobotParams() builds (tests/test_model.py compiles both and
+  compares every array of the compiled models). crawler_env.builder rewrites lengths, limits,
+  masses, gains and friction from another RobotParams via MjSpec. See README.md in this
+  folder for where each number comes from.
 -->
 <mujoco model="telescopic_crawler">
   <compiler angle="radian" autolimits="true"/>
@@ -33,7 +35,7 @@
       <default class="telescope">
         <joint type="slide" axis="1 0 0" armature="0.02" damping="1.0" limited="true"
           solreflimit="0.004 1" solimplimit="0.95 0.99 0.001"/>
-        <position kp="200" kv="16" forcerange="-20 20"/>
+        <position kp="400" kv="30" forcerange="-20 20"/>
       </default>
       <default class="rotary">
         <joint type="hinge" axis="0 0 1" armature="0.0002" damping="0.005" range="-3.05 3.05"/>
@@ -66,57 +68,68 @@
     </default>
   </default>
 
+  <custom>
+    <!-- Read by crawler_env.physics (pure functions of the model): the two friction
+         coefficients of eq. (2) and the nominal link lengths l_i^0. -->
+    <numeric name="f_max" data="0.6"/>
+    <numeric name="f_min" data="0.1"/>
+    <numeric name="l0_m" data="0.2 0.2 0.2"/>
+  </custom>
+
   <worldbody>
     <body name="link_1" pos="0 0 0.01" childclass="crawler">
+      <!-- Follows the robot's centre of mass from above and behind: camera_id=0 renders the
+           whole robot at every length and pose of the default scale. -->
+      <camera name="track" mode="trackcom" pos="0.3 -0.7 0.95" xyaxes="1 0 0 0 0.8 0.6"/>
       <joint name="root_x" type="slide" axis="1 0 0" limited="false" damping="0"/>
       <joint name="root_y" type="slide" axis="0 1 0" limited="false" damping="0"/>
       <joint name="root_z" type="slide" axis="0 0 1" limited="false" damping="0"/>
       <joint name="root_yaw" type="hinge" axis="0 0 1" limited="false" damping="0"/>
       <site name="O1"/>
       <body name="pad_O1">
-  <joint name="pad_O1" class="pad"/>
-  <geom name="support_O1" class="support" mass="0.05"/>
-</body>
+        <joint name="pad_O1" class="pad"/>
+        <geom name="support_O1" class="support" mass="0.05"/>
+      </body>
       <geom name="support_O1_visual" class="support_visual"/>
       <geom name="link_1_element_4" class="element_outer" fromto="0.01 0 0.006 0.11 0 0.006"
         mass="0.2"/>
       <body name="link_1_element_5">
         <joint name="slide_1" class="telescope" range="-0.05 0.05"/>
-        <geom name="link_1_element_5" class="element_inner" fromto="0.09 0 0.006 0.19 0 0.006"
+        <geom name="link_1_element_5" class="element_inner" fromto="0.05 0 0.006 0.19 0 0.006"
           mass="0.1"/>
         <body name="link_2" pos="0.2 0 0">
           <joint name="hinge_2" class="rotary"/>
           <site name="O2"/>
           <body name="pad_O2">
-  <joint name="pad_O2" class="pad"/>
-  <geom name="support_O2" class="support" mass="0.05"/>
-</body>
+            <joint name="pad_O2" class="pad"/>
+            <geom name="support_O2" class="support" mass="0.05"/>
+          </body>
           <geom name="support_O2_visual" class="support_visual"/>
           <geom name="link_2_element_4" class="element_outer" fromto="0.01 0 0.006 0.11 0 0.006"
             mass="0.2"/>
           <body name="link_2_element_5">
             <joint name="slide_2" class="telescope" range="-0.05 0.05"/>
             <geom name="link_2_element_5" class="element_inner"
-              fromto="0.09 0 0.006 0.19 0 0.006" mass="0.1"/>
+              fromto="0.05 0 0.006 0.19 0 0.006" mass="0.1"/>
             <body name="link_3" pos="0.2 0 0">
               <joint name="hinge_3" class="rotary"/>
               <site name="O3"/>
               <body name="pad_O3">
-  <joint name="pad_O3" class="pad"/>
-  <geom name="support_O3" class="support" mass="0.05"/>
-</body>
+                <joint name="pad_O3" class="pad"/>
+                <geom name="support_O3" class="support" mass="0.05"/>
+              </body>
               <geom name="support_O3_visual" class="support_visual"/>
               <geom name="link_3_element_4" class="element_outer"
                 fromto="0.01 0 0.006 0.11 0 0.006" mass="0.2"/>
               <body name="link_3_element_5">
                 <joint name="slide_3" class="telescope" range="-0.05 0.05"/>
                 <geom name="link_3_element_5" class="element_inner"
-                  fromto="0.09 0 0.006 0.19 0 0.006" mass="0.1"/>
+                  fromto="0.05 0 0.006 0.19 0 0.006" mass="0.1"/>
                 <site name="O4" pos="0.2 0 0"/>
                 <body name="pad_O4" pos="0.2 0 0">
-  <joint name="pad_O4" class="pad"/>
-  <geom name="support_O4" class="support" mass="0.05"/>
-</body>
+                  <joint name="pad_O4" class="pad"/>
+                  <geom name="support_O4" class="support" mass="0.05"/>
+                </body>
                 <geom name="support_O4_visual" class="support_visual" pos="0.2 0 0"/>
               </body>
             </body>

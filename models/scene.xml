@@ -10,7 +10,7 @@
   </visual>
 
   <asset>
-    <texture type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512"
+    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512"
       height="3072"/>
     <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4"
       rgb2="0.1 0.2 0.3" markrgb="0.8 0.8 0.8" width="300" height="300"/>
@@ -19,7 +19,7 @@
   </asset>
 
   <worldbody>
-    <light pos="0 0 1.5" dir="0 0 -1" directional="true"/>
+    <light name="sun" pos="0 0 1.5" dir="0 0 -1" directional="true"/>
     <!-- The floor's own friction never matters: support geoms have higher priority. -->
     <geom name="floor" size="0 0 0.05" type="plane" material="groundplane" contype="0"
       conaffinity="1" friction="0 0 0"/>

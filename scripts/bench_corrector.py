@@ -1,4 +1,4 @@
-"""Print timings of the reference-input block (``controllers.benchmarks.bench_corrector``).
+"""Print timings of the reference-input block (``crawler_env.benchmarks.corrector_timings``).
 
 Usage: python scripts/bench_corrector.py [--quick]
 """
@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from controllers.benchmarks import bench_corrector
+from crawler_env.benchmarks import corrector_timings
 
 
 def main() -> None:
@@ -16,7 +16,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
     args = parser.parse_args()
     print(f"{'case':<18}{'median':>12}{'target':>12}  repeats")
-    for name, r in bench_corrector(quick=args.quick).items():
+    for name, r in corrector_timings(quick=args.quick).items():
         target = "-" if math.isnan(r["target_s"]) else f"{r['target_s'] * 1e3:.3g} ms"
         print(f"{name:<18}{r['median_s'] * 1e3:>9.3f} ms{target:>12}  {int(r['repeats'])}")
 

@@ -3,7 +3,7 @@
 
 Every ``--every``-th checkpoint from ``--from-steps`` on is evaluated deterministically on
 ``crawler_env.evaluation.validation_tasks`` (10 per corrector region by default) and ranked by
-success on regions 2, 1 and 3 (the target of issue #5), then by overall success, then by the
+success on regions 2, 1 and 3 (where the paper's laws plan), then by overall success, then by the
 most steps. Prints a table and writes ``RUN_DIR/selection.json``.
 
 Usage: python scripts/select_checkpoint.py RUN_DIR [--from-steps N] [--every K] [--per-region M]

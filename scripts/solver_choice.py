@@ -23,9 +23,9 @@ import numpy as np
 
 from crawler_env import RobotParams
 from crawler_env.benchmarks import DEMO_TASK
+from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.holding import free_slide_m, hold_creep_m
 from crawler_env.maneuver import run_maneuver
-from crawler_env.tasks import ReconfigurationTask
 
 VARIANTS = {  # label: RobotParams changes
     "PGS (shipped)": {},

@@ -352,9 +352,9 @@ def _task_kwargs(**over):
 
 
 @pytest.mark.parametrize(("over", "words"), [
-    ({"l0": [1.0, 0.0, 1.0]}, ["l0", "> 0"]),
-    ({"dl_max": [0.1, -0.1, 0.1]}, ["dl_max", ">= 0"]),
-    ({"dl_min": [0.1, float("nan"), 0.1]}, ["dl_min", "finite"]),
+    ({"l0": [1.0, 0.0, 1.0]}, ["l0[1]=0.0", "(0, inf)"]),
+    ({"dl_max": [0.1, -0.1, 0.1]}, ["dl_max[1]=-0.1", "[0, inf)"]),
+    ({"dl_min": [0.1, float("nan"), 0.1]}, ["dl_min[1]", "finite"]),
     ({"phi_initial_rad": [0.0, 0.0]}, ["phi_initial_rad", "3 elements"]),
     ({"o1": [0.0, 0.0, 0.0]}, ["o1", "2 elements"]),
     ({"phi_target_rad": [0.1, 0.0, -2.618]}, ["phi_target_rad", "O4"]),

@@ -11,8 +11,8 @@ from gymnasium.utils.env_checker import check_env
 
 import crawler_env
 from crawler_env import ENV_ID, RobotParams, physics
+from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.physics import PAPER_MODES
-from crawler_env.tasks import ReconfigurationTask
 
 TASK_30 = {"phi_star_deg": 30.0, "dl1m": 0.25, "p": 1.0}
 
@@ -49,7 +49,7 @@ def test_make_vec_async():
     envs = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async")
     try:
         obs, _ = envs.reset(seed=[1, 2])
-        assert obs.shape == (2, crawler_env.env.OBS_SIZE)
+        assert obs.shape == (2, crawler_env.envs.reconfigure.OBS_SIZE)
         obs, reward, term, trunc, info = envs.step(np.zeros((2, 5), np.float32))
         assert np.all(np.isfinite(obs)) and reward.shape == (2,)
     finally:
@@ -206,9 +206,9 @@ def test_delta_action_mode_moves_setpoints_at_the_rate_limit():
         obs, _, _, _, info = env.step(np.array([1, 0, 0, 0, 0], np.float32))
     assert u.data.ctrl[0] == pytest.approx(0.05) and info["reward_limit"] < 0
     with pytest.raises(ValueError, match="absolute"):
-        from controllers.reference import ReferenceController
+        from controllers.analytic import AnalyticController
 
-        ReferenceController.for_env(env)
+        AnalyticController.for_env(env)
     with pytest.raises(ValueError, match="action_mode"):
         gym.make(ENV_ID, action_mode="velocity")
 

@@ -14,14 +14,16 @@ pytest.importorskip("rerun")
 
 from rerun.chunk import RrdReader
 
-from controllers.reference import ReferenceController
+import crawler_env
+from controllers.analytic import AnalyticController
+from controllers.registry import ControllerSpec
 from crawler_env import ENV_ID, consts, physics
 from crawler_env import recording as rec
 from crawler_env.cli import main
 from crawler_env.cli.playback_cmd import rerun_command
+from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.maneuver import run_maneuver
 from crawler_env.recording import RerunRecorder
-from crawler_env.tasks import ReconfigurationTask
 
 TASK = ReconfigurationTask.from_paper(30.0, 0.25, 1.0)  # stages 2 → 1 → 2
 IMPOSSIBLE = ReconfigurationTask.from_paper(30.0, 0.05, 1.0)  # region 4
@@ -31,13 +33,13 @@ def _episode(path, *, time_s=2.0, settle_s=0.5, task=TASK, stop_at=None, **kwarg
     """Record the reference controller; return the simulated l, φ of every frame, the recorder
     and the last step's info."""
     # A 2 s maneuver keeps CI fast; it slips ~2 % of l0, so the slip tolerance is widened.
-    env = RerunRecorder(gym.make(ENV_ID, maneuver_time_s=time_s, settle_time_s=settle_s,
+    env = RerunRecorder(crawler_env.make(ENV_ID, maneuver_time_s=time_s, settle_time_s=settle_s,
                                  terminate_on_success=False, success_tol_slip_rel=0.05),
                         path, **kwargs)
     u = env.unwrapped
     frames_l, frames_phi = [], []
     with env:
-        controller = ReferenceController.for_env(env)
+        controller = AnalyticController.for_env(env)
         obs, _ = env.reset(seed=0, options={"task": task})
         controller.plan(obs)
         done = False
@@ -234,7 +236,8 @@ def test_same_seeded_episode_gives_identical_chunks(tmp_path):
 
 def test_episodes_follow_each_other_on_the_timelines(tmp_path):
     path = tmp_path / "two.rrd"
-    with RerunRecorder(gym.make(ENV_ID, maneuver_time_s=0.1, settle_time_s=0.0), path) as env:
+    env = crawler_env.make(ENV_ID, maneuver_time_s=0.1, settle_time_s=0.0)
+    with RerunRecorder(env, path) as env:
         for seed in (1, 2):
             env.reset(seed=seed, options={"task": TASK})
             done = False
@@ -289,7 +292,7 @@ def test_record_rl_without_the_policy_module_is_one_line(tmp_path, capsys, monke
     monkeypatch.setitem(sys.modules, "controllers.rl_policy", None)  # import fails
     assert main(["record", "--controller", "rl", "--out", str(tmp_path / "rl.rrd")]) == 2
     err = capsys.readouterr().err
-    assert "the RL policy is not available" in err and len(err.strip().splitlines()) == 1
+    assert "the rl controller is not available" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "rl.rrd").exists()
 
 
@@ -302,7 +305,7 @@ def test_record_rl_uses_the_policy_interface(tmp_path, capsys, monkeypatch):
             return np.zeros(5, dtype=np.float32), None
 
     module = types.ModuleType("controllers.rl_policy")
-    module.load_policy = lambda path: Hold()
+    module.spec = lambda model: ControllerSpec(make=lambda env: Hold())
     monkeypatch.setitem(sys.modules, "controllers.rl_policy", module)
     path = tmp_path / "rl.rrd"
     main(["record", "--controller", "rl", "--time", "0.2", "--settle", "0", "--out", str(path)])

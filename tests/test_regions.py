@@ -153,7 +153,7 @@ def test_regions_do_not_depend_on_the_time_law():
 @pytest.mark.parametrize(("call", "words"), [
     (lambda: region_boundaries(0.0, GRID_10), ["p=0.0", "(0, inf)"]),
     (lambda: region_boundaries(float("nan"), GRID_10), ["p=nan"]),
-    (lambda: region_boundaries(1.0, [10.0, 180.0]), ["phi_star_deg=180.0", "(0, 180)"]),
+    (lambda: region_boundaries(1.0, [10.0, 180.0]), ["phi_star_deg[1]=180.0", "(0, 180)"]),
     (lambda: region_boundaries(1.0, GRID_10, n_samples=2), ["n_samples"]),
     (lambda: region_boundaries(1.0, GRID_10, tol=0.0), ["tol"]),
     (lambda: classify(30.0, -0.1, 1.0), ["dl1m=-0.1"]),

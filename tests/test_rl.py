@@ -178,12 +178,12 @@ def test_shipped_policy_loads_and_beats_a_random_policy_clearly():
 
 
 def test_validation_tasks_are_disjoint_from_the_held_out_set():
-    from crawler_env.evaluation import task_region, validation_tasks
+    from crawler_env.evaluation import validation_tasks
 
     held, val = held_out_tasks(n_per_region=5), validation_tasks(n_per_region=5)
     key = lambda t: (t.phi_star_deg, t.dl1m, t.p)  # noqa: E731
     assert not {key(t) for t in held} & {key(t) for t in val}
-    assert [task_region(t) for t in val] == [r for r in (2, 1, 3, 4) for _ in range(5)]
+    assert [t.region() for t in val] == [r for r in (2, 1, 3, 4) for _ in range(5)]
 
 
 def test_select_checkpoint_ranks_every_checkpoint_on_validation_tasks(smoke_run):

@@ -12,6 +12,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 # Order is the order shown by ``crawler --help``.
 _SUBCOMMANDS: tuple[str, ...] = (
@@ -30,6 +31,7 @@ _SUBCOMMANDS: tuple[str, ...] = (
 )
 
 USAGE_ERROR = 2
+ANGLE_LAW_NAMES = ("linear", "quintic")  # the keys of controllers.angle_laws.ANGLE_LAWS
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -37,6 +39,22 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(USAGE_ERROR, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def add_controller_arguments(p: argparse.ArgumentParser, *, default: str | None = None,
+                             required: bool = False) -> None:
+    """``--controller NAME`` (from ``controllers.registry``) and ``--model PATH``."""
+    from controllers.registry import CONTROLLERS
+
+    lines = "; ".join(f"{name}: {entry.description}" for name, entry in CONTROLLERS.items())
+    p.add_argument("--controller", choices=list(CONTROLLERS), default=default,
+                   required=required,
+                   help=f"{lines}" + (f" (default {default})" if default else ""))
+    takes = [name for name, entry in CONTROLLERS.items() if entry.takes_model]
+    p.add_argument("--model", type=Path, default=None, metavar="PATH",
+                   help=f"{', '.join(takes)} only: a training run folder (model.zip + "
+                        "vecnormalize.pkl) or its model .zip (default: the policy shipped "
+                        "with the package)")
 
 
 def add_task_arguments(p: argparse.ArgumentParser, *, settle_help: str) -> None:
@@ -49,11 +67,19 @@ def add_task_arguments(p: argparse.ArgumentParser, *, settle_help: str) -> None:
     p.add_argument("--p", type=float, default=1.0,
                    help="p = Δl_1m / Δl_2m, > 0 (eq. 47; default 1)")
     p.add_argument("--time", type=float, default=8.0, metavar="T",
-                   help="maneuver time T in simulated seconds, > 0 (default 8)")
+                   help="maneuver time T in simulated seconds, in (0, 3600] (default 8)")
     p.add_argument("--settle", type=float, default=2.0, metavar="S", help=settle_help)
-    p.add_argument("--law", choices=("linear", "quintic"), default="linear",
-                   help="angle law of links 1 and 3 (reference controller): the paper's linear "
+    p.add_argument("--law", choices=ANGLE_LAW_NAMES, default="linear",
+                   help="angle law of links 1 and 3 (analytic controller): the paper's linear "
                         "law (eq. 46) or a rest-to-rest quintic (default linear)")
+
+
+def check_task_times(args: argparse.Namespace) -> None:
+    """--time in (0, 3600] and --settle in [0, 3600] simulated seconds."""
+    from controllers.validation import check_scalar
+
+    check_scalar("--time", args.time, 0.0, 3600.0, lo_open=True)
+    check_scalar("--settle", args.settle, 0.0, 3600.0)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,4 +1,4 @@
-"""``crawler bench``: the benchmark suite of issue #7, written to BENCHMARKS.md."""
+"""``crawler bench``: the benchmark suite, written to BENCHMARKS.md."""
 
 from __future__ import annotations
 

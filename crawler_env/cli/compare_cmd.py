@@ -12,12 +12,17 @@ DL1M_GRID = (0.05, 0.1, 0.15, 0.2, 0.3, 0.45, 0.6, 0.9)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from controllers.registry import controller_names
+
     p = subparsers.add_parser(
-        "compare", help="compare the analytic controller and the RL baseline",
-        description="Evaluate both controllers on the held-out tasks and on a (φ*, Δl_1m) grid "
+        "compare", help="compare controllers (analytic, RL, ...) on the same tasks",
+        description="Evaluate controllers on the held-out tasks and on a (φ*, Δl_1m) grid "
                     "at p = 1, then write compare.md (markdown table), compare.json, "
                     "success_maps.png (success per grid cell with the corrector's region "
-                    "boundaries) and the policy's learning curve beside them.")
+                    "boundaries) and the RL policy's learning curve beside them.")
+    p.add_argument("--controllers", type=_names, default=["analytic", "rl"], metavar="LIST",
+                   help=f"comma-separated controllers, of {controller_names()} (default "
+                        "analytic,rl)")
     p.add_argument("--model", type=Path, default=None, metavar="PATH",
                    help="RL run folder or model .zip (default: the shipped policy)")
     p.add_argument("--episodes", type=int, default=100, metavar="N",
@@ -30,15 +35,29 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _names(text: str) -> list[str]:
+    from controllers.registry import controller_names
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in controller_names()]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(f"unknown controller(s) {unknown or text!r}; allowed: "
+                                         f"{controller_names()}")
+    return names
+
+
 def run(args: argparse.Namespace) -> int:
-    from crawler_env.cli.evaluate_cmd import check_episodes, format_table, make_policy_factory
+    from controllers.registry import CONTROLLERS, load_controller
+    from crawler_env.cli.evaluate_cmd import check_episodes, format_table
+    from crawler_env.envs.reconfigure import ReconfigurationTask
     from crawler_env.evaluation import evaluate, held_out_tasks, summarize
     from crawler_env.io import atomic_open
-    from crawler_env.tasks import ReconfigurationTask
 
     check_episodes(args.episodes)
-    factories = {"analytic": make_policy_factory("analytic", None),
-                 "rl": make_policy_factory("rl", args.model)}
+    factories = {}
+    for name in args.controllers:
+        spec = load_controller(name, args.model if CONTROLLERS[name].takes_model else None)
+        factories[name] = (spec.make, spec.env_kwargs)
     args.out.mkdir(parents=True, exist_ok=True)
     phis, dls = (PHI_GRID_DEG, DL1M_GRID) if args.grid == "paper" else ((30, 90, 150), (0.1, 0.6))
     grid_tasks = [ReconfigurationTask.from_paper(phi, dl, 1.0) for dl in dls for phi in phis]
@@ -52,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
                       for i in range(len(dls))]
     table = format_table(summaries)
     with atomic_open(args.out / "compare.md") as fh:
-        fh.write("# Analytic controller vs RL baseline (held-out tasks)\n\n" + table + "\n")
+        fh.write(f"# Controllers on the held-out tasks: {', '.join(summaries)}\n\n" + table
+                 + "\n")
     with atomic_open(args.out / "compare.json") as fh:
         json.dump({"held_out": {k: {kk: v[kk] for kk in ("overall", "by_region")}
                                 for k, v in summaries.items()},

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-LAWS = ("linear", "quintic")  # the keys of controllers.angle_laws.ANGLE_LAWS
+from crawler_env.cli import ANGLE_LAW_NAMES as LAWS
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:

@@ -1,4 +1,4 @@
-"""``crawler demo``: the paper's maneuver in MuJoCo with the reference controller."""
+"""``crawler demo``: the paper's maneuver in MuJoCo with the analytic controller."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from crawler_env.cli import add_task_arguments
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "demo", help="run the paper's maneuver in MuJoCo with the reference controller",
+        "demo", help="run the paper's maneuver in MuJoCo with the analytic controller",
         description=(
             "Change the configuration with O1 and O4 fixed (the paper's section 8 task) in "
             "closed-loop MuJoCo physics: the gait block, the three-stage length corrector and the "
@@ -35,14 +35,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from crawler_env.cli import check_task_times
+    from crawler_env.envs.reconfigure import ReconfigurationTask
     from crawler_env.io import atomic_open
     from crawler_env.maneuver import plot_maneuver, run_maneuver
-    from crawler_env.tasks import ReconfigurationTask
-    from crawler_env.validation import check_scalar
 
     task = ReconfigurationTask.from_paper(args.phi_star, args.dl1, args.p)
-    check_scalar("--time", args.time, 0.0, 3600.0, lo_open=True)
-    check_scalar("--settle", args.settle, 0.0, 3600.0)
+    check_task_times(args)
     args.out.mkdir(parents=True, exist_ok=True)
     recording, wrap_env = _recorder(args.out / "demo.rrd", args.no_record)
     result = run_maneuver(task, maneuver_time_s=args.time, settle_time_s=args.settle,

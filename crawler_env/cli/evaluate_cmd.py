@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
+
+from crawler_env.cli import add_controller_arguments
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -14,48 +15,33 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     "paper's family, the same number from each corrector region 2, 1, 3, 4) and "
                     "report success rate, final angle error, final length error, max slip of "
                     "the fixed supports, energy and episode time, overall and per region.")
-    p.add_argument("--controller", choices=("analytic", "rl"), required=True,
-                   help="analytic: the paper's three-level controller; rl: the trained policy")
-    p.add_argument("--model", type=Path, default=None, metavar="PATH",
-                   help="rl only: run folder or model .zip (default: the policy shipped with "
-                        "the package)")
+    add_controller_arguments(p, required=True)
     p.add_argument("--episodes", type=int, default=100, metavar="N",
-                   help="held-out episodes, split evenly over the 4 regions, >= 4 (default 100)")
+                   help="held-out episodes, split evenly over the 4 regions, in [4, 10000] "
+                        "(default 100)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
-def make_policy_factory(controller: str, model: Path | None):
-    """``(make_policy(env), env_kwargs)`` for ``evaluation.evaluate``; loads the RL policy once.
-
-    The RL policy brings the env settings it was trained with (its action mode).
-    """
-    if controller == "analytic":
-        if model is not None:
-            raise ValueError("--model applies to --controller rl only")
-        from controllers.reference import ReferenceController
-
-        return ReferenceController.for_env, {"action_mode": "absolute"}
-    from controllers.rl_policy import load_policy
-
-    policy = load_policy(model)
-    return (lambda env: policy), policy.env_kwargs
-
-
 def check_episodes(episodes: int) -> None:
     """--episodes is split over the four corrector regions: at least one each."""
-    if episodes < 4:
-        raise ValueError(f"--episodes must be >= 4 (one per region), got {episodes}")
+    from crawler_env.evaluation import MAX_PER_REGION
+
+    if not 4 <= episodes <= 4 * MAX_PER_REGION:
+        raise ValueError(f"--episodes={episodes} is outside the allowed range "
+                         f"[4, {4 * MAX_PER_REGION}] (one task per region at least)")
 
 
 def run(args: argparse.Namespace) -> int:
+    from controllers.registry import load_controller
     from crawler_env.evaluation import evaluate as run_eval
     from crawler_env.evaluation import held_out_tasks, summarize
 
     check_episodes(args.episodes)
-    factory, env_kwargs = make_policy_factory(args.controller, args.model)
+    spec = load_controller(args.controller, args.model)
     tasks = held_out_tasks(n_per_region=args.episodes // 4)
-    summary = summarize(run_eval(factory, tasks, env_kwargs=env_kwargs, progress=not args.json))
+    summary = summarize(run_eval(spec.make, tasks, env_kwargs=spec.env_kwargs,
+                                 progress=not args.json))
     summary = {"controller": args.controller, **summary}
     if args.json:
         print(json.dumps(summary))

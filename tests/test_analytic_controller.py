@@ -7,11 +7,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from controllers.analytic import AnalyticController
 from controllers.link_control import error_response, lyapunov, pd_feedforward, servo_setpoint
-from controllers.reference import ReferenceController
 from crawler_env import ENV_ID, physics
+from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.maneuver import run_maneuver
-from crawler_env.tasks import ReconfigurationTask
 
 L0 = 0.2
 
@@ -58,7 +58,7 @@ def test_region_4_task_is_refused_before_motion():
     assert 4 in r.stage_sequence and len(r.t_s) == 0
     # As a policy in the env, the controller holds the robot where it is.
     env = gym.make(ENV_ID)
-    controller = ReferenceController.for_env(env)
+    controller = AnalyticController.for_env(env)
     obs, _ = env.reset(options={"task": task})
     start = physics.link_angles(env.unwrapped.model, env.unwrapped.data)
     for _ in range(100):
@@ -71,15 +71,15 @@ def test_region_4_task_is_refused_before_motion():
 def test_predict_is_deterministic_and_in_range():
     env = gym.make(ENV_ID)
     obs, _ = env.reset(seed=5)
-    a1, _ = ReferenceController.for_env(env).predict(obs)
-    a2, _ = ReferenceController.for_env(env).predict(obs)
+    a1, _ = AnalyticController.for_env(env).predict(obs)
+    a2, _ = AnalyticController.for_env(env).predict(obs)
     assert np.array_equal(a1, a2) and a1.shape == (5,)
     assert np.all(np.abs(a1) <= 1.0)
 
 
 def test_status_reports_actual_phi2_from_eq_34_to_37():
     env = gym.make(ENV_ID)
-    controller = ReferenceController.for_env(env)
+    controller = AnalyticController.for_env(env)
     obs, _ = env.reset(options={"phi_star_deg": 60.0, "dl1m": 0.5, "p": 1.0})
     for _ in range(200):
         obs, *_ = env.step(controller.predict(obs)[0])

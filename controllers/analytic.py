@@ -1,0 +1,315 @@
+"""The analytic controller: the paper's three-level control system in closed loop.
+
+Level 1, the gait block (``controllers.gait``), gives the stage: support modes, target and
+angle laws. Level 2, the reference-input block (``controllers.corrector``), plans l*(t), φ*(t)
+before the motion and reports "motion impossible" at a singular position; the controller then
+holds the robot still. Level 3, the link control block (``LinkControlBlock``), runs five loops,
+l1, l2, l3 and the rotary drives at O2 and O3, with PD plus feed-forward (eq. 41).
+
+The rotary drives of the robot turn relative angles (hinge_2 = φ2 − φ1, hinge_3 = φ3 − φ2), so
+the loops for φ1 and φ3 track the references θ2* = φ2* − φ1*, θ3* = φ3* − φ2*; with the
+supports held by friction these fix the absolute angles. J, μ and f_ext of eq. (41) come from
+the controller's own MuJoCo model of the robot (built from the same ``RobotParams``):
+J q*'' − f_ext is the driven rows of M(q) q*'' + c(q, q') with the reference accelerations of
+the driven joints, of link 1 and of O1, μ is the joint damping. Unmodelled: the drag of the free
+supports.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from controllers.angle_laws import AngleLaw
+from controllers.corrector import ReferenceTrajectory, evaluate
+from controllers.gait import ChainState, ConfigurationChange
+from controllers.link_control import servo_setpoint
+from controllers.registry import ControllerSpec
+from controllers.validation import check_scalar
+from crawler_env import build_model
+from crawler_env.params import RobotParams
+from crawler_env.physics import Indices, unit
+
+# The observation entries the controller reads (CrawlerReconfigure's ``observation_structure``).
+OBSERVATION_KEYS = ("l_rel", "phi", "dl_rel", "dphi", "phi_target", "dl_max_rel",
+                    "dl_min_rel", "time")
+
+
+@dataclass(frozen=True)
+class ControllerStatus:
+    """What the controller knows after its last step."""
+
+    stage: int  # corrector stage of the reference at this time (2, 1, 3; 4 = singular)
+    motion_impossible: bool  # message module: the plan met a singular position
+    message: str
+    phi2_actual_rad: float  # actual-angle module, eq. (34)-(37) with (17)
+    target_reached: bool  # final comparison, eq. (38)-(39)
+
+
+class LinkControlBlock:
+    """Level 3: five loops with PD plus feed-forward (eq. 41) on position servos.
+
+    ``set_references`` takes the references at the control times (row 0 one step before
+    t = 0, for the differences); ``action`` returns the normalised servo setpoints for the
+    measured state at row ``j``.
+
+    Args:
+        params: The robot's parameters (the controller's model of the plant).
+        control_dt_s: Control period (the env's ``dt``).
+        feedforward: Include J q*'' + μ q*' − f_ext of eq. (41); False leaves plain PD.
+    """
+
+    def __init__(self, params: RobotParams, control_dt_s: float,
+                 feedforward: bool = True) -> None:
+        self.params = params
+        self.dt = check_scalar("control_dt_s", control_dt_s, 0.0, 10.0, lo_open=True)
+        self.feedforward = bool(feedforward)
+        self.model = build_model(params)
+        self.data = mujoco.MjData(self.model)
+        self.idx = Indices.of(self.model)
+        self.l0 = self.idx.l0_m.copy()
+        p = params
+        self.kp = np.array([p.slide_kp_n_per_m] * 3 + [p.hinge_kp_nm_per_rad] * 2)
+        self.kv = np.array([p.slide_kv_ns_per_m] * 3 + [p.hinge_kv_nms_per_rad] * 2)
+        self.damping = self.model.dof_damping[self.idx.driven_dof].copy()
+        self.armature = self.model.dof_armature[self.idx.driven_dof].copy()
+        self._views = (self.data.qpos, self.data.qvel, self.data.qacc)  # live MjData views
+        # Zero once: _feedforward writes only the chain's entries (root x, y, z and the pads
+        # stay at 0) and this MjData is the controller's own.
+        self.data.qpos[:] = 0.0
+        self.data.qvel[:] = 0.0
+        self._rne = np.zeros(self.model.nv)  # M(q) q'' + c(q, q') of the driven rows' model
+        # The state's addresses, read in the order _feedforward writes them.
+        self._q_adr = [int(self.idx.root_qpos[3]), *self.idx.slide_qpos.tolist(),
+                       *self.idx.hinge_qpos.tolist()]
+        self._v_adr = [int(self.idx.root_dof[3]), *self.idx.slide_dof.tolist(),
+                       *self.idx.hinge_dof.tolist()]
+        self._kp_f, self._kv_f = self.kp.tolist(), self.kv.tolist()
+        self.rows = 0
+
+    def set_references(self, l_m: np.ndarray, phi_rad: np.ndarray, o1_m: np.ndarray | None,
+                       ctrl_lo: np.ndarray, ctrl_hi: np.ndarray, moving: bool = True) -> None:
+        """Track l*, φ* (and O1*) sampled every ``dt``; ``ctrl_lo/hi`` are the drives' ranges.
+
+        ``moving=False`` holds the first row with the feed-forward off (a refused plan).
+        """
+        self._q_ref = np.concatenate((l_m - self.l0, np.diff(phi_rad, axis=1)), axis=1)
+        yaw_ref = phi_rad[:, 0]
+        self._dq_ref = np.gradient(self._q_ref, self.dt, axis=0)
+        self._q_ref_rows, self._dq_ref_rows = self._q_ref.tolist(), self._dq_ref.tolist()
+        # Reference accelerations of every dof (driven joints, link 1's yaw and O1), row j for
+        # the j-th control step: what mj_rne multiplies M(q) with in _feedforward.
+        n = len(self._q_ref)
+        self._qacc_ref = np.zeros((n, self.model.nv))
+        self._qacc_ref[:, self.idx.driven_dof] = np.gradient(self._dq_ref, self.dt, axis=0)
+        self._qacc_ref[:, self.idx.root_dof[3]] = np.gradient(np.gradient(yaw_ref, self.dt),
+                                                              self.dt)
+        if o1_m is not None:
+            for k in range(2):
+                self._qacc_ref[:, self.idx.root_dof[k]] = np.gradient(
+                    np.gradient(o1_m[:, k], self.dt), self.dt)
+        # The state-independent part of the feed-forward: μ q*' (joint damping, eq. 41) and the
+        # drives' armature (rotor inertia, in M(q) but not in mj_rne's rigid-body pass).
+        self._ff_const = (self.damping * self._dq_ref
+                          + self.armature * self._qacc_ref[:, self.idx.driven_dof])
+        self._ctrl_lo_f, self._ctrl_hi_f = list(map(float, ctrl_lo)), list(map(float, ctrl_hi))
+        self._span_f = [h - lo for lo, h in zip(self._ctrl_lo_f, self._ctrl_hi_f, strict=True)]
+        self._moving = bool(moving)
+        self.rows = n
+
+    def action(self, state: list[float], j: int) -> np.ndarray:
+        """Normalised setpoints for the measured ``state`` (l_rel, φ, dl_rel, dφ: 12 floats)
+        at reference row ``j`` (clamped to the last row)."""
+        j = min(j, self.rows - 1)
+        ff = (self._feedforward(state, j).tolist() if self.feedforward and self._moving
+              else [0.0] * 5)
+        # Five loops on Python floats (numpy's per-call cost exceeds the arithmetic here):
+        # eq. (41) as a servo setpoint, clipped to the drive's stroke, normalised to [-1, 1].
+        q_ref, dq_ref = self._q_ref_rows[j], self._dq_ref_rows[j]
+        lo, hi, span = self._ctrl_lo_f, self._ctrl_hi_f, self._span_f
+        kp, kv = self._kp_f, self._kv_f
+        action = [0.0] * 5
+        for i in range(5):
+            c = servo_setpoint(q_ref[i], dq_ref[i], ff[i], kp[i], kv[i])
+            c = lo[i] if c < lo[i] else hi[i] if c > hi[i] else c
+            action[i] = 2.0 * (c - lo[i]) / span[i] - 1.0 if span[i] > 0 else 0.0
+        return np.array(action, dtype=np.float32)
+
+    def _feedforward(self, state: list[float], j: int) -> np.ndarray:
+        """J q*'' + μ q*' − f_ext from the controller's model at the measured state.
+
+        The driven rows of M(q) q*'' + c(q, q'): one recursive Newton-Euler pass (``mj_rne``
+        with the reference accelerations) plus the armature's share of M, and μ q*'.
+        """
+        m, d = self.model, self.data
+        qpos, qvel, qacc = self._views
+        (e1, e2, e3, phi1, phi2, phi3, v1, v2, v3, w1, w2, w3), (l01, l02, l03) = (
+            state, self.l0)
+        y, s1, s2, s3, h2, h3 = self._q_adr  # yaw, slides, hinges (relative angles)
+        qpos[y], qpos[s1], qpos[s2], qpos[s3] = phi1, e1 * l01, e2 * l02, e3 * l03
+        qpos[h2], qpos[h3] = phi2 - phi1, phi3 - phi2
+        y, s1, s2, s3, h2, h3 = self._v_adr
+        qvel[y], qvel[s1], qvel[s2], qvel[s3] = w1, v1 * l01, v2 * l02, v3 * l03
+        qvel[h2], qvel[h3] = w2 - w1, w3 - w2
+        qacc[:] = self._qacc_ref[j]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_rne(m, d, 1, self._rne)
+        return self._rne[self.idx.driven_dof] + self._ff_const[j]
+
+
+class AnalyticController:
+    """The paper's control system for ``CrawlerReconfigure``, with an SB3-style ``predict``.
+
+    At the first step of an episode it builds the gait block's stage (``ConfigurationChange``
+    to the observed target), plans it with the reference-input block, and tracks it with the
+    link control block.
+
+    Args:
+        params: The robot's parameters (the controller's model of the plant).
+        observation_structure: Named slices of the env's observation (``OBSERVATION_KEYS``).
+        maneuver_time_s: Duration T of the planned maneuver.
+        episode_time_s: Episode length, to read absolute time from the observation.
+        control_dt_s: Control period (the env's ``dt``).
+        law: Angle law of the side links (``"linear"`` is the paper's eq. 46).
+        feedforward: Include J q*'' + μ q*' − f_ext of eq. (41); ``False`` leaves plain PD.
+        eps_phi_rad: ε of the final comparison, eq. (39).
+    """
+
+    def __init__(self, params: RobotParams | None = None, *,
+                 observation_structure: dict[str, slice], maneuver_time_s: float = 8.0,
+                 episode_time_s: float = 10.0, control_dt_s: float = 0.02,
+                 law: str | AngleLaw = "linear", feedforward: bool = True,
+                 eps_phi_rad: float = np.deg2rad(0.5)) -> None:
+        if not 0 < maneuver_time_s <= episode_time_s:
+            raise ValueError(f"maneuver_time_s={maneuver_time_s} must be in (0, episode_time_s="
+                             f"{episode_time_s}]")
+        missing = [k for k in OBSERVATION_KEYS if k not in observation_structure]
+        if missing:
+            raise ValueError(f"the observation has no {missing}: the analytic controller needs "
+                             f"{list(OBSERVATION_KEYS)}")
+        self.params = RobotParams() if params is None else params
+        self.law = law
+        self.maneuver_time_s = float(maneuver_time_s)
+        self.episode_time_s = float(episode_time_s)
+        self.eps_phi_rad = float(eps_phi_rad)
+        self.links = LinkControlBlock(self.params, control_dt_s, feedforward)
+        self.dt = self.links.dt
+        self.l0 = self.links.l0
+        self._obs = {k: observation_structure[k] for k in OBSERVATION_KEYS}
+        self._time_index = observation_structure["time"].start
+        self.trajectory: ReferenceTrajectory | None = None
+        self.motion_impossible = False  # set by plan(): the message module's verdict
+        self.message = ""
+        self._last: tuple[np.ndarray, int] | None = None
+
+    @classmethod
+    def for_env(cls, env, **kwargs: Any) -> AnalyticController:
+        """A controller matched to a ``CrawlerReconfigure`` env's public settings."""
+        u = env.unwrapped
+        if getattr(u, "action_mode", "absolute") != "absolute":
+            raise ValueError("the analytic controller commands absolute setpoints: make the env "
+                             f"with action_mode='absolute', not {u.action_mode!r}")
+        return cls(u.params, observation_structure=u.observation_structure,
+                   maneuver_time_s=u.maneuver_time_s, episode_time_s=u.episode_time_s,
+                   control_dt_s=u.dt, **kwargs)
+
+    # --- levels 1 and 2: plan before the motion -----------------------------------------------
+
+    def plan(self, obs: np.ndarray) -> ReferenceTrajectory:
+        """Plan the references from an observation taken at t = 0 (start of an episode)."""
+        obs = np.asarray(obs, dtype=float)
+        o = self._obs
+        dl_max = obs[o["dl_max_rel"]] * self.l0
+        dl_min = obs[o["dl_min_rel"]] * self.l0
+        start = ChainState(o1_m=np.zeros(2), l_m=(1.0 + obs[o["l_rel"]]) * self.l0,
+                           phi_rad=obs[o["phi"]])
+        gait = ConfigurationChange(phi_target_rad=tuple(obs[o["phi_target"]]), law=self.law,
+                                   duration_s=self.maneuver_time_s)
+        stage = gait.stage(0, start)
+        task = stage.corrector_task(start, dl_max, dl_min)
+        n = int(np.ceil(self.episode_time_s / self.dt)) + 3
+        t = (np.arange(n) - 1) * self.dt  # one sample before t = 0 for the differences
+        tau = np.clip(t / self.maneuver_time_s, 0.0, 1.0)
+        traj = evaluate(task, tau, stage.law)
+        self.trajectory = traj
+        self._phi_target = obs[o["phi_target"]].copy()
+        self._o4 = task.o4
+        ctrl_lo = np.concatenate((-dl_min, [-self.params.hinge_range_rad] * 2))
+        ctrl_hi = np.concatenate((dl_max, [self.params.hinge_range_rad] * 2))
+        self.motion_impossible, self.message = not traj.feasible, traj.message
+        if traj.feasible:
+            self._check_drive_ranges(traj)
+        if self.motion_impossible:  # message module: do not move at all
+            hold_l = np.tile(start.l_m, (n, 1))
+            hold_phi = np.tile(start.phi_rad, (n, 1))
+            self.links.set_references(hold_l, hold_phi, None, ctrl_lo, ctrl_hi, moving=False)
+        else:
+            self.links.set_references(traj.l, traj.phi, traj.o1, ctrl_lo, ctrl_hi)
+        return traj
+
+    def _check_drive_ranges(self, traj: ReferenceTrajectory) -> None:
+        """Gait-block constraint the corrector does not know: the rotary drives' range.
+
+        For φ* <= 22° the paper's maneuver turns link 2 past link 1 (|φ2 − φ1| up to 328°),
+        which no rotary drive working in the plane can do; such a plan is refused too.
+        """
+        theta = np.diff(traj.phi, axis=1)  # relative angles at O2, O3
+        limit = self.params.hinge_range_rad
+        over = np.abs(theta) > limit
+        if over.any():
+            k, j = np.argwhere(over)[0]
+            self.motion_impossible = True
+            self.message = (f"motion impossible: the rotary drive at O{j + 2} would turn to "
+                            f"{np.rad2deg(theta[k, j]):.1f}° (τ = {traj.tau[k]:.3g}), beyond its "
+                            f"±{np.rad2deg(limit):.1f}° range")
+
+    # --- level 3: link control block ----------------------------------------------------------
+
+    def predict(self, obs: np.ndarray, state=None, episode_start=None,
+                deterministic: bool = True) -> tuple[np.ndarray, None]:
+        """Return the normalised drive setpoints for ``obs`` (SB3 ``predict`` signature)."""
+        obs = np.asarray(obs, dtype=float)
+        if obs.ndim != 1:
+            raise ValueError(f"AnalyticController.predict takes one observation, got {obs.shape}")
+        k = round(float(obs[self._time_index]) * self.episode_time_s / self.dt)
+        if (self.trajectory is None or k == 0
+                or (episode_start is not None and bool(np.any(episode_start)))):
+            self.plan(obs)
+        j = k + 1  # row 0 is t = -dt
+        action = self.links.action(obs[:12].tolist(), j)
+        self._last = (obs, min(j, self.links.rows - 1))
+        return action, None
+
+    @property
+    def status(self) -> ControllerStatus | None:
+        """Stage, message module, actual φ2 (eq. 34-37) and final comparison for the last step."""
+        return None if self._last is None else self._status(*self._last)
+
+    def _status(self, obs: np.ndarray, j: int) -> ControllerStatus:
+        traj = self.trajectory
+        o = self._obs
+        l = (1.0 + obs[o["l_rel"]]) * self.l0
+        phi = obs[o["phi"]]
+        o2 = l[0] * unit(phi[0])  # eq. (34)-(35), O1 at the origin
+        o3 = self._o4 - l[2] * unit(phi[2])  # eq. (36)-(37)
+        phi2 = float(np.arctan2(*(o3 - o2)[::-1]))  # eq. (17)
+        phi_f = np.array([phi[0], phi2, phi[2]])
+        err = np.angle(np.exp(1j * (phi_f - self._phi_target)))  # eq. (38)
+        return ControllerStatus(
+            stage=int(traj.stage[min(j, len(traj.stage) - 1)]),
+            motion_impossible=self.motion_impossible,
+            message=self.message,
+            phi2_actual_rad=phi2,
+            target_reached=bool(np.all(np.abs(err) <= self.eps_phi_rad)),  # eq. (39)
+        )
+
+
+def spec(law: str | AngleLaw = "linear") -> ControllerSpec:
+    """The registry's entry: the analytic controller on ``CrawlerReconfigure``."""
+    return ControllerSpec(make=lambda env: AnalyticController.for_env(env, law=law),
+                          env_kwargs={"action_mode": "absolute"})

@@ -1,0 +1,97 @@
+"""Controllers by name: what ``crawler evaluate``, ``compare``, ``record`` and ``demo`` offer.
+
+A controller is anything with an SB3-style ``predict`` (``Controller``). Each entry of
+``CONTROLLERS`` names a function ``spec(**options) -> ControllerSpec`` in its own module and
+the options it takes (``model``, ``law``); the module is imported only when the controller is
+used (the RL policy needs torch). A new controller is one module with such a function plus one
+line here.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+
+class Controller(Protocol):
+    """Anything with an SB3-style ``predict(obs, deterministic=True) -> (action, state)``."""
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, Any]: ...
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """How to run one controller.
+
+    Attributes:
+        make: Build the controller for an env (made with ``env_kwargs``).
+        env_kwargs: Arguments the env must be made with (e.g. the action mode).
+        envs: The env ids the controller works on.
+    """
+
+    make: Callable[[Any], Controller]
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    envs: tuple[str, ...] = ("CrawlerReconfigure-v0",)
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One line of the registry: where its ``spec`` function is and what it is."""
+
+    target: str  # "module:function"
+    description: str
+    options: tuple[str, ...] = ()  # keyword options of the spec function ("model", "law")
+
+    @property
+    def takes_model(self) -> bool:
+        """True when the controller runs a trained model (``--model``)."""
+        return "model" in self.options
+
+
+CONTROLLERS: dict[str, Entry] = {
+    "analytic": Entry("controllers.analytic:spec",
+                      "the paper's three-level control system with the paper's angle laws",
+                      options=("law",)),
+    "rl": Entry("controllers.rl_policy:spec", "the trained RL policy (PPO or SAC)",
+                options=("model",)),
+}
+
+
+def controller_names() -> list[str]:
+    """The registered names, in registry order (for ``--controller`` choices)."""
+    return list(CONTROLLERS)
+
+
+def load_controller(name: str, model: str | Path | None = None,
+                    **options: Any) -> ControllerSpec:
+    """The ``ControllerSpec`` of controller ``name``.
+
+    Args:
+        name: A key of ``CONTROLLERS``.
+        model: A trained policy's path, for controllers that take one.
+        options: Other options; those the controller does not take are ignored (so that one
+            command line can serve every controller), a ``model`` it does not take is an error.
+
+    Raises:
+        ValueError: unknown name, a model for a controller that takes none, or a controller
+            whose optional dependencies are missing.
+    """
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; allowed: {controller_names()}")
+    entry = CONTROLLERS[name]
+    if model is not None and not entry.takes_model:
+        takes = [n for n, e in CONTROLLERS.items() if e.takes_model]
+        raise ValueError(f"--model applies to {takes} only, not to {name!r}")
+    kwargs = {k: v for k, v in options.items() if k in entry.options}
+    if entry.takes_model:
+        kwargs["model"] = model
+    module, function = entry.target.split(":")
+    try:
+        spec = getattr(importlib.import_module(module), function)
+    except ImportError as exc:  # an optional extra (stable-baselines3, torch) is missing
+        raise ValueError(f"the {name} controller is not available: {exc}") from None
+    return spec(**kwargs)

@@ -1,0 +1,113 @@
+"""Input checks that name the field, the value and the allowed range (one module for all).
+
+Every public constructor and function of the project validates its input with these helpers,
+so a bad value always reads the same way: ``name=value is outside the allowed range [lo, hi]``.
+The CLI prints such a ``ValueError`` as one line and exits with code 2. Pure Python and numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def format_range(lo: float | None, hi: float | None, lo_open: bool = False,
+                 hi_open: bool = False) -> str:
+    """The interval as text, e.g. ``[0, 1)`` or ``(0, inf)``."""
+    left = "(" if lo_open or lo is None else "["
+    right = ")" if hi_open or hi is None else "]"
+    low = "-inf" if lo is None else f"{lo:g}"
+    high = "inf" if hi is None else f"{hi:g}"
+    return f"{left}{low}, {high}{right}"
+
+
+def _outside(x: float, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> bool:
+    return (lo is not None and (x < lo or (lo_open and x == lo))) or (
+        hi is not None and (x > hi or (hi_open and x == hi)))
+
+
+def check_scalar(name: str, value: object, lo: float | None = None, hi: float | None = None,
+                 *, lo_open: bool = False, hi_open: bool = False) -> float:
+    """Return ``value`` as a float if it is finite and within the range, else raise.
+
+    Raises:
+        ValueError: naming ``name``, the value and the allowed range.
+    """
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name}={x!r} must be finite, in "
+                         f"{format_range(lo, hi, lo_open, hi_open)}")
+    if _outside(x, lo, hi, lo_open, hi_open):
+        raise ValueError(f"{name}={x!r} is outside the allowed range "
+                         f"{format_range(lo, hi, lo_open, hi_open)}")
+    return x
+
+
+def check_int(name: str, value: object, lo: int | None = None, hi: int | None = None) -> int:
+    """Return ``value`` as an int if it is an integer within [lo, hi], else raise.
+
+    Booleans and floats are rejected (``frame_skip=2.5`` and ``n_envs=True`` are mistakes).
+    """
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ValueError(f"{name} must be an integer in {format_range(lo, hi)}, got {value!r}")
+    x = int(value)
+    if _outside(x, lo, hi, False, False):
+        raise ValueError(f"{name}={x} is outside the allowed range {format_range(lo, hi)}")
+    return x
+
+
+def check_array(name: str, value: object, shape: tuple[int, ...] | None = None,
+                lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
+                hi_open: bool = False) -> np.ndarray:
+    """Return ``value`` as a read-only float array (of ``shape`` if given), every element finite
+    and within the range, else raise ``ValueError`` naming the first bad element."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numbers, got {value!r}") from None
+    if shape is not None and arr.shape != shape:
+        if arr.size == int(np.prod(shape)) and len(shape) == 1:
+            arr = arr.reshape(shape)
+        else:
+            size = shape[0] if len(shape) == 1 else shape
+            raise ValueError(f"{name} must have {size} elements, got shape {arr.shape}: "
+                             f"{value!r}")
+    bad = ~np.isfinite(arr)
+    if lo is not None:
+        bad |= (arr <= lo) if lo_open else (arr < lo)
+    if hi is not None:
+        bad |= (arr >= hi) if hi_open else (arr > hi)
+    if bad.any():
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        where = "" if arr.ndim == 0 else "[" + ", ".join(map(str, index)) + "]"
+        x = float(arr[index])
+        what = "must be finite, in" if not math.isfinite(x) else "is outside the allowed range"
+        raise ValueError(f"{name}{where}={x!r} {what} {format_range(lo, hi, lo_open, hi_open)}")
+    arr.setflags(write=False)
+    return arr
+
+
+def check_vector(name: str, value: Sequence[float] | np.ndarray, size: int,
+                 lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
+                 hi_open: bool = False) -> tuple[float, ...]:
+    """Return ``value`` as a tuple of ``size`` checked floats (for frozen dataclasses)."""
+    arr = np.atleast_1d(np.asarray(value, dtype=object))
+    if arr.ndim != 1 or arr.shape[0] != size:
+        raise ValueError(f"{name} must have {size} elements, got shape {np.shape(value)}: "
+                         f"{value!r}")
+    return tuple(check_scalar(f"{name}[{i}]", v, lo, hi, lo_open=lo_open, hi_open=hi_open)
+                 for i, v in enumerate(arr))
+
+
+def check_choice(name: str, value: object, choices: Sequence[object]) -> object:
+    """Return ``value`` if it is one of ``choices``, else raise naming the allowed ones."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+    return value

@@ -1,0 +1,50 @@
+"""The crawler's Gymnasium environments: the robot base (``base``) and one module per task.
+
+| id | module | task |
+|---|---|---|
+| ``CrawlerReconfigure-v0`` | ``reconfigure`` | the paper's configuration change, O1 and O4 fixed |
+| ``CrawlerHold-v0`` | ``hold`` | hold the start configuration with every support fixed |
+
+A new task is one module here with a ``CrawlerEnv`` subclass, plus one line in ``ENVS``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+import gymnasium as gym
+
+ENVS: dict[str, tuple[str, int]] = {
+    # id: (entry point, max_episode_steps with the default arguments)
+    "CrawlerReconfigure-v0": ("crawler_env.envs.reconfigure:CrawlerReconfigureEnv", 500),
+    "CrawlerHold-v0": ("crawler_env.envs.hold:CrawlerHoldEnv", 250),
+}
+
+
+def register_envs() -> None:
+    """Register every id of ``ENVS`` with Gymnasium (once)."""
+    for env_id, (entry_point, steps) in ENVS.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps)
+
+
+def env_class(env_id: str) -> type:
+    """The class behind one of our ids."""
+    if env_id not in ENVS:
+        raise ValueError(f"unknown environment {env_id!r}; allowed: {sorted(ENVS)}")
+    module, name = ENVS[env_id][0].split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def make(env_id: str, **kwargs: Any) -> gym.Env:
+    """``gymnasium.make`` with the ``TimeLimit`` that the task's time arguments imply.
+
+    ``gymnasium.make(id, maneuver_time_s=4)`` keeps the registered 500 steps; this gives 300.
+    An explicit ``max_episode_steps`` wins.
+    """
+    if "max_episode_steps" not in kwargs:
+        spec_kwargs = gym.spec(env_id).kwargs
+        kwargs["max_episode_steps"] = env_class(env_id).time_limit_steps(
+            **{**spec_kwargs, **kwargs})
+    return gym.make(env_id, **kwargs)
