@@ -35,7 +35,7 @@ class ControllerSpec:
 
     make: Callable[[Any], Controller]
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    envs: tuple[str, ...] = ("CrawlerReconfigure-v0",)
+    envs: tuple[str, ...] = ("CrawlerReconfigure-v1",)
 
 
 @dataclass(frozen=True)

@@ -99,7 +99,7 @@ def load_policy(path: str | Path | None = None) -> RLPolicy:
     act_shape = tuple(model.action_space.shape)
     if obs_shape != (OBS_SIZE,) or act_shape != (ACTION_SIZE,):
         raise ValueError(f"model {str(model_path)!r} was trained for observations {obs_shape} and "
-                         f"actions {act_shape}; CrawlerReconfigure-v0 has ({OBS_SIZE},) and "
+                         f"actions {act_shape}; CrawlerReconfigure-v1 has ({OBS_SIZE},) and "
                          f"({ACTION_SIZE},)")
     return RLPolicy(model, mean, var, clip_obs, epsilon, _env_kwargs(model_path.parent))
 

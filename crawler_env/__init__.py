@@ -3,7 +3,7 @@
 ``import crawler_env`` registers the environments (``crawler_env.envs.ENVS``) with Gymnasium.
 Worker processes started by ``multiprocessing``'s forkserver (SB3's ``SubprocVecEnv``,
 Gymnasium's ``AsyncVectorEnv`` with that context) import this package first, so the plain ids
-work there too; a process started with "spawn" can use ``"crawler_env:CrawlerReconfigure-v0"``,
+work there too; a process started with "spawn" can use ``"crawler_env:CrawlerReconfigure-v1"``,
 which makes Gymnasium import the package.
 """
 
@@ -16,7 +16,7 @@ from crawler_env.physics import SupportMode, set_support_modes, support_modes
 
 __version__ = "0.2.0"
 
-ENV_ID = "CrawlerReconfigure-v0"
+ENV_ID = "CrawlerReconfigure-v1"
 HOLD_ENV_ID = "CrawlerHold-v0"
 
 __all__ = [

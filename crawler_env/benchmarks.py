@@ -34,7 +34,8 @@ from crawler_env.io import atomic_open
 
 SWIMMER_ID = "Swimmer-v5"
 DEMO_TASK = (30.0, 0.25, 1.0)  # φ* [deg], Δl_1m, p of `crawler demo`
-DEMO_ENV_KWARGS = {"maneuver_time_s": 8.0, "settle_time_s": 2.0, "terminate_on_success": False}
+DEMO_ENV_KWARGS = {"maneuver_time_s": 8.0, "settle_time_s": 2.0, "terminate_on_success": False,
+                   "action_mode": "absolute"}
 TARGET_OVERHEAD_SHARE = 0.25
 TARGET_CLOSED_LOOP = 50.0  # simulated seconds per wall-clock second
 TARGET_TRAINING = 2500.0  # PPO env steps per second

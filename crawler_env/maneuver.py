@@ -69,7 +69,7 @@ def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
                  settle_time_s: float = 2.0, law: str = "linear", seed: int = 0,
                  env_kwargs: dict | None = None, on_step: StepHook | None = None,
                  wrap_env: Callable[[gym.Env], gym.Env] | None = None) -> ManeuverResult:
-    """Drive ``CrawlerReconfigure-v0`` through ``task`` with the analytic controller.
+    """Drive ``CrawlerReconfigure-v1`` through ``task`` with the analytic controller.
 
     The episode runs for the whole ``maneuver_time_s + settle_time_s`` (no early stop on
     success); success is judged on the final state. A task the corrector finds impossible is
@@ -80,7 +80,7 @@ def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
     also when the run is interrupted.
     """
     env = make(ENV_ID, maneuver_time_s=maneuver_time_s, settle_time_s=settle_time_s,
-               terminate_on_success=False, **(env_kwargs or {}))
+               terminate_on_success=False, action_mode="absolute", **(env_kwargs or {}))
     try:
         if wrap_env is not None:
             env = wrap_env(env)

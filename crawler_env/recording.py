@@ -107,7 +107,7 @@ class RerunRecorder(gym.Wrapper):
     frame is, how the file is written and what survives an interruption.
 
     Args:
-        env: A ``CrawlerReconfigure-v0`` env, possibly wrapped.
+        env: A ``CrawlerReconfigure-v1`` env, possibly wrapped.
         path: The ``.rrd`` file to write; its folder must exist.
         recording_id: Rerun recording id (default: a random UUID). The viewer merges files
             that share one, so keep it unique unless you mean to merge.

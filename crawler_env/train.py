@@ -1,11 +1,11 @@
-"""Train the RL baseline on CrawlerReconfigure-v0 with Stable-Baselines3 (CleanRL-style).
+"""Train the RL baseline on CrawlerReconfigure-v1 with Stable-Baselines3 (CleanRL-style).
 
 Read top to bottom: arguments, environments, model, callbacks, training, outputs. The run folder
 holds ``model.zip``, ``vecnormalize.pkl``, ``config.json``, ``learning_curve.csv/.png`` and
 ``checkpoints/``; ``--resume CHECKPOINT.zip`` continues a run from a checkpoint (its
 ``*_vecnormalize_*`` statistics beside it) up to ``--total-timesteps``.
 
-Entry points: ``crawler train`` and ``python scripts/train_baseline.py``.
+Entry points: ``crawler train`` and ``python scripts/train_baseline.py`` (the same command).
 """
 
 from __future__ import annotations
@@ -15,9 +15,7 @@ import dataclasses
 import json
 import os
 import re
-import sys
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -112,15 +110,6 @@ class TrainArgs:
         return self.n_processes or min(self.n_envs, os.cpu_count() or 1)
 
 
-def parse_args(argv: Sequence[str] | None = None, prog: str = "crawler train") -> TrainArgs:
-    """Build ``TrainArgs`` from command-line flags generated from its fields."""
-    from crawler_env.cli import OneLineParser
-
-    parser = OneLineParser(prog=prog, description=__doc__.split("\n\n")[0])
-    add_arguments(parser)
-    return args_from_namespace(parser.parse_args(argv))
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add one ``--flag`` per ``TrainArgs`` field to ``parser``."""
     for f in dataclasses.fields(TrainArgs):
@@ -166,6 +155,7 @@ def train(args: TrainArgs) -> dict:
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
+    import crawler_env
     from controllers.rl_policy import vecnormalize_beside
     from crawler_env.evaluation import VALIDATION_SEED
     from crawler_env.io import atomic_open
@@ -214,7 +204,7 @@ def train(args: TrainArgs) -> dict:
     eval_env = VecNormalize(eval_env, training=False, norm_reward=False, clip_obs=10.0)
 
     with atomic_open(run_dir / "config.json") as fh:
-        json.dump({**dataclasses.asdict(args), "env_id": "CrawlerReconfigure-v0",
+        json.dump({**dataclasses.asdict(args), "env_id": crawler_env.ENV_ID,
                    "env_kwargs": env_kwargs,
                    "observation_size": int(venv.observation_space.shape[0]),
                    "action_size": int(venv.action_space.shape[0])}, fh, indent=2)
@@ -340,10 +330,3 @@ def latest_checkpoint(run_dir: str | Path) -> Path | None:
     """The checkpoint .zip with the most steps in ``run_dir/checkpoints`` (None if none)."""
     found = checkpoints(run_dir)
     return found[-1][1] if found else None
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command-line entry point."""
-    summary = train(parse_args(argv, prog=Path(sys.argv[0]).name))
-    print(json.dumps(summary, indent=2))
-    return 0

@@ -80,7 +80,7 @@
     <body name="link_1" pos="0 0 0.01" childclass="crawler">
       <!-- Follows the robot's centre of mass from above and behind: camera_id=0 renders the
            whole robot at every length and pose of the default scale. -->
-      <camera name="track" mode="trackcom" pos="0.3 -0.7 0.95" xyaxes="1 0 0 0 0.8 0.6"/>
+      <camera name="track" mode="trackcom" pos="0.3 -0.6 0.8" xyaxes="1 0 0 0 0.8 0.6"/>
       <joint name="root_x" type="slide" axis="1 0 0" limited="false" damping="0"/>
       <joint name="root_y" type="slide" axis="0 1 0" limited="false" damping="0"/>
       <joint name="root_z" type="slide" axis="0 0 1" limited="false" damping="0"/>

@@ -3,7 +3,7 @@
 
 import sys
 
-from crawler_env.train import main
+from crawler_env.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["train", *sys.argv[1:]]))

@@ -57,7 +57,7 @@ def test_region_4_task_is_refused_before_motion():
     assert r.motion_impossible and "motion impossible" in r.message
     assert 4 in r.stage_sequence and len(r.t_s) == 0
     # As a policy in the env, the controller holds the robot where it is.
-    env = gym.make(ENV_ID)
+    env = gym.make(ENV_ID, action_mode="absolute")
     controller = AnalyticController.for_env(env)
     obs, _ = env.reset(options={"task": task})
     start = physics.link_angles(env.unwrapped.model, env.unwrapped.data)
@@ -69,7 +69,7 @@ def test_region_4_task_is_refused_before_motion():
 
 
 def test_predict_is_deterministic_and_in_range():
-    env = gym.make(ENV_ID)
+    env = gym.make(ENV_ID, action_mode="absolute")
     obs, _ = env.reset(seed=5)
     a1, _ = AnalyticController.for_env(env).predict(obs)
     a2, _ = AnalyticController.for_env(env).predict(obs)
@@ -78,7 +78,7 @@ def test_predict_is_deterministic_and_in_range():
 
 
 def test_status_reports_actual_phi2_from_eq_34_to_37():
-    env = gym.make(ENV_ID)
+    env = gym.make(ENV_ID, action_mode="absolute")
     controller = AnalyticController.for_env(env)
     obs, _ = env.reset(options={"phi_star_deg": 60.0, "dl1m": 0.5, "p": 1.0})
     for _ in range(200):

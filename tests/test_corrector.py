@@ -21,7 +21,7 @@ from controllers import (
     quintic,
 )
 from controllers.correction_blocks import wrap_angle
-from controllers.corrector import comparator, motion_message
+from controllers.corrector import STAGE_OPEN, comparator, motion_message
 
 N = 2001  # fine enough that a stage switch lands within one sample of its true τ
 
@@ -391,3 +391,120 @@ def test_evaluate_rejects_bad_input(call, word):
 
 def test_stage_codes_are_the_papers():
     assert (STAGE_LINK2, STAGE_LINK1, STAGE_LINK3, STAGE_SINGULAR) == (2, 1, 3, 4)
+
+
+# --- anchored pairs and target lengths (the gait block's stages) --------------------------------
+
+def _chain_task(anchors, phi_n, phi_k_free, l0=(1.0, 1.0, 1.0), l_target=None, dl=0.4):
+    """A task whose target keeps the anchored supports in place: the free angles are given,
+    the links inside the anchored pair close the chain (two-link: circle meet)."""
+    l0 = np.asarray(l0, dtype=float)
+    lt = l0 if l_target is None else np.asarray(l_target, dtype=float)
+    start = np.concatenate([[0j], np.cumsum(l0 * np.exp(1j * np.asarray(phi_n)))])
+    a, b = anchors
+    phi_k = np.array(phi_n, dtype=float)
+    if b - a == 2:                  # links a, a+1 close between O_a and O_b (two solutions)
+        i = a - 1
+        p, q = start[a - 1], start[b - 1]
+        d = abs(q - p)
+        x = (lt[i] ** 2 - lt[i + 1] ** 2 + d * d) / (2 * d)
+        h = math.sqrt(max(lt[i] ** 2 - x * x, 0.0))
+        mid = p + x * (q - p) / d + h * 1j * (q - p) / d
+        phi_k[i] = phi_n[i] + wrap_angle(float(np.angle(mid - p)) - phi_n[i])
+        phi_k[i + 1] = phi_k[i] + wrap_angle(float(np.angle(q - mid)) - phi_k[i])
+        free = 2 if a == 1 else 0
+        phi_k[free] = phi_k_free
+    else:                           # open chain about O_a: every angle is free
+        phi_k = np.asarray(phi_k_free, dtype=float)
+    return CorrectorTask(phi_initial_rad=phi_n, phi_target_rad=phi_k, l0=l0,
+                         dl_max=np.full(3, dl), dl_min=np.full(3, dl), o1=(0.2, 0.1),
+                         l_target=l_target, anchors=anchors)
+
+
+@pytest.mark.parametrize("anchors", [(1, 3), (2, 4)])
+def test_two_link_segment_keeps_its_anchors_and_ends_at_the_target(anchors):
+    task = _chain_task(anchors, [0.3, -0.2, 0.4], 1.2, l_target=(1.1, 0.95, 1.05))
+    tr = plan(task, N)
+    pts = tr.points()
+    for k in anchors:            # the anchored supports do not move at any sample
+        assert np.abs(pts[:, k - 1] - task.points_initial[k - 1]).max() < 1e-9
+    np.testing.assert_allclose(tr.l[-1], task.l_target, atol=1e-9)
+    np.testing.assert_allclose(tr.phi[-1], task.phi_target_rad, atol=1e-9)
+    np.testing.assert_allclose(tr.l[0], task.l0, atol=1e-9)
+    assert tr.feasible and set(tr.stage_sequence) <= {2, 1 if anchors[0] == 1 else 3}
+    # the link outside the pair follows its law: linear angle and nominal length
+    free = 2 if anchors == (1, 3) else 0
+    law = task.phi_initial_rad[free] + tr.tau * (task.phi_target_rad[free]
+                                                 - task.phi_initial_rad[free])
+    np.testing.assert_allclose(tr.phi[:, free], law, atol=1e-12)
+    assert within_limits(tr)
+
+
+def test_two_link_segment_corrects_the_side_link_when_link_2_saturates():
+    """Link 2 may not stretch: the side link inside the pair takes the correction (stage 1)."""
+    base = _chain_task((1, 3), [0.3, -0.6, 0.4], 0.0, l_target=(1.2, 1.0, 1.0), dl=0.4)
+    task = CorrectorTask(phi_initial_rad=base.phi_initial_rad,
+                         phi_target_rad=base.phi_target_rad, l0=base.l0,
+                         dl_max=[0.4, 0.0, 0.4], dl_min=[0.4, 0.0, 0.4], anchors=(1, 3),
+                         l_target=base.l_target)
+    tr = plan(task, N)
+    assert tr.stage_sequence == [1] and tr.feasible   # link 2 has no stroke: saturated at once
+    np.testing.assert_allclose(tr.l[:, 1], 1.0, atol=1e-9)      # link 2 held at its limit
+    np.testing.assert_allclose(tr.l[-1], task.l_target, atol=1e-9)
+    law_l1 = 1.0 + 0.2 * tr.tau                                 # link 1's nominal length ...
+    assert np.abs(tr.l[:, 0] - law_l1).max() > 1e-3            # ... corrected by stage 1
+    assert np.abs(tr.points()[:, 2] - task.points_initial[2]).max() < 1e-9
+
+
+def test_two_link_segment_with_no_stroke_left_is_a_singular_position():
+    base = _chain_task((2, 4), [0.3, -0.6, 0.4], 0.0, dl=0.4)
+    task = CorrectorTask(phi_initial_rad=base.phi_initial_rad,
+                         phi_target_rad=base.phi_target_rad, l0=base.l0,
+                         dl_max=np.zeros(3), dl_min=np.zeros(3), anchors=(2, 4))
+    tr = plan(task, N)
+    assert not tr.feasible and tr.message.startswith("motion impossible")
+
+
+@pytest.mark.parametrize("anchors", [(1, 1), (2, 2), (4, 4)])
+def test_open_chain_follows_the_laws_about_its_fixed_support(anchors):
+    phi_k = np.array([0.5, 0.1, -0.3])
+    task = _chain_task(anchors, [0.2, 0.0, -0.1], phi_k, l_target=(1.2, 0.9, 1.1))
+    tr = plan(task, 201)
+    assert set(tr.stage.tolist()) == {STAGE_OPEN}
+    k = anchors[0] - 1
+    assert np.abs(tr.points()[:, k] - task.points_initial[k]).max() < 1e-12
+    np.testing.assert_allclose(tr.l, task.l0 + tr.tau[:, None] * (task.l_target - task.l0),
+                               atol=1e-12)
+    np.testing.assert_allclose(tr.phi[-1], phi_k, atol=1e-12)
+
+
+def test_target_lengths_in_the_papers_pair_end_the_motion_there():
+    """O1 and O4 fixed, the chain ends shortened: l_i(T) = l_target (the paper's l^0 when
+    l_target is None, checked above)."""
+    phi_n = np.array([-1.0, 0.0, 1.0])
+    lt = np.array([0.9, 1.0, 0.9])
+    o4 = np.sum(np.exp(1j * phi_n))
+    # target: links 1 and 3 turned towards the line, lengths lt; solve link 2 for closure
+    phi1, phi3 = -0.8, 0.8
+    rest = o4 - lt[0] * np.exp(1j * phi1) - lt[2] * np.exp(1j * phi3)
+    lt[1] = abs(rest)
+    task = CorrectorTask(phi_initial_rad=phi_n,
+                         phi_target_rad=[phi1, float(np.angle(rest)), phi3], l0=np.ones(3),
+                         dl_max=np.full(3, 0.3), dl_min=np.full(3, 0.3), l_target=lt)
+    tr = plan(task, N)
+    assert closure_error(tr) < 1e-9 and tr.feasible
+    np.testing.assert_allclose(tr.l[-1], lt, atol=1e-9)
+
+
+@pytest.mark.parametrize(("over", "words"), [
+    ({"anchors": (0, 4)}, ["anchors[0]=0", "[1, 4]"]),
+    ({"anchors": (4, 1)}, ["anchors", "after"]),
+    ({"anchors": "14"}, ["anchors"]),
+    ({"l_target": [1.0, 5.0, 1.0]}, ["l_target[1]=5.0", "[0.8, 1.2]"]),
+    ({"anchors": (1, 3)}, ["O3"]),
+])
+def test_anchor_and_target_length_errors(over, words):
+    with pytest.raises(ValueError) as err:
+        CorrectorTask(**_task_kwargs(**over))
+    for word in words:
+        assert word in str(err.value)

@@ -273,3 +273,58 @@ def test_every_action_type_gives_the_same_step():
     env.reset(seed=2, options=TASK_30)
     obs, *_ = env.step(np.zeros(5, dtype=int))
     assert obs.dtype == np.float64 and np.isfinite(obs).all()
+
+
+def test_support_modes_switch_during_an_episode():
+    """A gait switches the pads every stage: friction, observation, anchors and slip follow."""
+    env = gym.make(ENV_ID, action_mode="absolute")
+    obs, _ = env.reset(seed=0, options=TASK_30)
+    u = env.unwrapped
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        obs, *_ = env.step(rng.uniform(-0.3, 0.3, 5).astype(np.float32))
+    for _ in range(25):  # hold the setpoints: the robot comes to rest
+        obs, *_ = env.step(obs[30:35].astype(np.float32))
+    u.set_support_modes(("free", "fixed", "fixed", "free"))
+    assert physics.support_modes(u.model) == u.support_modes
+    idx = u.idx
+    mu = u.model.geom_friction[idx.support_geoms, 0]
+    assert mu.tolist() == [u.params.f_min, u.params.f_max, u.params.f_max, u.params.f_min]
+    now = u.support_positions_m()
+    np.testing.assert_array_equal(u.support_anchors_m[1:3], now[1:3])  # O2, O3 anchored here
+    max_before = u.max_slip_fixed_m
+    obs, _, _, _, info = env.step(obs[30:35].astype(np.float32))
+    assert obs[22:26].tolist() == [0, 1, 1, 0]
+    assert info["slip_m"][1] < 1e-4 and info["slip_m"][2] < 1e-4  # measured from the switch
+    assert info["max_slip_fixed_m"] >= max_before  # the episode's running maximum
+    # O1 is free now: its motion no longer costs slip reward
+    for _ in range(5):
+        _, _, _, _, info = env.step(np.array([1, 0, 0, 0, 0], np.float32))
+    moved_o1 = np.linalg.norm(u.support_positions_m()[0] - now[0])
+    assert moved_o1 > 1e-3
+    u.set_support_modes((False,) * 4)  # all free: the robot slides where it is pushed
+    assert env.step(obs[30:35].astype(np.float32))[0][22:26].tolist() == [0, 0, 0, 0]
+    with pytest.raises(ValueError, match="'fixed' or 'free'"):
+        u.set_support_modes(("fixed", "stuck", "free", "free"))
+
+
+def test_hold_task_holds_still_with_every_support_fixed():
+    env = gym.make(crawler_env.HOLD_ENV_ID)
+    obs, info = env.reset(seed=0, options={"phi_star_deg": 60.0})
+    u = env.unwrapped
+    assert u.support_modes == ("fixed",) * 4 and obs.shape == (18,)
+    start = u.support_positions_m()
+    total, steps = 0.0, 0
+    done = False
+    while not done:  # zero setpoint rates hold the reset's setpoints: the optimal policy
+        obs, reward, terminated, truncated, info = env.step(np.zeros(5, np.float32))
+        total += reward
+        steps += 1
+        done = terminated or truncated
+    assert steps == 250 and truncated and not terminated
+    assert np.abs(u.support_positions_m() - start).max() < 1e-6
+    assert np.abs(obs[:6]).max() < 1e-4 and total > -1.0
+    env.reset(seed=0, options={"phi_star_deg": 60.0})
+    rng = np.random.default_rng(0)
+    shaken = sum(env.step(rng.uniform(-1, 1, 5).astype(np.float32))[1] for _ in range(250))
+    assert shaken < 10 * total - 5.0

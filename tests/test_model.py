@@ -54,12 +54,43 @@ def test_sizes_match_docs():
 def test_every_element_is_named():
     model = build_model()
     obj = mujoco.mjtObj
-    for kind, count in [(obj.mjOBJ_BODY, model.nbody), (obj.mjOBJ_JOINT, model.njnt),
+    for kind, count in [(obj.mjOBJ_BODY, model.nbody - 1), (obj.mjOBJ_JOINT, model.njnt),
                         (obj.mjOBJ_GEOM, model.ngeom), (obj.mjOBJ_SITE, model.nsite),
-                        (obj.mjOBJ_ACTUATOR, model.nu)]:
-        names = [mujoco.mj_id2name(model, kind, i) for i in range(count)]
+                        (obj.mjOBJ_ACTUATOR, model.nu), (obj.mjOBJ_LIGHT, model.nlight),
+                        (obj.mjOBJ_CAMERA, model.ncam), (obj.mjOBJ_TEXTURE, model.ntex),
+                        (obj.mjOBJ_MATERIAL, model.nmat), (obj.mjOBJ_NUMERIC, model.nnumeric),
+                        (obj.mjOBJ_KEY, model.nkey)]:
+        start = 1 if kind == obj.mjOBJ_BODY else 0  # body 0 is MuJoCo's world
+        names = [mujoco.mj_id2name(model, kind, i) for i in range(start, start + count)]
         assert all(names), (kind, names)
         assert len(set(names)) == len(names)
+    assert model.nlight >= 1 and model.ntex >= 2 and model.ncam == 1
+
+
+def test_the_mjcf_loaded_as_it_is_is_the_robot_that_robot_params_builds():
+    """models/scene.xml through MjModel.from_xml_path equals build_model(RobotParams()): every
+    array of the compiled models and every option (to rounding of the builder's arithmetic,
+    e.g. 2/3 of 0.3 kg)."""
+    from_xml = mujoco.MjModel.from_xml_path(str(consts.SCENE_XML))
+    built = build_model(RobotParams())
+    compared = 0
+    for name in dir(from_xml):
+        if name.startswith("_"):
+            continue
+        a = getattr(from_xml, name)
+        if not isinstance(a, np.ndarray):
+            continue
+        b = getattr(built, name)
+        assert a.shape == b.shape, name
+        if a.dtype.kind in "fc":
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15, err_msg=name)
+        else:
+            assert np.array_equal(a, b), name
+        compared += 1
+    assert compared > 150
+    for field in ("timestep", "impratio", "noslip_iterations", "solver", "cone", "integrator",
+                  "disableflags", "enableflags", "iterations", "tolerance"):
+        assert getattr(from_xml.opt, field) == getattr(built.opt, field), field
 
 
 def test_only_supports_touch_the_floor_and_links_stay_clear():

@@ -34,7 +34,8 @@ def _episode(path, *, time_s=2.0, settle_s=0.5, task=TASK, stop_at=None, **kwarg
     and the last step's info."""
     # A 2 s maneuver keeps CI fast; it slips ~2 % of l0, so the slip tolerance is widened.
     env = RerunRecorder(crawler_env.make(ENV_ID, maneuver_time_s=time_s, settle_time_s=settle_s,
-                                 terminate_on_success=False, success_tol_slip_rel=0.05),
+                                         action_mode="absolute", terminate_on_success=False,
+                                         success_tol_slip_rel=0.05),
                         path, **kwargs)
     u = env.unwrapped
     frames_l, frames_phi = [], []

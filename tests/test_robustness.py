@@ -23,7 +23,7 @@ ROLLOUT = """
 import hashlib, sys
 import gymnasium as gym, numpy as np
 import crawler_env
-env = gym.make("CrawlerReconfigure-v0")
+env = gym.make("CrawlerReconfigure-v1")
 obs, _ = env.reset(seed=11)
 rng = np.random.default_rng(11)
 h = hashlib.sha256(obs.tobytes())

@@ -108,3 +108,71 @@ def test_every_solver_setting_holds_slides_and_runs_the_demo_alike():
                 shipped["demo_slip_fixed_rel"], rel=0.01), label
     # without the no-slip pass MuJoCo's soft friction creeps (models/README.md)
     assert rows["PGS, no no-slip pass"]["hold_creep_m"] > 1e4 * max(shipped["hold_creep_m"], 1e-12)
+
+
+# --- supports under random actions (MuJoCo's convex friction lifts fast-sliding pads) -------------
+
+def _random_run(params: RobotParams | None, seed: int, steps: int = 500,
+                action_mode: str = "absolute") -> tuple[np.ndarray, float, float]:
+    """Uniform random actions from a seeded action space. Per env step: how many supports touch
+    the floor; the largest lift of a support centre above its rest height [m] and pad excursion
+    |q_pad| [m] over the run."""
+    import gymnasium as gym
+
+    from crawler_env import ENV_ID
+
+    env = gym.make(ENV_ID, robot_params=params, action_mode=action_mode,
+                   disable_env_checker=True)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    model, data = env.unwrapped.model, env.unwrapped.data
+    supports = {int(g) for g in physics.Indices.of(model).support_geoms}
+    geoms = sorted(supports)
+    pads = [model.joint(n).qposadr[0] for n in consts.PAD_JOINTS]
+    rest_z = data.geom_xpos[geoms, 2].copy()
+    touching, lift, pad = np.zeros(steps, int), 0.0, 0.0
+    for t in range(steps):
+        env.step(env.action_space.sample())
+        mujoco.mj_forward(model, data)  # contacts and positions of the state after the step
+        pairs = ((int(data.contact[i].geom1), int(data.contact[i].geom2))
+                 for i in range(data.ncon))
+        touching[t] = len({g for pair in pairs for g in pair} & supports)
+        lift = max(lift, float(np.max(data.geom_xpos[geoms, 2] - rest_z)))
+        pad = max(pad, float(np.max(np.abs(data.qpos[pads]))))
+    env.close()
+    return touching, lift, pad
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_without_friction_random_actions_never_lift_a_support(seed):
+    # Nothing but friction pushes the robot up: no roll/pitch freedom, every drive axis is
+    # horizontal or vertical-axis, no joint limit is reached. Measured: all four supports touch
+    # at every step, lift 0.000 mm (seeds 0-19).
+    touching, lift, _ = _random_run(RobotParams(f_max=1e-3, f_min=5e-4), seed)
+    assert np.all(touching == 4)
+    assert lift < 1e-5  # 0.01 mm
+
+
+def test_random_absolute_actions_lift_the_supports_by_a_bounded_amount():
+    # White-noise setpoints (full stroke, ±175°, every 20 ms) slide the supports at up to 5 m/s;
+    # MuJoCo's convex friction then separates a sliding contact at ≈ 0.9 µ v_t per step and
+    # the pad springs up (models/README.md). Measured on seeds 0-4 x 500 steps: lift <= 2.13 mm
+    # (2.29 mm over seeds 0-19), no support touching in 17.8 % of the steps (<= 23.4 % per seed),
+    # pads at most 2.40 mm from their spring's rest length (2.51 mm within a step), stroke ±4 mm.
+    r = RobotParams().support_radius_m
+    runs = [_random_run(None, seed) for seed in range(5)]
+    touching = np.concatenate([t for t, _, _ in runs])
+    assert max(lift for _, lift, _ in runs) < 0.3 * r  # 3 mm
+    assert np.mean(touching == 0) < 0.25
+    assert np.mean(touching >= 1) > 0.75  # measured 0.82
+    assert max(pad for _, _, pad in runs) < 0.0035  # the pads never reach their limits
+
+
+def test_smooth_random_actions_keep_the_supports_down():
+    # action_mode="delta" (bounded setpoint rates): measured lift <= 0.080 mm, no step without a
+    # support on the floor in seeds 0-4 (at most 1 in 500 per seed over seeds 0-19), all four 87 %.
+    runs = [_random_run(None, seed, action_mode="delta") for seed in range(5)]
+    touching = np.concatenate([t for t, _, _ in runs])
+    assert max(lift for _, lift, _ in runs) < 1.5e-4  # 0.15 mm
+    assert np.mean(touching == 0) <= 0.01
+    assert np.mean(touching == 4) > 0.75

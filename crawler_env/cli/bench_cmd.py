@@ -21,7 +21,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "bench", help="benchmark physics, env, vector env, corrector, closed loop and training",
         description=(
             "Measure, in one run and interleaved (A, B, A, B, ...): the raw mj_step rate of the "
-            "model at rest and during the demo maneuver; env.step of CrawlerReconfigure-v0 "
+            "model at rest and during the demo maneuver; env.step of CrawlerReconfigure-v1 "
             "against Gymnasium's Swimmer-v5 with the Python overhead of each (env.step time "
             "minus the physics time of the same steps); gymnasium.make_vec with 1 and 2 async "
             "workers; the corrector (one 1,000-sample plan, the Fig. 9 set); the `crawler demo` "

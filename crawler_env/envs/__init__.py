@@ -2,10 +2,12 @@
 
 | id | module | task |
 |---|---|---|
-| ``CrawlerReconfigure-v0`` | ``reconfigure`` | the paper's configuration change, O1 and O4 fixed |
+| ``CrawlerReconfigure-v1`` | ``reconfigure`` | the paper's configuration change, O1 and O4 fixed |
 | ``CrawlerHold-v0`` | ``hold`` | hold the start configuration with every support fixed |
 
-A new task is one module here with a ``CrawlerEnv`` subclass, plus one line in ``ENVS``.
+``CrawlerReconfigure-v0`` stays registered with that version's defaults (absolute actions,
+no near term, a success bonus of 10). A new task is one module here with a ``CrawlerEnv``
+subclass, plus one line in ``ENVS``.
 """
 
 from __future__ import annotations
@@ -17,20 +19,31 @@ import gymnasium as gym
 
 ENVS: dict[str, tuple[str, int]] = {
     # id: (entry point, max_episode_steps with the default arguments)
-    "CrawlerReconfigure-v0": ("crawler_env.envs.reconfigure:CrawlerReconfigureEnv", 500),
+    "CrawlerReconfigure-v1": ("crawler_env.envs.reconfigure:CrawlerReconfigureEnv", 500),
     "CrawlerHold-v0": ("crawler_env.envs.hold:CrawlerHoldEnv", 250),
+}
+LEGACY: dict[str, tuple[str, dict[str, Any]]] = {
+    # id: (the id it is a version of, the defaults it keeps)
+    "CrawlerReconfigure-v0": ("CrawlerReconfigure-v1", {
+        "action_mode": "absolute", "w_near": 0.0, "near_scale": 0.1, "w_success": 10.0}),
 }
 
 
 def register_envs() -> None:
-    """Register every id of ``ENVS`` with Gymnasium (once)."""
+    """Register every id of ``ENVS`` and ``LEGACY`` with Gymnasium (once)."""
     for env_id, (entry_point, steps) in ENVS.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps)
+    for env_id, (current, defaults) in LEGACY.items():
+        if env_id not in gym.registry:
+            entry_point, steps = ENVS[current]
+            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps,
+                         kwargs=defaults)
 
 
 def env_class(env_id: str) -> type:
     """The class behind one of our ids."""
+    env_id = LEGACY.get(env_id, (env_id,))[0]
     if env_id not in ENVS:
         raise ValueError(f"unknown environment {env_id!r}; allowed: {sorted(ENVS)}")
     module, name = ENVS[env_id][0].split(":")

@@ -69,7 +69,8 @@ class CrawlerEnv(MujocoEnv):
         robot_params: Lengths, masses, friction, drives, time step, solver; they replace the
             robot's values in ``xml_file`` (``RobotParams()`` equals ``models/crawler.xml``).
         frame_skip: Physics steps per env step, in [1, ``MAX_FRAME_SKIP``].
-        action_mode: "absolute" setpoints or "delta" setpoint rates for the five drives.
+        action_mode: "delta" setpoint rates (default: smooth setpoints for learners) or
+            "absolute" setpoints for the five drives (what the analytic controllers command).
         delta_rate_slide_rel_per_s, delta_rate_hinge_rad_per_s: What ±1 means in delta mode.
         reset_noise_scale: σ of the uniform noise on the drives' initial velocities (l^0/s for
             the slides, rad/s for the hinges); 0 keeps the exact reset.
@@ -90,7 +91,7 @@ class CrawlerEnv(MujocoEnv):
         xml_file: str | None = None,
         robot_params: RobotParams | None = None,
         frame_skip: int = 10,
-        action_mode: str = "absolute",
+        action_mode: str = "delta",
         delta_rate_slide_rel_per_s: float = 0.5,
         delta_rate_hinge_rad_per_s: float = 1.0,
         reset_noise_scale: float = 0.0,

@@ -128,13 +128,14 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
     drives' stroke for the episode (joint ranges), so no controller can exceed them.
 
     ## Action space
-    ``Box(-1, 1, (5,), float32)``: with ``action_mode="absolute"`` (default) the setpoints of
-    the five position drives, normalised to their range as in the table; with
-    ``action_mode="delta"`` the rate at which each setpoint moves, ±1 being
-    ``delta_rate_slide_rel_per_s`` · l^0 per second for the slides and
-    ``delta_rate_hinge_rad_per_s`` for the hinges (smooth setpoints for learning agents; the
-    analytic controller needs "absolute"). Values beyond ±1 are clipped (and cost ``limit``);
-    non-finite values raise ``ValueError`` and never reach the simulation.
+    ``Box(-1, 1, (5,), float32)``: with ``action_mode="delta"`` (default) the rate at which
+    each drive's setpoint moves, ±1 being ``delta_rate_slide_rel_per_s`` · l^0 per second for
+    the slides and ``delta_rate_hinge_rad_per_s`` for the hinges (smooth setpoints: white noise
+    at 50 Hz on absolute setpoints tears the fixed supports loose); with
+    ``action_mode="absolute"`` (what the analytic controller commands) the setpoints of the
+    five position drives, normalised to their range as in the table. Values beyond ±1 are
+    clipped (and cost ``limit``); non-finite values raise ``ValueError`` and never reach the
+    simulation.
 
     | idx | drive (actuator) | joint   | -1 maps to        | +1 maps to        | unit |
     |-----|------------------|---------|-------------------|-------------------|------|
@@ -175,8 +176,22 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
     - slip: ``−w_slip · Σ_fixed |ΔO_k| / l^0``, the distance the fixed supports moved this step;
     - effort: ``−w_effort · Σ |F_k · v_k| · dt`` [J], sampled at the control rate;
     - near: ``w_near · exp(−(E / near_scale)²)``, a dm_control-style tolerance term that pays
-      for staying close to the target (0 by default; the RL baseline trains with it);
+      for staying close to the target;
     - success: ``w_success`` on the step that succeeds.
+
+    The defaults are the RL baseline's recipe (``crawler train`` learns with them unchanged).
+    Their scale, per episode (mean of 10 seeded episodes, ``python scripts/reward_scales.py``):
+
+    | policy | progress | near | limit | slip | effort | success | total |
+    |---|---|---|---|---|---|---|---|
+    | uniform random, delta (default) | −2.8 | 0 | 0 | −168 | −0.63 | 0 | −171 |
+    | uniform random, absolute | 1.7 | 0 | 0 | −27,900 | −391 | 0 | −28,300 |
+    | analytic controller | 19.7 | 0.70 | 0 | −0.68 | −0.09 | 100 | 120 |
+    | shipped RL policy | 19.7 | 0.54 | 0 | −1.55 | −0.18 | 100 | 118 |
+
+    Random setpoints make the fixed supports slide, and the slip term says so; a policy that
+    reaches the target is paid mostly by ``progress`` (bounded by the start's error E) and
+    ``success``.
 
     ## Episode end
     Success: every |φ_i − φ_i^0k| <= ``success_tol_phi_deg``, every |l_i − l_i^0| <=
@@ -207,13 +222,13 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
     | success_tol_l_rel | 0.005 | length tolerance of success, × l^0, in (0, 1] |
     | success_tol_slip_rel | 0.01 | fixed-support slip allowed, × l^0, in (0, 10] |
     | terminate_on_success | True | end the episode on success |
-    | w_progress, w_near, w_limit | 10, 0, 1 | reward weights, each in [0, 1e6] |
-    | w_slip, w_effort, w_success | 300, 1, 10 | reward weights, each in [0, 1e6] |
-    | near_scale | 0.1 | width of the near term, in (0, 100] |
+    | w_progress, w_near, w_limit | 10, 0.1, 1 | reward weights, each in [0, 1e6] |
+    | w_slip, w_effort, w_success | 300, 1, 100 | reward weights, each in [0, 1e6] |
+    | near_scale | 0.05 | width of the near term, in (0, 100] |
     | xml_file | "scene.xml" | scene including the robot (path or a name in ``models/``) |
     | robot_params | RobotParams() | lengths, masses, friction, drives, time step, solver |
     | frame_skip | 10 | physics steps per env step (dt = 0.02 s), in [1, 1000] |
-    | action_mode | "absolute" | "absolute" setpoints or "delta" rates |
+    | action_mode | "delta" | "delta" setpoint rates or "absolute" setpoints |
     | delta_rate_slide_rel_per_s | 0.5 | delta mode: ±1 moves a slide by this × l^0 per s |
     | delta_rate_hinge_rad_per_s | 1 | delta mode: ±1 moves a hinge setpoint by this [rad/s] |
     | reset_noise_scale | 0 | σ of noise on the drives' initial velocities, in [0, 10] |
@@ -223,7 +238,14 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
     | max_geom, visual_options | 1000, None | the renderer's scene size (up to 100,000) and flags |
 
     ## Version history
-    - v0: initial release.
+    - v1: truncation by the spec's ``TimeLimit`` (``max_episode_steps``), not by the env;
+      delta actions and the RL baseline's reward weights (``w_near`` 0.1, ``near_scale``
+      0.05, ``w_success`` 100) by default; ``observation_structure``; support modes switchable
+      during an episode (slip measured from where a support became fixed); Gymnasium v5
+      arguments (``xml_file``, ``reset_noise_scale``, ``max_geom``, ``visual_options``) and the
+      ``rgbd_tuple`` render mode; a diverged step has the keys of every other step.
+    - v0: initial release; still registered with its defaults (absolute actions, ``w_near``
+      0, ``near_scale`` 0.1, ``w_success`` 10).
     """
 
     reward_terms = REWARD_TERMS
@@ -247,9 +269,9 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
         w_limit: float = 1.0,
         w_slip: float = 300.0,
         w_effort: float = 1.0,
-        w_success: float = 10.0,
-        w_near: float = 0.0,
-        near_scale: float = 0.1,
+        w_success: float = 100.0,
+        w_near: float = 0.1,
+        near_scale: float = 0.05,
         **kwargs: Any,
     ) -> None:
         utils.EzPickle.__init__(
