@@ -1,4 +1,4 @@
-"""The three-level controller in closed loop: the paper's maneuver in MuJoCo (issue #4)."""
+"""The three-level controller in closed loop: the paper's maneuver in MuJoCo."""
 
 from __future__ import annotations
 

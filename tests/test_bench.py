@@ -1,4 +1,4 @@
-"""The benchmark suite (issue #7): report structure, options and the training hook, not speed."""
+"""The benchmark suite: report structure, options and the training hook, not speed."""
 
 from __future__ import annotations
 

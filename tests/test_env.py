@@ -1,4 +1,4 @@
-"""The Gymnasium environment: API conformance, determinism, rewards, bad input (issue #4)."""
+"""The Gymnasium environment: API conformance, determinism, rewards, bad input."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Fixation envelope: slip of the fixed supports grows with speed and with low f_max (issue #4)."""
+"""Fixation envelope: slip of the fixed supports grows with speed and with low f_max."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Packaging: the MJCF files ship inside the package (issue #2)."""
+"""Packaging: the MJCF files ship inside the package."""
 
 from __future__ import annotations
 

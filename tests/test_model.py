@@ -1,4 +1,4 @@
-"""The MJCF model: compiles, named, stable, kinematics and limits as documented (issue #2)."""
+"""The MJCF model: compiles, named, stable, kinematics and limits as documented."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Rerun recordings of episodes, ``crawler record`` and ``crawler playback`` (issue #6)."""
+"""Rerun recordings of episodes, ``crawler record`` and ``crawler playback``."""
 
 from __future__ import annotations
 

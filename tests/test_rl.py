@@ -1,4 +1,4 @@
-"""RL baseline: training script smoke run, seeded determinism, loading errors (issue #5)."""
+"""RL baseline: training script smoke run, seeded determinism, loading errors."""
 
 from __future__ import annotations
 
@@ -173,7 +173,7 @@ def test_shipped_policy_loads_and_beats_a_random_policy_clearly():
     rl, rand = rl_summary["overall"], rand_summary["overall"]
     assert rl["mean_final_phi_error_deg"] < 0.5 * rand["mean_final_phi_error_deg"]
     assert rl["mean_max_slip_fixed_rel"] < rand["mean_max_slip_fixed_rel"]
-    assert rl["success_rate"] >= rand["success_rate"] + 0.5  # a clear margin (issue #5)
+    assert rl["success_rate"] >= rand["success_rate"] + 0.5  # a clear margin
     assert success_rate_in(rl_summary) >= 0.8  # the issue's target on these 6 region-2/1/3 tasks
 
 

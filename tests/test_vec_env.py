@@ -1,4 +1,4 @@
-"""ShardedVecEnv: the same steps as SB3's DummyVecEnv, in several processes (issue #5, #7)."""
+"""ShardedVecEnv: the same steps as SB3's DummyVecEnv, in several processes."""
 
 from __future__ import annotations
 
