@@ -9,6 +9,7 @@ creation, ``TimeAwareObservation``.
 from __future__ import annotations
 
 import copy
+import itertools
 import pickle
 import subprocess
 import sys
@@ -143,7 +144,7 @@ def test_observation_structure_partitions_the_observation(env_id):
     env = gym.make(env_id).unwrapped
     slices = sorted(env.observation_structure.values(), key=lambda s: s.start)
     assert slices[0].start == 0 and slices[-1].stop == env.observation_space.shape[0]
-    for a, b in zip(slices, slices[1:], strict=False):
+    for a, b in itertools.pairwise(slices):
         assert a.stop == b.start
 
 
@@ -237,7 +238,7 @@ def test_xml_file_takes_a_path_or_a_scene_name(tmp_path):
     by_name = gym.make(ENV_ID, xml_file="scene.xml").unwrapped
     by_path = gym.make(ENV_ID, xml_file=str(consts.SCENE_XML)).unwrapped
     assert by_name.model.nq == by_path.model.nq == 13
-    with pytest.raises(FileNotFoundError, match="nope.xml"):
+    with pytest.raises(FileNotFoundError, match=r"nope\.xml"):
         gym.make(ENV_ID, xml_file="nope.xml")
     broken = tmp_path / "broken.xml"
     broken.write_text("<mujoco><worldbody><geom type='sphere'/></worldbody>")
