@@ -1,10 +1,12 @@
 """The analytic controller: the paper's three-level control system in closed loop.
 
 Level 1, the gait block (``controllers.gait``), gives the stage: support modes, target and
-angle laws. Level 2, the reference-input block (``controllers.corrector``), plans l*(t), φ*(t)
-before the motion and reports "motion impossible" at a singular position; the controller then
-holds the robot still. Level 3, the link control block (``LinkControlBlock``), runs five loops,
-l1, l2, l3 and the rotary drives at O2 and O3, with PD plus feed-forward (eq. 41).
+angle laws; with ``planner="planner"`` it also chooses the laws, waypoints or lengths that
+make the motion possible (``controllers.planner``). Level 2, the reference-input block
+(``controllers.corrector``), plans l*(t), φ*(t) before the motion and reports "motion
+impossible" at a singular position; the controller then holds the robot still. Level 3, the
+link control block (``LinkControlBlock``), runs five loops, l1, l2, l3 and the rotary drives
+at O2 and O3, with PD plus feed-forward (eq. 41).
 
 The rotary drives of the robot turn relative angles (hinge_2 = φ2 − φ1, hinge_3 = φ3 − φ2), so
 the loops for φ1 and φ3 track the references θ2* = φ2* − φ1*, θ3* = φ3* − φ2*; with the
@@ -27,6 +29,7 @@ from controllers.angle_laws import AngleLaw
 from controllers.corrector import ReferenceTrajectory, evaluate
 from controllers.gait import ChainState, ConfigurationChange
 from controllers.link_control import servo_setpoint
+from controllers.planner import Plan, plan_configuration_change
 from controllers.registry import ControllerSpec
 from controllers.validation import check_scalar
 from crawler_env import build_model
@@ -56,17 +59,30 @@ class LinkControlBlock:
     t = 0, for the differences); ``action`` returns the normalised servo setpoints for the
     measured state at row ``j``.
 
+    The disturbance observer (``observer=True``; the paper, section 7, suggests one) estimates
+    the f_ext of eq. (40) that the model does not know, chiefly the friction of the free
+    supports: f̂_ext is the low-passed residual of the drives' dynamics, the model's
+    M(q) q'' + c(q, q') + μ q' with the measured accelerations (differences of the measured
+    rates) minus the force the servos applied, and eq. (41) subtracts it. At rest this is an
+    integral action against the static friction that otherwise leaves a steady-state error.
+
     Args:
         params: The robot's parameters (the controller's model of the plant).
         control_dt_s: Control period (the env's ``dt``).
         feedforward: Include J q*'' + μ q*' − f_ext of eq. (41); False leaves plain PD.
+        observer: Estimate f_ext with the disturbance observer.
+        observer_time_s: Time constant of the observer's low-pass filter, in (0, 10].
     """
 
     def __init__(self, params: RobotParams, control_dt_s: float,
-                 feedforward: bool = True) -> None:
+                 feedforward: bool = True, observer: bool = False,
+                 observer_time_s: float = 0.2) -> None:
         self.params = params
         self.dt = check_scalar("control_dt_s", control_dt_s, 0.0, 10.0, lo_open=True)
         self.feedforward = bool(feedforward)
+        self.observer = bool(observer)
+        tau = check_scalar("observer_time_s", observer_time_s, 0.0, 10.0, lo_open=True)
+        self._alpha = self.dt / (tau + self.dt)  # one step of the first-order low-pass
         self.model = build_model(params)
         self.data = mujoco.MjData(self.model)
         self.idx = Indices.of(self.model)
@@ -88,6 +104,11 @@ class LinkControlBlock:
         self._v_adr = [int(self.idx.root_dof[3]), *self.idx.slide_dof.tolist(),
                        *self.idx.hinge_dof.tolist()]
         self._kp_f, self._kv_f = self.kp.tolist(), self.kv.tolist()
+        self._limit = [p.slide_force_limit_n] * 3 + [p.hinge_torque_limit_nm] * 2
+        self._rne_meas = np.zeros(self.model.nv)
+        self._qacc_meas = np.zeros(self.model.nv)
+        self.f_ext_hat = np.zeros(5)  # the observer's estimate (driven joints' units)
+        self._previous: tuple[list[float], list[float]] | None = None
         self.rows = 0
 
     def set_references(self, l_m: np.ndarray, phi_rad: np.ndarray, o1_m: np.ndarray | None,
@@ -119,33 +140,63 @@ class LinkControlBlock:
         self._span_f = [h - lo for lo, h in zip(self._ctrl_lo_f, self._ctrl_hi_f, strict=True)]
         self._moving = bool(moving)
         self.rows = n
+        self.f_ext_hat = np.zeros(5)
+        self._previous = None
 
     def action(self, state: list[float], j: int) -> np.ndarray:
         """Normalised setpoints for the measured ``state`` (l_rel, φ, dl_rel, dφ: 12 floats)
         at reference row ``j`` (clamped to the last row)."""
         j = min(j, self.rows - 1)
-        ff = (self._feedforward(state, j).tolist() if self.feedforward and self._moving
-              else [0.0] * 5)
+        if self._moving and (self.feedforward or self.observer):
+            self._load(state)
+        ff = self._feedforward(j).tolist() if self.feedforward and self._moving else [0.0] * 5
+        if self.observer:
+            f_hat = self._observe(state)
+            ff = [f - h for f, h in zip(ff, f_hat, strict=True)]
         # Five loops on Python floats (numpy's per-call cost exceeds the arithmetic here):
         # eq. (41) as a servo setpoint, clipped to the drive's stroke, normalised to [-1, 1].
         q_ref, dq_ref = self._q_ref_rows[j], self._dq_ref_rows[j]
         lo, hi, span = self._ctrl_lo_f, self._ctrl_hi_f, self._span_f
         kp, kv = self._kp_f, self._kv_f
         action = [0.0] * 5
+        setpoints = [0.0] * 5
         for i in range(5):
             c = servo_setpoint(q_ref[i], dq_ref[i], ff[i], kp[i], kv[i])
             c = lo[i] if c < lo[i] else hi[i] if c > hi[i] else c
+            setpoints[i] = c
             action[i] = 2.0 * (c - lo[i]) / span[i] - 1.0 if span[i] > 0 else 0.0
+        if self.observer:
+            self._previous = (state, setpoints)
         return np.array(action, dtype=np.float32)
 
-    def _feedforward(self, state: list[float], j: int) -> np.ndarray:
-        """J q*'' + μ q*' − f_ext from the controller's model at the measured state.
+    def _observe(self, state: list[float]) -> list[float]:
+        """Update f̂_ext from the motion since the last step (see the class docstring)."""
+        if self._previous is None or not self._moving:
+            return self.f_ext_hat.tolist()
+        before, u = self._previous
+        (e1, e2, e3, phi1, phi2, phi3, v1, v2, v3, w1, w2, w3), (l01, l02, l03) = (
+            state, self.l0)
+        rates = [v1 * l01, v2 * l02, v3 * l03, w2 - w1, w3 - w2]
+        b = before
+        rates_before = [b[6] * l01, b[7] * l02, b[8] * l03, b[10] - b[9], b[11] - b[10]]
+        q = [e1 * l01, e2 * l02, e3 * l03, phi2 - phi1, phi3 - phi2]
+        acc = self._qacc_meas
+        acc[self.idx.driven_dof] = [(r - r0) / self.dt
+                                    for r, r0 in zip(rates, rates_before, strict=True)]
+        acc[self.idx.root_dof[3]] = (w1 - b[9]) / self.dt
+        self._views[2][:] = acc  # the kinematics of this state are _load's
+        mujoco.mj_rne(self.model, self.data, 1, self._rne_meas)
+        model = (self._rne_meas[self.idx.driven_dof] + self.armature * acc[self.idx.driven_dof]
+                 + self.damping * np.asarray(rates))
+        servo = [min(max(k * (uu - qq) - c * r, -lim), lim) for k, c, uu, qq, r, lim in zip(
+            self._kp_f, self._kv_f, u, q, rates, self._limit, strict=True)]
+        self.f_ext_hat += self._alpha * (model - np.asarray(servo) - self.f_ext_hat)
+        return self.f_ext_hat.tolist()
 
-        The driven rows of M(q) q*'' + c(q, q'): one recursive Newton-Euler pass (``mj_rne``
-        with the reference accelerations) plus the armature's share of M, and μ q*'.
-        """
+    def _load(self, state: list[float]) -> None:
+        """Put the measured state into the controller's model and compute its kinematics."""
         m, d = self.model, self.data
-        qpos, qvel, qacc = self._views
+        qpos, qvel, _ = self._views
         (e1, e2, e3, phi1, phi2, phi3, v1, v2, v3, w1, w2, w3), (l01, l02, l03) = (
             state, self.l0)
         y, s1, s2, s3, h2, h3 = self._q_adr  # yaw, slides, hinges (relative angles)
@@ -154,11 +205,18 @@ class LinkControlBlock:
         y, s1, s2, s3, h2, h3 = self._v_adr
         qvel[y], qvel[s1], qvel[s2], qvel[s3] = w1, v1 * l01, v2 * l02, v3 * l03
         qvel[h2], qvel[h3] = w2 - w1, w3 - w2
-        qacc[:] = self._qacc_ref[j]
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_comVel(m, d)
-        mujoco.mj_rne(m, d, 1, self._rne)
+
+    def _feedforward(self, j: int) -> np.ndarray:
+        """J q*'' + μ q*' − f_ext from the controller's model at the measured state (``_load``).
+
+        The driven rows of M(q) q*'' + c(q, q'): one recursive Newton-Euler pass (``mj_rne``
+        with the reference accelerations) plus the armature's share of M, and μ q*'.
+        """
+        self._views[2][:] = self._qacc_ref[j]
+        mujoco.mj_rne(self.model, self.data, 1, self._rne)
         return self._rne[self.idx.driven_dof] + self._ff_const[j]
 
 
@@ -175,15 +233,23 @@ class AnalyticController:
         maneuver_time_s: Duration T of the planned maneuver.
         episode_time_s: Episode length, to read absolute time from the observation.
         control_dt_s: Control period (the env's ``dt``).
-        law: Angle law of the side links (``"linear"`` is the paper's eq. 46).
+        law: Angle law of the side links (``"linear"`` is the paper's eq. 46); with
+            ``planner="paper"`` only.
+        planner: ``"paper"``: the paper's laws, refused when impossible; ``"planner"``: the
+            gait block's planner (``controllers.planner``), which keeps the paper's plan
+            whenever it works.
         feedforward: Include J q*'' + μ q*' − f_ext of eq. (41); ``False`` leaves plain PD.
+        observer: Estimate f_ext with the link control block's disturbance observer.
         eps_phi_rad: ε of the final comparison, eq. (39).
     """
+
+    PLANNERS = ("paper", "planner")
 
     def __init__(self, params: RobotParams | None = None, *,
                  observation_structure: dict[str, slice], maneuver_time_s: float = 8.0,
                  episode_time_s: float = 10.0, control_dt_s: float = 0.02,
-                 law: str | AngleLaw = "linear", feedforward: bool = True,
+                 law: str | AngleLaw = "linear", planner: str = "paper",
+                 feedforward: bool = True, observer: bool = False,
                  eps_phi_rad: float = np.deg2rad(0.5)) -> None:
         if not 0 < maneuver_time_s <= episode_time_s:
             raise ValueError(f"maneuver_time_s={maneuver_time_s} must be in (0, episode_time_s="
@@ -194,10 +260,14 @@ class AnalyticController:
                              f"{list(OBSERVATION_KEYS)}")
         self.params = RobotParams() if params is None else params
         self.law = law
+        if planner not in self.PLANNERS:
+            raise ValueError(f"planner must be one of {self.PLANNERS}, got {planner!r}")
+        self.planner = planner
+        self.planned: Plan | None = None  # the planner's answer (planner="planner")
         self.maneuver_time_s = float(maneuver_time_s)
         self.episode_time_s = float(episode_time_s)
         self.eps_phi_rad = float(eps_phi_rad)
-        self.links = LinkControlBlock(self.params, control_dt_s, feedforward)
+        self.links = LinkControlBlock(self.params, control_dt_s, feedforward, observer)
         self.dt = self.links.dt
         self.l0 = self.links.l0
         self._obs = {k: observation_structure[k] for k in OBSERVATION_KEYS}
@@ -235,15 +305,25 @@ class AnalyticController:
         n = int(np.ceil(self.episode_time_s / self.dt)) + 3
         t = (np.arange(n) - 1) * self.dt  # one sample before t = 0 for the differences
         tau = np.clip(t / self.maneuver_time_s, 0.0, 1.0)
-        traj = evaluate(task, tau, stage.law)
+        if self.planner == "paper":
+            traj = evaluate(task, tau, stage.law)
+            self.motion_impossible, self.message = not traj.feasible, traj.message
+            if traj.feasible:
+                self._check_drive_ranges(traj)
+        else:
+            self.planned = plan_configuration_change(task, self.params.hinge_range_rad)
+            if self.planned.feasible:
+                traj = self.planned.references(tau)
+                self.motion_impossible, self.message = False, "ok"
+            else:
+                traj = evaluate(task, tau, stage.law)
+                self.motion_impossible = True
+                self.message = f"motion impossible: {self.planned.message}"
         self.trajectory = traj
         self._phi_target = obs[o["phi_target"]].copy()
         self._o4 = task.o4
         ctrl_lo = np.concatenate((-dl_min, [-self.params.hinge_range_rad] * 2))
         ctrl_hi = np.concatenate((dl_max, [self.params.hinge_range_rad] * 2))
-        self.motion_impossible, self.message = not traj.feasible, traj.message
-        if traj.feasible:
-            self._check_drive_ranges(traj)
         if self.motion_impossible:  # message module: do not move at all
             hold_l = np.tile(start.l_m, (n, 1))
             hold_phi = np.tile(start.phi_rad, (n, 1))
@@ -312,4 +392,11 @@ class AnalyticController:
 def spec(law: str | AngleLaw = "linear") -> ControllerSpec:
     """The registry's entry: the analytic controller on ``CrawlerReconfigure``."""
     return ControllerSpec(make=lambda env: AnalyticController.for_env(env, law=law),
+                          env_kwargs={"action_mode": "absolute"})
+
+
+def planner_spec() -> ControllerSpec:
+    """The registry's entry: the analytic controller with the gait block's planner."""
+    return ControllerSpec(make=lambda env: AnalyticController.for_env(env, planner="planner",
+                                                                      observer=True),
                           env_kwargs={"action_mode": "absolute"})

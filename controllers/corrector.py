@@ -92,6 +92,7 @@ __all__ = [
     "motion_message",
     "paper_task",
     "plan",
+    "references",
 ]
 
 DEFAULT_EPS_L = 1e-9
@@ -369,6 +370,17 @@ def evaluate(task: CorrectorTask, tau: np.ndarray, law: Laws = "linear") -> Refe
     """
     t = _check_tau(tau)
     s1, s2, s3 = _law_profiles(law, t)
+    return references(task, s1, s2, s3, tau=t)
+
+
+def references(task: CorrectorTask, s1: np.ndarray, s2: np.ndarray, s3: np.ndarray,
+               tau: np.ndarray | None = None) -> ReferenceTrajectory:
+    """The block's output where the laws of links 1, 2, 3 stand at s1, s2, s3 (each (N,)).
+
+    Every stage is a function of the law values alone, so the corrector can be evaluated at
+    any points of the laws' space, e.g. a grid of (s1, s3) for the planner; ``tau`` is kept
+    with the result (the samples' index when None).
+    """
     phi_n, phi_k, l0, lt = task.phi_initial_rad, task.phi_target_rad, task.l0, task.l_target
     law_phi = (law_angles(phi_n[0], phi_k[0], s1), law_angles(phi_n[1], phi_k[1], s2),
                law_angles(phi_n[2], phi_k[2], s3))
@@ -376,17 +388,18 @@ def evaluate(task: CorrectorTask, tau: np.ndarray, law: Laws = "linear") -> Refe
                   for i, s in enumerate((s1, s2, s3)))
     a, b = task.anchors
     if b - a >= 2:
-        l, phi, stage, o1 = _closed_chain(task, t, (s1, s3), law_phi, l_nom)
+        l, phi, stage, o1 = _closed_chain(task, (s1, s3), law_phi, l_nom)
     else:
-        l, phi, stage, o1 = _open_chain(task, t, law_phi, l_nom)
+        l, phi, stage, o1 = _open_chain(task, len(s1), law_phi, l_nom)
     to_max, to_min, signal = comparator(l, task.l_min, task.l_max, task.eps_l)
     dphi, reached = angle_comparison(phi, phi_k, task.eps_phi_rad)
+    t = np.arange(len(s1), dtype=float) if tau is None else tau
     return ReferenceTrajectory(task=task, tau=t, l=l, phi=phi, stage=stage, dl_to_max=to_max,
                                dl_to_min=to_min, limit_signal=signal, dphi=dphi,
                                angle_signal=reached, o1=o1)
 
 
-def _closed_chain(task: CorrectorTask, t: np.ndarray, side_s: tuple, law_phi: tuple,
+def _closed_chain(task: CorrectorTask, side_s: tuple, law_phi: tuple,
                   l_nom: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Correction blocks 2, 1, 3 between the anchors (1, 4), (1, 3) or (2, 4)."""
     phi_n, phi_k = task.phi_initial_rad, task.phi_target_rad
@@ -410,9 +423,10 @@ def _closed_chain(task: CorrectorTask, t: np.ndarray, side_s: tuple, law_phi: tu
         phi1 = np.where(stage2, phi1, lift_angle(phi1, e1, side.z1))
         link1_dir = np.where(stage2, e1, side.z1)
     phi2 = lift_angle(phi1, link1_dir, g.d2) + task._joint2_turns_rad                # eq. (17)
+    zero = np.zeros(len(side_s[0]))
     l1 = np.where(stage2, l_nom[0], np.where(stage1, side.l1, side.l1_lim)) if link1 \
-        else l_nom[0] + np.zeros_like(t)
-    l3, phi3 = l_nom[2] + np.zeros_like(t), law_phi[2]
+        else l_nom[0] + zero
+    l3, phi3 = l_nom[2] + zero, law_phi[2]
     if link3 and side.z3 is not None:         # stage 3 or 4 somewhere: link 3 corrected too
         corrected = ~stage2 & ~stage1
         l3 = np.where(corrected, side.l3, l3)                                       # eq. (29)
@@ -420,17 +434,16 @@ def _closed_chain(task: CorrectorTask, t: np.ndarray, side_s: tuple, law_phi: tu
     lengths = np.array([l1, np.where(stage2, g.l2, side.l2_lim), l3]).T
     phi = np.array([phi1, phi2, phi3]).T
     if link1:
-        o1 = np.broadcast_to(task.o1, (len(t), 2))
+        o1 = np.broadcast_to(task.o1, (len(zero), 2))
     else:                                      # link 1 is an open arm ending at the fixed O2
         start = fixed_a - lengths[:, 0] * np.exp(1j * phi1)
         o1 = np.stack([start.real, start.imag], axis=-1)
     return lengths, phi, stage_codes(side), o1
 
 
-def _open_chain(task: CorrectorTask, t: np.ndarray, law_phi: tuple,
+def _open_chain(task: CorrectorTask, n: int, law_phi: tuple,
                 l_nom: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """No closed chain: every link follows its law, placed from the first fixed support."""
-    n = len(t)
     lengths = np.array([l_nom[i] + np.zeros(n) for i in range(3)]).T
     phi = np.array([law_phi[i] + np.zeros(n) for i in range(3)]).T
     a = task.anchors[0]

@@ -56,6 +56,9 @@ CONTROLLERS: dict[str, Entry] = {
     "analytic": Entry("controllers.analytic:spec",
                       "the paper's three-level control system with the paper's angle laws",
                       options=("law",)),
+    "planner": Entry("controllers.analytic:planner_spec",
+                     "the same control system with the gait block's planner choosing the laws "
+                     "(and lengths) where the paper's laws call the motion impossible"),
     "rl": Entry("controllers.rl_policy:spec", "the trained RL policy (PPO or SAC)",
                 options=("model",)),
 }

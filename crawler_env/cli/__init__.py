@@ -17,6 +17,7 @@ from pathlib import Path
 # Order is the order shown by ``crawler --help``.
 _SUBCOMMANDS: tuple[str, ...] = (
     "corrector_cmd",
+    "plan_cmd",
     "regions_cmd",
     "figures_cmd",
     "model_cmd",
