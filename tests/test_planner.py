@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.corrector import CorrectorTask, evaluate, paper_task
+from controllers.corrector import CorrectorTask, evaluate
 from controllers.planner import (
     HINGE_MARGIN_RAD,
     VERIFY_SAMPLES,
