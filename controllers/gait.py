@@ -102,6 +102,15 @@ class ChainState:
         return np.concatenate([self.o1_m[None], self.o1_m + np.cumsum(steps, axis=0)])
 
 
+def body_pose(points: np.ndarray) -> tuple[float, float, float]:
+    """The robot's pose (x, y, heading [rad]) from O1..O4, shape (4, 2): the midpoint of O1
+    and O4 and the direction from O1 to O4."""
+    p = np.asarray(points, dtype=float)
+    d = p[3] - p[0]
+    return (float(0.5 * (p[0, 0] + p[3, 0])), float(0.5 * (p[0, 1] + p[3, 1])),
+            float(np.arctan2(d[1], d[0])))
+
+
 @dataclass(frozen=True)
 class Stage:
     """One stage of a gait.

@@ -17,7 +17,7 @@ from crawler_env import consts
 __all__ = ["PAPER_MODES", "Indices", "SupportMode", "chain_history", "chain_points",
            "chain_state", "link_angle_rates", "link_angles", "link_length_rates", "link_lengths",
            "parse_modes", "set_support_modes", "support_modes", "support_normal_forces",
-           "support_positions", "unit"]
+           "support_positions", "supports_in_contact", "unit"]
 
 
 @dataclass(frozen=True)
@@ -176,6 +176,13 @@ def support_normal_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndar
             mujoco.mj_contactForce(model, data, i, wrench)
             out[k] += wrench[0]
     return out
+
+
+def supports_in_contact(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """(4,) True for each support whose pad touches anything (the floor, in our scenes)."""
+    idx = Indices.of(model)
+    touching = data.contact.geom[: data.ncon].ravel()
+    return np.isin(idx.support_geoms, touching)
 
 
 # --- friction switching, eq. (2)-(3) -----------------------------------------------------------

@@ -49,7 +49,8 @@ def rollout(env: gym.Env, controller: Controller, *, seed: int | None = None,
             options: dict[str, Any] | None = None,
             start: tuple[np.ndarray, dict[str, Any]] | None = None, history: bool = True,
             record_qpos: bool = False, max_steps: int | None = None,
-            on_step: StepHook | None = None) -> Episode:
+            on_step: StepHook | None = None,
+            stop: Callable[[], bool] | None = None) -> Episode:
     """Run ``controller`` on ``env`` until the episode ends (or ``max_steps``).
 
     Args:
@@ -61,6 +62,7 @@ def rollout(env: gym.Env, controller: Controller, *, seed: int | None = None,
         record_qpos: Keep ``qpos`` after reset and after every step.
         max_steps: Stop after this many steps even if the episode goes on.
         on_step: Called after reset and after every step.
+        stop: Checked after every step: True ends the rollout (the controller is done).
     """
     obs, info = env.reset(seed=seed, options=options) if start is None else start
     u = env.unwrapped
@@ -88,6 +90,8 @@ def rollout(env: gym.Env, controller: Controller, *, seed: int | None = None,
         if on_step is not None:
             on_step(env, obs, action, info)
         episode.terminated, episode.truncated = bool(terminated), bool(truncated)
+        if stop is not None and stop():
+            break
     episode.wall_time_s = time.perf_counter() - begin
     episode.final_obs, episode.final_info = obs, info
     if qpos is not None:

@@ -93,7 +93,7 @@ def test_reset_state_is_exact_without_noise_and_seeded_with_it(env_id):
     env = gym.make(env_id, reset_noise_scale=0.0)
     obs_a, _ = env.reset(seed=3)
     state_a = (env.unwrapped.data.qpos.copy(), env.unwrapped.data.qvel.copy())
-    env.step(np.ones(5, np.float32))
+    env.step(np.ones(env.action_space.shape, np.float32))
     obs_b, _ = env.reset(seed=3)
     assert np.array_equal(obs_a, obs_b) and np.array_equal(env.unwrapped.data.qpos, state_a[0])
     assert not env.unwrapped.data.qvel.any()
@@ -304,7 +304,7 @@ def test_subproc_vec_env_workers_know_the_ids(env_id, start_method):
 def test_step_before_reset_is_a_clear_error(env_id):
     env = env_class(env_id)()
     with pytest.raises(RuntimeError, match="call reset"):
-        env.step(np.zeros(5, np.float32))
+        env.step(np.zeros(env.action_space.shape, np.float32))
 
 
 def test_a_diverged_step_has_the_keys_of_every_other_step():

@@ -4,6 +4,7 @@
 |---|---|---|
 | ``CrawlerReconfigure-v1`` | ``reconfigure`` | the paper's configuration change, O1 and O4 fixed |
 | ``CrawlerHold-v0`` | ``hold`` | hold the start configuration with every support fixed |
+| ``CrawlerLocomotion-v0`` | ``locomotion`` | crawl (forward or to a goal), friction in the action |
 
 ``CrawlerReconfigure-v0`` stays registered with that version's defaults (absolute actions,
 no near term, a success bonus of 10). A new task is one module here with a ``CrawlerEnv``
@@ -21,6 +22,7 @@ ENVS: dict[str, tuple[str, int]] = {
     # id: (entry point, max_episode_steps with the default arguments)
     "CrawlerReconfigure-v1": ("crawler_env.envs.reconfigure:CrawlerReconfigureEnv", 500),
     "CrawlerHold-v0": ("crawler_env.envs.hold:CrawlerHoldEnv", 250),
+    "CrawlerLocomotion-v0": ("crawler_env.envs.locomotion:CrawlerLocomotionEnv", 1500),
 }
 LEGACY: dict[str, tuple[str, dict[str, Any]]] = {
     # id: (the id it is a version of, the defaults it keeps)

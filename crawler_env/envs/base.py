@@ -61,6 +61,16 @@ class Measured(NamedTuple):
     overtravel: float  # Σ soft stroke-limit penetration / l_i^0
 
 
+class ResetSpec(NamedTuple):
+    """How an episode starts: the straight or bent chain at l^0 (all slides at 0)."""
+
+    phi_rad: np.ndarray  # (3,) absolute link angles
+    dl_max_m: np.ndarray  # (3,) the linear drives' stroke for the episode (eq. 18)
+    dl_min_m: np.ndarray
+    modes: tuple[SupportMode, ...]  # friction mode of O1..O4
+    o1_m: tuple[float, float] = (0.0, 0.0)  # where O1 is
+
+
 class CrawlerEnv(MujocoEnv):
     """Base class of the crawler's tasks (see the module docstring); not registered itself.
 
@@ -159,10 +169,8 @@ class CrawlerEnv(MujocoEnv):
     def _observation_space(self) -> spaces.Space:
         raise NotImplementedError
 
-    def _reset_task(self, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray,
-                                                            tuple[SupportMode, ...]]:
-        """Choose the episode's task; return (φ at the start [rad], (Δl_max, Δl_min) [m] of
-        the strokes, support modes). The base places the chain with O1 at the origin."""
+    def _reset_task(self, options: dict[str, Any]) -> ResetSpec:
+        """Choose the episode's task and say where the chain starts (``ResetSpec``)."""
         raise NotImplementedError
 
     def _task_step(self, act: list[float], beyond: float, m: Measured
@@ -309,11 +317,12 @@ class CrawlerEnv(MujocoEnv):
         return super().reset(seed=seed, options=options)
 
     def reset_model(self) -> np.ndarray:
-        phi0, (dl_max, dl_min), modes = self._reset_task(self._reset_options)
+        spec = self._reset_task(self._reset_options)
+        phi0, modes = np.asarray(spec.phi_rad), spec.modes
         idx = self.idx
-        self.set_strokes(dl_max, dl_min)
+        self.set_strokes(spec.dl_max_m, spec.dl_min_m)
         qpos = self._rest_qpos.copy()
-        qpos[idx.root_qpos[:2]] = 0.0
+        qpos[idx.root_qpos[:2]] = spec.o1_m
         qpos[idx.root_qpos[3]] = phi0[0]
         qpos[idx.slide_qpos] = 0.0
         qpos[idx.hinge_qpos] = np.diff(phi0)

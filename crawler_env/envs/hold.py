@@ -14,7 +14,7 @@ from gymnasium import spaces, utils
 
 from controllers.paper import PHI_STAR_RANGE_DEG, paper_angles_rad
 from controllers.validation import check_scalar
-from crawler_env.envs.base import CrawlerEnv, Measured
+from crawler_env.envs.base import CrawlerEnv, Measured, ResetSpec
 from crawler_env.physics import SupportMode
 
 REWARD_TERMS = ("pose", "slip", "effort")
@@ -94,7 +94,7 @@ class CrawlerHoldEnv(CrawlerEnv, utils.EzPickle):
         phi0 = paper_angles_rad(math.radians(phi_star))[0]
         self._phi0 = phi0.tolist()
         stroke = 0.25 * self.l0_m
-        return phi0, (stroke, stroke), ALL_FIXED
+        return ResetSpec(phi0, stroke, stroke, ALL_FIXED)
 
     def _reset_observation(self) -> np.ndarray:
         return self._obs(self._measure_now())

@@ -25,7 +25,7 @@ from controllers.paper import (
 )
 from controllers.validation import check_scalar, check_vector
 from crawler_env import physics
-from crawler_env.envs.base import CrawlerEnv, Measured
+from crawler_env.envs.base import CrawlerEnv, Measured, ResetSpec
 from crawler_env.physics import PAPER_MODES, SupportMode, unit
 
 OBS_SIZE = 38
@@ -328,8 +328,8 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
     def _reset_task(self, options: dict[str, Any]):
         self.task = self._choose_task(options)
         self.task.check_closure(self.l0_m)
-        return (np.asarray(self.task.phi_initial_rad), self.task.limits_m(self.l0_m),
-                self.initial_support_modes)
+        return ResetSpec(np.asarray(self.task.phi_initial_rad), *self.task.limits_m(self.l0_m),
+                         self.initial_support_modes)
 
     def _reset_observation(self) -> np.ndarray:
         # Per-episode constants, computed once so that step() stays lean.

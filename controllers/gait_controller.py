@@ -1,0 +1,240 @@
+"""The analytic controller of ``CrawlerLocomotion``: the gait block runs stage after stage.
+
+At each stage boundary the gait (``controllers.gaits``) chooses the next stage from the
+measured state (replanning: the robot is not where the plan said), the reference-input block
+plans it with the anchored pair of supports the stage fixes (``Stage.corrector_task``), and
+"motion impossible" goes back to the gait, which offers another stage or stops. During the
+stage the link control block (eq. 41) tracks the references and the friction commands hold
+the stage's support modes; after ``duration_s`` the references hold the target for
+``settle_s``, then the next stage switches the pads (eq. 2) at rest.
+
+The controller works in the frame of the measured chain with O1 at the origin, rebuilt at
+every stage: the observation's absolute angles and lengths give the chain, the goal comes in
+the robot's frame. It reads no state the observation does not carry.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from controllers.analytic import LinkControlBlock
+from controllers.corrector import evaluate
+from controllers.gait import ChainState, Gait, Stage, body_pose, limits_from
+from controllers.gaits import GaitSettings
+from controllers.registry import ControllerSpec
+from crawler_env.params import RobotParams
+
+OBSERVATION_KEYS = ("l_rel", "phi", "dl_rel", "dphi", "goal", "time")
+MAX_REPLACEMENTS = 4  # "motion impossible" answers per stage before the gait block stops
+FIXED, FREE = 1.0, -1.0  # friction commands
+
+
+@dataclass
+class StageLog:
+    """What happened to one stage."""
+
+    index: int
+    name: str
+    fixed: tuple[bool, ...]
+    start_step: int
+    steps: int
+    impossible: bool
+    message: str
+    predicted_points: np.ndarray  # (4, 2) targets in the stage's start frame (O1 at 0)
+
+
+class GaitController:
+    """The gait block, reference-input block and link control block on ``CrawlerLocomotion``.
+
+    Args:
+        params: The robot's parameters (the controller's model of the plant).
+        gait: A function of the goal (x, y, heading in the controller's frame) giving the
+            ``Gait``; called at the first step. A gait with a ``goal`` attribute gets the
+            observed goal again at every stage, in that stage's frame.
+        observation_structure: The env's named observation slices.
+        control_dt_s: The env's ``dt``.
+        episode_time_s: The env's episode length (the observation's time is relative to it).
+        observer: Use the link control block's disturbance observer.
+    """
+
+    def __init__(self, params: RobotParams, gait: Callable[[tuple[float, float, float] | None],
+                                                           Gait], *,
+                 observation_structure: dict[str, slice], control_dt_s: float,
+                 episode_time_s: float, observer: bool = True) -> None:
+        missing = [k for k in OBSERVATION_KEYS if k not in observation_structure]
+        if missing:
+            raise ValueError(f"the observation has no {missing}: the gait controller needs "
+                             f"{list(OBSERVATION_KEYS)}")
+        self.params = params
+        self.make_gait = gait
+        self.links = LinkControlBlock(params, control_dt_s, observer=observer)
+        self.dt = self.links.dt
+        self.l0 = self.links.l0
+        self.episode_time_s = float(episode_time_s)
+        self._obs = {k: observation_structure[k] for k in OBSERVATION_KEYS}
+        self._state_index = [*range(observation_structure["l_rel"].start,
+                                    observation_structure["l_rel"].stop),
+                             *range(observation_structure["phi"].start,
+                                    observation_structure["phi"].stop),
+                             *range(observation_structure["dl_rel"].start,
+                                    observation_structure["dl_rel"].stop),
+                             *range(observation_structure["dphi"].start,
+                                    observation_structure["dphi"].stop)]
+        self.l_min = np.asarray(params.l_min_m)
+        self.l_max = np.asarray(params.l_max_m)
+        self.ctrl_lo = np.concatenate((-np.asarray(params.dl_min_m),
+                                       [-params.hinge_range_rad] * 2))
+        self.ctrl_hi = np.concatenate((np.asarray(params.dl_max_m),
+                                       [params.hinge_range_rad] * 2))
+        self.reset()
+
+    @classmethod
+    def for_env(cls, env, gait: Callable[[tuple[float, float, float] | None], Gait],
+                **kwargs: Any) -> GaitController:
+        """A controller matched to a ``CrawlerLocomotion`` env (``action_mode="absolute"``)."""
+        u = env.unwrapped
+        if getattr(u, "action_mode", "absolute") != "absolute":
+            raise ValueError("the gait controller commands absolute setpoints: make the env "
+                             f"with action_mode='absolute', not {u.action_mode!r}")
+        return cls(u.params, gait, observation_structure=u.observation_structure,
+                   control_dt_s=u.dt, episode_time_s=u.episode_time_s, **kwargs)
+
+    def reset(self) -> None:
+        """Forget the episode (done at its first step)."""
+        self.gait: Gait | None = None
+        self.stages: list[StageLog] = []
+        self.done = False
+        self._index = 0
+        self._stage_end = 0
+        self._stage_start = 0
+        self._modes = [FIXED] * 4
+        self._step = 0
+
+    # --- the gait block and the reference-input block -------------------------------------------
+
+    def chain(self, obs: np.ndarray) -> ChainState:
+        """The measured chain with O1 at the origin."""
+        o = self._obs
+        return ChainState(o1_m=np.zeros(2), l_m=(1.0 + obs[o["l_rel"]]) * self.l0,
+                          phi_rad=obs[o["phi"]])
+
+    def goal_in_frame(self, obs: np.ndarray, start: ChainState) -> tuple[float, float, float]:
+        """The observed goal (robot's frame) in the controller's frame (O1 at the origin)."""
+        gx, gy, c, s = obs[self._obs["goal"]]
+        x, y, h = body_pose(start.points())
+        bl = float(self.l0.sum())
+        ch, sh = math.cos(h), math.sin(h)
+        return (x + bl * (ch * gx - sh * gy), y + bl * (sh * gx + ch * gy),
+                h + math.atan2(s, c))
+
+    def _next_stage(self, obs: np.ndarray) -> None:
+        start = self.chain(obs)
+        goal = self.goal_in_frame(obs, start)
+        if self.gait is None:
+            self.gait = self.make_gait(goal)
+        if hasattr(self.gait, "goal"):  # the goal in this stage's frame (O1 at the origin)
+            self.gait.goal = goal
+        stage = self.gait.stage(self._index, start)
+        for _ in range(MAX_REPLACEMENTS + 1):
+            if stage is None:
+                self._finish(start)
+                return
+            traj, message = self._plan(stage, start)
+            if traj is not None:
+                break
+            self._log(stage, start, impossible=True, message=message, steps=0)
+            stage = self.gait.instead_of(stage, start, message)
+        else:
+            self._finish(start)
+            return
+        self._log(stage, start, impossible=False, message="ok",
+                  steps=round((stage.duration_s + stage.settle_s) / self.dt))
+        self._index += 1
+        n = self.stages[-1].steps
+        self._stage_start, self._stage_end = self._step, self._step + n
+        self._modes = [FIXED if f else FREE for f in stage.fixed]
+        self.links.set_references(traj.l, traj.phi, traj.o1, self.ctrl_lo, self.ctrl_hi)
+
+    def _plan(self, stage: Stage, start: ChainState):
+        """The stage's references at the control steps (row 0 one step before its start), or
+        (None, the message module's report)."""
+        try:
+            task = stage.corrector_task(start, *limits_from(start, self.l_min, self.l_max))
+        except ValueError as exc:  # the target does not close the chain or leaves a limit
+            return None, f"motion impossible: {exc}"
+        n = round((stage.duration_s + stage.settle_s) / self.dt) + 3
+        t = (np.arange(n) - 1) * self.dt
+        traj = evaluate(task, np.clip(t / stage.duration_s, 0.0, 1.0), stage.law)
+        if not traj.feasible:
+            return None, traj.message
+        theta = np.abs(np.diff(traj.phi, axis=1))
+        if theta.max() > self.params.hinge_range_rad:
+            return None, "motion impossible: a rotary drive would leave its range"
+        return traj, "ok"
+
+    def _finish(self, start: ChainState) -> None:
+        """The gait is over: hold the chain where it is, every support fixed."""
+        self.done = True
+        self._modes = [FIXED] * 4
+        n = 3
+        self.links.set_references(np.tile(start.l_m, (n, 1)), np.tile(start.phi_rad, (n, 1)),
+                                  None, self.ctrl_lo, self.ctrl_hi, moving=False)
+        self._stage_end = math.inf
+
+    def _log(self, stage: Stage, start: ChainState, *, impossible: bool, message: str,
+             steps: int) -> None:
+        lengths = np.asarray(stage.l_target_m if stage.l_target_m is not None else start.l_m)
+        phi = np.asarray(stage.phi_target_rad)
+        pts = np.concatenate(([[0.0, 0.0]], np.cumsum(
+            lengths[:, None] * np.stack([np.cos(phi), np.sin(phi)], -1), axis=0)))
+        # the targets with the anchored support where it is now
+        a = stage.anchors[0] - 1
+        pts += start.points()[a] - pts[a]
+        self.stages.append(StageLog(index=len(self.stages), name=stage.name,
+                                    fixed=stage.fixed, start_step=self._step, steps=steps,
+                                    impossible=impossible, message=message,
+                                    predicted_points=pts))
+
+    # --- the link control block -------------------------------------------------------------------
+
+    def predict(self, obs: np.ndarray, state=None, episode_start=None,
+                deterministic: bool = True) -> tuple[np.ndarray, None]:
+        """(drive setpoints, friction commands) for ``obs`` (SB3 ``predict`` signature)."""
+        obs = np.asarray(obs, dtype=float)
+        k = round(float(obs[self._obs["time"].start]) * self.episode_time_s / self.dt)
+        if k == 0 or (episode_start is not None and bool(np.any(episode_start))):
+            self.reset()
+        self._step = k
+        if not self.done and k >= self._stage_end:
+            self._next_stage(obs)
+        drives = self.links.action(obs[self._state_index].tolist(), k - self._stage_start + 1)
+        return np.concatenate((drives, np.array(self._modes, dtype=np.float32))), None
+
+    @property
+    def stage_index(self) -> int:
+        """Stages started so far."""
+        return self._index
+
+
+def spec(gait: str = "inchworm", **options: Any) -> ControllerSpec:
+    """The registry's entry: a gait of ``controllers.gaits`` by name on ``CrawlerLocomotion``."""
+    from controllers.gaits import GAITS
+
+    if gait not in GAITS:
+        raise ValueError(f"unknown gait {gait!r}; allowed: {sorted(GAITS)}")
+
+    def make(env) -> GaitController:
+        p = env.unwrapped.params
+        settings = GaitSettings(l_min_m=p.l_min_m, l_max_m=p.l_max_m,
+                                **{k: v for k, v in options.items()
+                                   if k in ("stage_time_s", "settle_s")})
+        cycles = options.get("cycles", 10_000)
+        return GaitController.for_env(env, lambda goal: GAITS[gait](settings, goal, cycles))
+
+    return ControllerSpec(make=make, env_kwargs={"action_mode": "absolute"},
+                          envs=("CrawlerLocomotion-v0",))

@@ -1,0 +1,422 @@
+"""The gait block's gaits: cycles of stages that move the crawler across the plane.
+
+Every stage is built from the chain measured at its start (``ChainState``) and from target
+positions of the supports: the fixed ones stay where they are, the free ones move, and the
+target lengths and angles follow (eq. 6-11 read backwards). Two patterns cover every gait:
+
+* **inchworm** (straight crawl): the tail support fixed, every link extends (the head moves
+  ahead by the three strokes), then the head fixed, every link retracts (the tail follows).
+  Backward: the same with head and tail exchanged.
+* **step** (a small change of pose (Δx, Δy, Δψ) about the midpoint of O1 and O4): O2 and O3
+  fixed, links 1 and 3 swing and stretch to put O1 and O4 where the new pose has them; then
+  O1 and O4 fixed, the paper's configuration change with new lengths brings O2 and O3 onto
+  the new line. Turning in place (Δψ), shifting sideways (Δy) and the goal-seeking gait's
+  fine approach are steps; they use the telescopic links and the rotary drives together.
+
+``Goto`` is the goal-seeking gait block: it turns towards the goal, crawls, then steps onto
+the goal pose, re-deciding at every stage from the measured state; a stage the message module
+declares impossible is replaced by the same stage at half the size (the paper's "new final
+position"). Pure numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers.gait import ChainState, Stage, SupportMode, body_pose
+from controllers.validation import check_int, check_scalar
+
+F, X = SupportMode.FREE, SupportMode.FIXED
+TAIL = (X, F, F, F)
+HEAD = (F, F, F, X)
+MIDDLE = (F, X, X, F)
+ENDS = (X, F, F, X)
+
+
+@dataclass(frozen=True)
+class GaitSettings:
+    """What every gait needs to know about the robot and the timing.
+
+    Attributes:
+        l_min_m, l_max_m: (3,) the linear drives' absolute limits.
+        stage_time_s: Duration T of each stage's motion.
+        settle_s: Time held at each stage's target before the next stage switches the pads.
+        law: Time profile of every stage (rest-to-rest "quintic": the pads switch at rest).
+        margin_m: Room kept from the length limits.
+        turn_rate_rad_per_s: A step's swing lasts at least |Δψ| / this: the two fixed
+            supports in its middle hold the swinging ends' reaction as a couple, the weakest
+            hold of any stage (45° in 2.6 s keeps their slip within 0.5 % of l^0).
+    """
+
+    l_min_m: tuple[float, float, float]
+    l_max_m: tuple[float, float, float]
+    stage_time_s: float = 1.5
+    settle_s: float = 0.3
+    law: str = "quintic"
+    margin_m: float = 0.0005
+    turn_rate_rad_per_s: float = 0.3
+    body_length_m: float | None = None
+
+    @property
+    def body_length(self) -> float:
+        """BL = Σ l_i^0 (the mid-stroke lengths' sum unless given)."""
+        if self.body_length_m is not None:
+            return self.body_length_m
+        return 0.5 * float(np.sum(np.add(self.l_min_m, self.l_max_m)))
+
+    def __post_init__(self) -> None:
+        check_scalar("stage_time_s", self.stage_time_s, 0.05, 600.0)
+        check_scalar("settle_s", self.settle_s, 0.0, 60.0)
+        for i in range(3):
+            check_scalar(f"l_max_m[{i}]", self.l_max_m[i], self.l_min_m[i], None)
+
+
+def points_stage(start: ChainState, modes: Sequence[SupportMode], targets: np.ndarray,
+                 settings: GaitSettings, name: str, duration_s: float | None = None) -> Stage:
+    """The stage that moves the supports to ``targets`` (4, 2) with ``modes``: lengths and
+    angles from the target points, each angle continued from the start (no 2π jumps)."""
+    p = np.asarray(targets, dtype=float)
+    d = np.diff(p, axis=0)
+    lengths = np.hypot(d[:, 0], d[:, 1])
+    raw = np.arctan2(d[:, 1], d[:, 0])
+    phi = start.phi_rad + (raw - start.phi_rad + np.pi) % (2.0 * np.pi) - np.pi
+    return Stage(modes=modes, phi_target_rad=tuple(phi.tolist()),
+                 l_target_m=tuple(lengths.tolist()), law=settings.law,
+                 duration_s=settings.stage_time_s if duration_s is None else duration_s,
+                 settle_s=settings.settle_s, name=name)
+
+
+def straight_points(o1: np.ndarray, heading_rad: float, lengths: np.ndarray) -> np.ndarray:
+    """O1..O4 of the straight chain from ``o1`` along ``heading_rad``."""
+    u = np.array([math.cos(heading_rad), math.sin(heading_rad)])
+    return o1 + np.concatenate(([0.0], np.cumsum(lengths)))[:, None] * u
+
+
+def pose_points(pose: tuple[float, float, float], lengths: np.ndarray) -> np.ndarray:
+    """O1..O4 of the straight chain whose midpoint of O1, O4 and heading are ``pose``."""
+    x, y, h = pose
+    u = np.array([math.cos(h), math.sin(h)])
+    return np.array([x, y]) - 0.5 * float(np.sum(lengths)) * u + np.concatenate(
+        ([0.0], np.cumsum(lengths)))[:, None] * u
+
+
+# --- inchworm ------------------------------------------------------------------------------------
+
+def inchworm_stage(start: ChainState, settings: GaitSettings, *, reach: bool, forward: bool,
+                   lengths: np.ndarray) -> Stage:
+    """One half of the inchworm cycle: ``reach`` (extend to ``lengths``, the rear support
+    fixed) or pull (retract to ``lengths``, the front support fixed), along the heading."""
+    pts = start.points()
+    _, _, heading = body_pose(pts)
+    back = not forward
+    anchor = (0 if forward else 3) if reach else (3 if forward else 0)
+    modes = TAIL if anchor == 0 else HEAD
+    l = np.asarray(lengths, dtype=float)
+    if anchor == 0:
+        target = straight_points(pts[0], heading, l)
+    else:
+        target = straight_points(pts[3] - float(l.sum()) * np.array(
+            [math.cos(heading), math.sin(heading)]), heading, l)
+    verb = "reach" if reach else "pull"
+    return points_stage(start, modes, target, settings,
+                        f"{verb} {'back' if back else 'ahead'}")
+
+
+@dataclass(frozen=True)
+class Inchworm:
+    """Straight crawl: reach (tail fixed, extend) and pull (head fixed, retract), ``cycles``
+    times; ``stroke`` is the fraction of the drives' stroke used (1: from l_min to l_max).
+
+    Each cycle moves the chain by 3 (l_reach − l_pull) (both ends: the quasi-static
+    prediction, ``predicted_cycle_m``).
+    """
+
+    settings: GaitSettings
+    forward: bool = True
+    cycles: int = 1
+    stroke: float = 1.0
+    name: str = "inchworm"
+
+    def __post_init__(self) -> None:
+        check_int("cycles", self.cycles, 1, 100_000)
+        check_scalar("stroke", self.stroke, 0.0, 1.0, lo_open=True)
+
+    def lengths(self) -> tuple[np.ndarray, np.ndarray]:
+        """(reach, pull) lengths of the links."""
+        lo, hi = np.asarray(self.settings.l_min_m), np.asarray(self.settings.l_max_m)
+        mid = 0.5 * (lo + hi)
+        half = 0.5 * self.stroke * (hi - lo) - self.settings.margin_m
+        return mid + half, mid - half
+
+    def predicted_cycle_m(self) -> float:
+        """Displacement of each support per cycle with the supports held: Σ (reach − pull)."""
+        reach, pull = self.lengths()
+        return float(np.sum(reach - pull))
+
+    def stage(self, index: int, start: ChainState) -> Stage | None:
+        if index >= 2 * self.cycles:
+            return None
+        reach, pull = self.lengths()
+        first = index % 2 == 0
+        return inchworm_stage(start, self.settings, reach=first, forward=self.forward,
+                              lengths=reach if first else pull)
+
+    def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
+        return None
+
+
+# --- steps: turn, shift, and the goal-seeking gait's approach ------------------------------------
+
+def step_stages(start: ChainState, settings: GaitSettings, dx_m: float, dy_m: float,
+                dpsi_rad: float, name: str) -> tuple[Stage, Stage]:
+    """The two stages that move the pose by (Δx, Δy) in the robot's frame and Δψ."""
+    pts = start.points()
+    x, y, h = body_pose(pts)
+    c, s = math.cos(h), math.sin(h)
+    lengths = start.l_m
+    new = pose_points((x + c * dx_m - s * dy_m, y + s * dx_m + c * dy_m, h + dpsi_rad), lengths)
+    swing = pts.copy()
+    swing[0], swing[3] = new[0], new[3]
+    duration = max(settings.stage_time_s, abs(dpsi_rad) / settings.turn_rate_rad_per_s)
+    first = points_stage(start, MIDDLE, swing, settings, f"{name}: swing the ends", duration)
+    # the second stage starts where the first ends; its angles continue from there
+    mid_state = ChainState(o1_m=swing[0], l_m=np.asarray(first.l_target_m),
+                           phi_rad=np.asarray(first.phi_target_rad))
+    second = points_stage(mid_state, ENDS, new, settings, f"{name}: bring the middle")
+    return first, second
+
+
+def bring_middle(start: ChainState, lengths: np.ndarray, settings: GaitSettings,
+                 name: str) -> Stage:
+    """The step's second stage from the measured state: O1 and O4 stay where they are and
+    O2, O3 go onto the line between them, the lengths scaled to close the chain (by the
+    slip of O1 or O4 in the first stage, if any)."""
+    pts = start.points()
+    span = pts[3] - pts[0]
+    heading = math.atan2(span[1], span[0])
+    lo = np.asarray(settings.l_min_m) + settings.margin_m
+    hi = np.asarray(settings.l_max_m) - settings.margin_m
+    scaled = fit_lengths(np.asarray(lengths, dtype=float), float(np.hypot(*span)), lo, hi)
+    return points_stage(start, ENDS, straight_points(pts[0], heading, scaled), settings, name)
+
+
+def fit_lengths(lengths: np.ndarray, total: float, lo: np.ndarray, hi: np.ndarray
+                ) -> np.ndarray:
+    """``lengths`` changed by equal amounts, within [lo, hi], to add up to ``total`` (the
+    links at a limit stay there); the clipped best when no such lengths exist."""
+    out = np.clip(lengths, lo, hi)
+    for _ in range(3):
+        free = (out > lo) & (out < hi) if total < out.sum() else (out < hi) & (out > lo)
+        free |= (out == lo) & (total > out.sum()) | (out == hi) & (total < out.sum())
+        if not free.any():
+            break
+        out = np.clip(out + free * (total - out.sum()) / free.sum(), lo, hi)
+    return out
+
+
+def step_fits(start: ChainState, settings: GaitSettings, dx_m: float, dy_m: float,
+              dpsi_rad: float) -> bool:
+    """True when the first stage of the step keeps links 1 and 3 within their limits."""
+    first, _ = step_stages(start, settings, dx_m, dy_m, dpsi_rad, "check")
+    lo = np.asarray(settings.l_min_m) + settings.margin_m
+    hi = np.asarray(settings.l_max_m) - settings.margin_m
+    l = np.asarray(first.l_target_m)
+    return bool(np.all(l >= lo) and np.all(l <= hi))
+
+
+def largest_step(start: ChainState, settings: GaitSettings, dx_m: float, dy_m: float,
+                 dpsi_rad: float) -> float:
+    """The largest fraction in (0, 1] of the step that fits (bisection to 1/64); 0 if none."""
+    if step_fits(start, settings, dx_m, dy_m, dpsi_rad):
+        return 1.0
+    lo, hi = 0.0, 1.0
+    for _ in range(6):
+        mid = 0.5 * (lo + hi)
+        if step_fits(start, settings, mid * dx_m, mid * dy_m, mid * dpsi_rad):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@dataclass
+class Stepper:
+    """A gait of ``cycles`` equal steps (Δx, Δy in the robot's frame, Δψ): turn in place
+    (``dpsi_rad``), shift sideways (``dy_m``), or any small change of pose."""
+
+    settings: GaitSettings
+    dx_m: float = 0.0
+    dy_m: float = 0.0
+    dpsi_rad: float = 0.0
+    cycles: int = 1
+    name: str = "step"
+    _second: Stage | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        check_int("cycles", self.cycles, 1, 100_000)
+
+    def stage(self, index: int, start: ChainState) -> Stage | None:
+        if index >= 2 * self.cycles:
+            return None
+        if index % 2 == 0:
+            first, self._second = step_stages(start, self.settings, self.dx_m, self.dy_m,
+                                              self.dpsi_rad, self.name)
+            return first
+        return self._bring_middle(start)
+
+    def _bring_middle(self, start: ChainState) -> Stage:
+        return bring_middle(start, np.asarray(self._second.l_target_m), self.settings,
+                            self._second.name)
+
+    def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
+        return None
+
+
+@dataclass
+class Goto:
+    """The goal-seeking gait block: reach the pose ``goal`` (x, y, heading) on an open plane.
+
+    At every stage boundary, from the measured state: if the goal is farther than
+    ``approach_m``, turn towards it (steps of at most ``max_turn_rad``) until it lies within
+    ``aim_rad`` of the heading, then crawl (inchworm cycles, the last one shortened to land
+    on the goal's distance); once near, turn to the goal's heading (the same steps) and step
+    onto the goal pose (steps scaled to fit the links' limits). Done when within ``tol_bl`` · BL and ``tol_rad``, or after
+    ``max_stages``.
+    """
+
+    settings: GaitSettings
+    goal: tuple[float, float, float]
+    tol_bl: float = 0.01
+    tol_rad: float = math.radians(1.0)
+    approach_m: float = 0.08
+    aim_rad: float = math.radians(8.0)
+    max_turn_rad: float = math.radians(45.0)
+    max_stages: int = 400
+    name: str = "goto"
+    _pending: Stage | None = field(default=None, repr=False)
+    _crawl_pull: np.ndarray | None = field(default=None, repr=False)
+    replans: int = 0
+
+    def error(self, start: ChainState) -> tuple[float, float, float]:
+        """The goal in the robot's frame: (Δx, Δy) [m] and Δψ [rad] wrapped to (−π, π]."""
+        x, y, h = body_pose(start.points())
+        gx, gy, gh = self.goal
+        c, s = math.cos(h), math.sin(h)
+        dx, dy = gx - x, gy - y
+        dpsi = (gh - h + math.pi) % (2.0 * math.pi) - math.pi
+        return c * dx + s * dy, -s * dx + c * dy, dpsi
+
+    def reached(self, start: ChainState) -> bool:
+        dx, dy, dpsi = self.error(start)
+        return (math.hypot(dx, dy) <= self.tol_bl * self.settings.body_length
+                and abs(dpsi) <= self.tol_rad)
+
+    def stage(self, index: int, start: ChainState) -> Stage | None:
+        if self._pending is not None:  # the second half of a cycle, rebuilt from the state
+            stage, self._pending = self._pending, None
+            if stage.modes == ENDS:
+                return bring_middle(start, np.asarray(stage.l_target_m), self.settings,
+                                    stage.name)
+            return inchworm_stage(start, self.settings, reach=False, forward=True,
+                                  lengths=np.asarray(stage.l_target_m))
+        if index >= self.max_stages or self.reached(start):
+            return None
+        self.replans += 1
+        dx, dy, dpsi = self.error(start)
+        distance = math.hypot(dx, dy)
+        if distance > self.approach_m:
+            bearing = math.atan2(dy, dx)
+            if abs(bearing) > self.aim_rad:
+                turn = max(-self.max_turn_rad, min(self.max_turn_rad, bearing))
+                return self._step(start, 0.0, 0.0, turn, "turn towards the goal")
+            return self._crawl(start, distance - 0.5 * self.approach_m)
+        if abs(dpsi) > self.max_turn_rad:  # near: turn to the goal's heading first
+            turn = math.copysign(self.max_turn_rad, dpsi)
+            return self._step(start, 0.0, 0.0, turn, "turn to the goal's heading")
+        return self._step(start, dx, dy, dpsi, "step onto the goal")
+
+    def _step(self, start: ChainState, dx: float, dy: float, dpsi: float, name: str) -> Stage:
+        k = largest_step(start, self.settings, dx, dy, dpsi)
+        if k == 0.0:  # the links are at a limit: back to mid-stroke first
+            return self._recenter(start, forward=dx >= 0.0)
+        first, second = step_stages(start, self.settings, k * dx, k * dy, k * dpsi, name)
+        self._pending = second
+        return first
+
+    def _recenter(self, start: ChainState, forward: bool) -> Stage:
+        """Bring every link to mid-stroke along the heading, with the rear support fixed when
+        the goal is ahead (the front one otherwise): room for the steps."""
+        mid = 0.5 * (np.asarray(self.settings.l_min_m) + np.asarray(self.settings.l_max_m))
+        grows = mid.sum() >= start.l_m.sum()
+        return inchworm_stage(start, self.settings, reach=grows == forward, forward=forward,
+                              lengths=mid)
+
+    def _crawl(self, start: ChainState, distance_m: float) -> Stage:
+        """One inchworm cycle that moves the chain by at most ``distance_m``: reach with the
+        tail fixed, then pull with the head fixed, to the retracted lengths or, in the last
+        cycle, to mid-stroke (room for the steps onto the goal)."""
+        lo = np.asarray(self.settings.l_min_m) + self.settings.margin_m
+        hi = np.asarray(self.settings.l_max_m) - self.settings.margin_m
+        mid = 0.5 * (np.asarray(self.settings.l_min_m) + np.asarray(self.settings.l_max_m))
+        now = start.l_m
+        # midpoint displacement: half the head's move in the reach, half the tail's in the
+        # pull: ½ Σ(reach − now) + ½ Σ(reach − pull)
+        last = 0.5 * (hi - now).sum() + 0.5 * (hi - mid).sum() >= distance_m
+        pull = mid if last else lo
+        reach_sum = (2.0 * distance_m + now.sum() + pull.sum()) / 2.0
+        reach = np.clip(now + (reach_sum - now.sum()) / 3.0, np.maximum(now, pull), hi)
+        self._pending = Stage(modes=HEAD, phi_target_rad=tuple(start.phi_rad.tolist()),
+                              l_target_m=tuple(pull.tolist()), law=self.settings.law,
+                              duration_s=self.settings.stage_time_s,
+                              settle_s=self.settings.settle_s, name="pull ahead")
+        return inchworm_stage(start, self.settings, reach=True, forward=True, lengths=reach)
+
+    def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
+        """Half the step (the paper's message module: the gait block chooses a new target)."""
+        if not stage.name.endswith("swing the ends"):
+            return None
+        dx, dy, dpsi = self.error(start)
+        self._pending = None
+        first, second = step_stages(start, self.settings, 0.25 * dx, 0.25 * dy, 0.25 * dpsi,
+                                    stage.name.split(":")[0] + " (smaller)")
+        self._pending = second
+        return first
+
+
+TURN_PER_CYCLE_RAD = math.radians(45.0)
+"""Heading change of one turn-in-place cycle (links 1 and 3 stretch to 1.2 l^0 for it)."""
+SHIFT_PER_CYCLE_BL = 0.2
+"""Sideways step of one shift cycle, in body lengths."""
+
+GaitFactory = Callable[[GaitSettings, "tuple[float, float, float] | None", int], object]
+
+
+def _stepper(name: str, **step: float):
+    def make(settings: GaitSettings, goal, cycles: int) -> Stepper:
+        bl = settings.body_length
+        scaled = {k: v * bl if k == "dy_m" else v for k, v in step.items()}
+        return Stepper(settings, cycles=cycles, name=name, **scaled)
+    return make
+
+
+def _goto(settings: GaitSettings, goal, cycles: int) -> Goto:
+    if goal is None:
+        raise ValueError("the goto gait needs a goal (the env's task='goal')")
+    return Goto(settings, goal=goal)
+
+
+GAITS: dict[str, GaitFactory] = {
+    "inchworm": lambda s, goal, cycles: Inchworm(s, forward=True, cycles=cycles),
+    "inchworm-back": lambda s, goal, cycles: Inchworm(s, forward=False, cycles=cycles,
+                                                      name="inchworm-back"),
+    "turn-left": _stepper("turn-left", dpsi_rad=TURN_PER_CYCLE_RAD),
+    "turn-right": _stepper("turn-right", dpsi_rad=-TURN_PER_CYCLE_RAD),
+    "shift-left": _stepper("shift-left", dy_m=SHIFT_PER_CYCLE_BL),
+    "shift-right": _stepper("shift-right", dy_m=-SHIFT_PER_CYCLE_BL),
+    "goto": _goto,
+}
+"""Gaits by name: ``GAITS[name](settings, goal, cycles)`` (goal: goto only)."""

@@ -1,0 +1,218 @@
+"""Gaits in closed-loop physics: ``crawler crawl`` and ``crawler goto`` run here.
+
+A run is one ``CrawlerLocomotion`` episode driven by the gait controller; the result holds
+the pose and the supports at every step, the stages as the gait block ran them, and the
+measures a gait is judged by: displacement per cycle in body lengths (BL = Σ l_i^0), speed,
+heading change, slip of every fixed support in every stage, energy and cost of transport,
+against the quasi-static prediction of the kinematics.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from controllers.gait import body_pose
+from controllers.gait_controller import GaitController
+from controllers.gaits import GAITS, GaitSettings, Inchworm
+from crawler_env import LOCOMOTION_ENV_ID, consts, make
+from crawler_env.io import atomic_path
+from crawler_env.rollout import rollout
+
+GRAVITY_M_PER_S2 = 9.81
+GOTO_TOL_BL = 0.01
+"""``crawler goto`` reaches the goal to 1 % of BL ..."""
+GOTO_TOL_DEG = 1.0
+"""... and 1° of heading."""
+STAGES_PER_CYCLE = 2
+
+
+@dataclass
+class StageResult:
+    """One stage as it ran."""
+
+    name: str
+    fixed: tuple[bool, ...]
+    duration_s: float
+    max_slip_fixed_rel: float  # largest slip of a fixed support in this stage / l^0
+    impossible: bool
+    message: str
+
+
+@dataclass
+class CrawlResult:
+    """A gait's episode (SI units)."""
+
+    gait: str
+    cycles: int
+    body_length_m: float
+    mass_kg: float
+    t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    pose: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # x, y, heading
+    supports_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 2)))
+    fixed: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), dtype=bool))
+    stage_of_step: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    stages: list[StageResult] = field(default_factory=list)
+    energy_j: float = 0.0
+    predicted_cycle_m: float | None = None
+    wall_time_s: float = 0.0
+    reached: bool | None = None
+    goal: tuple[float, float, float] | None = None
+    replans: int = 0
+
+    @property
+    def displacement_m(self) -> float:
+        """How far the pose moved from the start."""
+        return float(np.hypot(*(self.pose[-1, :2] - self.pose[0, :2])))
+
+    def summary(self) -> dict:
+        """The JSON object of ``crawler crawl --json``."""
+        bl, moved, t = self.body_length_m, self.displacement_m, float(self.t_s[-1])
+        heading = np.unwrap(self.pose[:, 2])
+        return {
+            "gait": self.gait, "cycles": self.cycles, "displacement_m": moved,
+            "body_lengths_per_cycle": moved / bl / self.cycles,
+            "speed_body_lengths_per_s": moved / bl / t,
+            "heading_change_deg_per_cycle": math.degrees(heading[-1] - heading[0])
+            / self.cycles,
+            "predicted_body_lengths_per_cycle": None if self.predicted_cycle_m is None
+            else self.predicted_cycle_m / bl,
+            "max_slip_fixed_rel": max((s.max_slip_fixed_rel for s in self.stages), default=0.0),
+            "energy_j": self.energy_j,
+            "cost_of_transport": self.energy_j / (self.mass_kg * GRAVITY_M_PER_S2 * moved)
+            if moved > 0 else None,
+            "stages": [{"name": s.name, "fixed": list(s.fixed), "duration_s": s.duration_s,
+                        "max_slip_fixed_rel": s.max_slip_fixed_rel, "impossible": s.impossible,
+                        "message": s.message} for s in self.stages],
+            "sim_time_s": t, "wall_time_s": self.wall_time_s,
+        }
+
+
+def gait_settings(params, stage_time_s: float, settle_s: float) -> GaitSettings:
+    """The gait block's settings for a robot."""
+    return GaitSettings(l_min_m=params.l_min_m, l_max_m=params.l_max_m,
+                        stage_time_s=stage_time_s, settle_s=settle_s,
+                        body_length_m=float(sum(params.l0_m)))
+
+
+def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s: float = 0.3,
+             goal: tuple[float, float, float] | None = None, max_time_s: float | None = None,
+             env_kwargs: dict | None = None,
+             wrap_env: Callable[[gym.Env], gym.Env] | None = None) -> CrawlResult:
+    """Run ``gait`` (a name of ``controllers.gaits.GAITS``) for ``cycles`` cycles, or, for
+    ``goto``, until the goal (x_m, y_m, heading_deg) is reached or ``max_time_s``."""
+    if gait not in GAITS:
+        raise ValueError(f"unknown gait {gait!r}; allowed: {sorted(GAITS)}")
+    cycle_s = STAGES_PER_CYCLE * (stage_time_s + settle_s)
+    episode_s = max_time_s if max_time_s is not None else cycles * cycle_s + 2 * settle_s
+    kwargs = {"action_mode": "absolute", "episode_time_s": episode_s, **(env_kwargs or {})}
+    if gait == "goto":  # the episode ends where the gait block's tolerances are met
+        kwargs.update(task="goal", goal_tol_bl=GOTO_TOL_BL, goal_tol_heading_deg=GOTO_TOL_DEG)
+    env = make(LOCOMOTION_ENV_ID, **kwargs)
+    try:
+        if wrap_env is not None:
+            env = wrap_env(env)
+        u = env.unwrapped
+        settings = gait_settings(u.params, stage_time_s, settle_s)
+        made = {}
+
+        def make_gait(goal_in_frame):
+            made["gait"] = GAITS[gait](settings, goal_in_frame, cycles)
+            return made["gait"]
+
+        controller = GaitController.for_env(env, make_gait)
+        result = CrawlResult(gait=gait, cycles=cycles, body_length_m=float(u.l0_m.sum()),
+                             mass_kg=u.total_mass_kg)
+        rows: list[tuple] = []
+
+        def record(env_, obs, action, info) -> None:
+            rows.append((info.get("time_s", 0.0), (info.get("x_m", math.nan),
+                                                   info.get("y_m", math.nan),
+                                                   math.radians(info.get("heading_deg",
+                                                                         math.nan))),
+                         u.support_positions_m(), [m == "fixed" for m in u.support_modes],
+                         info.get("slip_m", np.zeros(4)), controller.stage_index - 1))
+
+        options = None if goal is None else {"goal": goal}
+        episode = rollout(env, controller, options=options, history=False, on_step=record,
+                          stop=lambda: controller.done)
+        info = episode.final_info
+        result.wall_time_s = episode.wall_time_s
+        t, pose, supports, fixed, slip, stage = (list(c) for c in zip(*rows, strict=True))
+        result.t_s, result.pose = np.array(t), np.array(pose)
+        result.supports_m, result.fixed = np.array(supports), np.array(fixed)
+        result.stage_of_step = np.array(stage)
+        result.energy_j = float(info.get("energy_j", 0.0))
+        slips = np.array(slip)
+        l0 = float(u.l0_m.mean())
+        for log in controller.stages:
+            steps = (result.stage_of_step == log.index)
+            run = slips[steps][:, list(log.fixed)] if steps.any() and any(log.fixed) else []
+            result.stages.append(StageResult(
+                name=log.name, fixed=log.fixed, duration_s=log.steps * u.dt,
+                max_slip_fixed_rel=float(np.max(run)) / l0 if len(run) else 0.0,
+                impossible=log.impossible, message=log.message))
+        if isinstance(made.get("gait"), Inchworm):
+            result.predicted_cycle_m = made["gait"].predicted_cycle_m()
+        if gait == "goto":
+            final = controller.chain(episode.final_obs)
+            made["gait"].goal = controller.goal_in_frame(episode.final_obs, final)
+            result.goal = u.goal[0], u.goal[1], math.degrees(u.goal[2])
+            result.reached = made["gait"].reached(final)
+            result.replans = made["gait"].replans
+        return result
+    finally:
+        env.close()
+
+
+def plot_paths(result: CrawlResult, path: str | Path, walls=None) -> Path:
+    """PNG of the paths of O1..O4 over the floor, the stages marked, the robot drawn at every
+    stage start."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+    for k in range(4):
+        ax.plot(result.supports_m[:, k, 0], result.supports_m[:, k, 1], lw=1.0,
+                color=colors[k], label=f"O{k + 1}")
+    starts = np.flatnonzero(np.diff(result.stage_of_step, prepend=-2))
+    for i in starts:
+        pts = result.supports_m[i]
+        ax.plot(pts[:, 0], pts[:, 1], "-", color="0.3", lw=1.5, alpha=0.6)
+        for k in range(4):
+            rgba = consts.RGBA_FIXED if result.fixed[i, k] else consts.RGBA_FREE
+            ax.plot(*pts[k], "o", ms=5, color=rgba[:3])
+    if walls is not None:
+        for poly in walls:
+            ax.fill(*np.asarray(poly).T, color="0.6", alpha=0.8)
+    if result.goal is not None:
+        gx, gy, gh = result.goal
+        ax.plot(gx, gy, "k*", ms=12, label="goal")
+        ax.arrow(gx, gy, 0.08 * math.cos(math.radians(gh)), 0.08 * math.sin(math.radians(gh)),
+                 width=0.004, color="k")
+    s = result.summary()
+    ax.set_title(f"{result.gait}: {s['displacement_m']:.3f} m in {s['sim_time_s']:.1f} s, "
+                 f"{len(result.stages)} stages (red: fixed, blue: free)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def pose_of(points: np.ndarray) -> tuple[float, float, float]:
+    """The robot's pose from O1..O4 (``controllers.gait.body_pose``)."""
+    return body_pose(points)

@@ -1,0 +1,296 @@
+"""Task: crawl, with the friction of every support in the action, ``CrawlerLocomotion``.
+
+The robot's distinguishing feature is that the controller switches the friction of each
+support (eq. 2). Here the action holds the five drives and one friction command per support,
+so a learner can discover a gait, and the analytic gait block (``controllers.gait_controller``)
+drives the same env. Two tasks: ``"forward"`` (crawl along the initial heading as fast as
+possible) and ``"goal"`` (reach a pose (x, y, heading)).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces, utils
+
+from controllers.gait import SupportMode, body_pose
+from controllers.validation import check_choice, check_scalar, check_vector
+from crawler_env import physics
+from crawler_env.envs.base import CrawlerEnv, Measured, ResetSpec
+
+TASKS = ("forward", "goal")
+OBS_SIZE = 39
+FRICTION_THRESHOLD = 0.0
+"""A support is fixed (f_max) when its friction command is above this, else free (f_min)."""
+GOAL_DISTANCE_BL = (0.25, 3.0)
+"""Distance of a drawn goal from the start, in body lengths."""
+REWARD_TERMS = ("forward", "progress", "heading", "slip", "effort", "limit", "success")
+RESET_OPTIONS = frozenset({"goal"})
+GRAVITY_M_PER_S2 = 9.81
+MAX_TIME_S = 3600.0
+
+
+class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
+    r"""Crawl on the plane, switching the friction of each support.
+
+    The chain starts straight along +x, its midpoint at the origin, every link at l^0 and
+    every support fixed. BL = Σ l_i^0 is the body length; the robot's pose is the midpoint of
+    O1 and O4 and the heading of O4 − O1 (``controllers.gait.body_pose``).
+
+    ## Action space
+    ``Box(-1, 1, (9,), float32)``: entries 0-4 drive the five drives exactly as in
+    ``CrawlerReconfigure`` (``action_mode`` "delta" rates by default, or "absolute"
+    setpoints); entries 5-8 are the friction commands of O1..O4: a support is fixed (f_max)
+    when its command is > ``FRICTION_THRESHOLD`` (0), else free (f_min). A switch takes effect
+    on the next physics step (the pads' own drive is not modelled). For libraries with hybrid
+    actions, ``crawler_env.wrappers.HybridAction`` offers ``Dict(drives=Box(5),
+    supports=MultiBinary(4))``.
+
+    ## Observation space
+    ``Box(-inf, inf, (39,), float64)``; ``observation_structure`` names the slices:
+
+    | idx   | name          | observation                                          | unit  |
+    |-------|---------------|------------------------------------------------------|-------|
+    | 0-2   | l_rel         | (l_i − l_i^0) / l_i^0                                | –     |
+    | 3-5   | phi           | φ_i, absolute link angles (+x: the initial heading)    | rad   |
+    | 6-7   | theta         | θ2 = φ2 − φ1, θ3 = φ3 − φ2 (the rotary drives)        | rad   |
+    | 8-10  | dl_rel        | (dl_i/dt) / l_i^0                                    | 1/s   |
+    | 11-13 | dphi          | dφ_i/dt                                              | rad/s |
+    | 14-17 | support_modes | 1 fixed, 0 free, O1..O4                              | –     |
+    | 18-21 | contact       | 1 when the support touches the floor                 | –     |
+    | 22-25 | slip          | |O_k − anchor_k| / l^0 of a fixed support (0 when free) | –   |
+    | 26-29 | goal          | goal in the robot's frame: Δx/BL, Δy/BL, cos Δψ, sin Δψ | –    |
+    | 30-34 | setpoints     | drive setpoints, normalised as the absolute action   | –     |
+    | 35    | time          | t / episode_time_s                                   | –     |
+    | 36-38 | velocity      | the pose's velocity in its frame: v_x/BL, v_y/BL, ω   | 1/s   |
+
+    The forward task's goal entries are 0, 0 and the initial heading in the robot's frame.
+
+    ## Rewards
+    ``reward = forward + progress + heading + slip + effort + limit + success``, each in
+    ``info["reward_<term>"]``:
+
+    - forward (task "forward"): ``w_forward · v / BL``, v the pose's velocity along the initial
+      heading [m/s];
+    - progress, heading (task "goal"): ``w_progress`` times the decrease this step of the
+      distance to the goal in BL, and ``w_heading`` times the decrease of |Δψ| [rad];
+    - slip: ``−w_slip · Σ_fixed |ΔO_k| / l^0``, how far the fixed supports moved this step;
+    - effort: ``−w_effort · Σ |F v| dt`` [J];
+    - limit: ``−w_limit ·`` (actions beyond ±1 and the soft stroke-limit penetration);
+    - success (task "goal"): ``w_success`` on the step that reaches the goal.
+
+    ## Episode end
+    Task "goal": success when the pose is within ``goal_tol_bl`` · BL and
+    ``goal_tol_heading_deg`` of the goal (terminates). Both tasks: the ``TimeLimit``
+    (``episode_time_s`` / dt steps: 1500 by default) and ``sim_unstable``.
+
+    ## Goals
+    Drawn at reset (task "goal"): distance uniform in ``GOAL_DISTANCE_BL`` = [0.25, 3] BL,
+    bearing and heading uniform in [−180°, 180°); or ``reset(options={"goal": (x_m, y_m,
+    heading_deg)})`` with |(x, y)| <= 3 BL.
+
+    ## Info
+    ``x_m``, ``y_m``, ``heading_deg`` (the pose), ``distance_to_goal_bl``,
+    ``heading_error_deg``, ``slip_m`` (4), ``max_slip_fixed_m``, ``energy_j``,
+    ``cost_of_transport`` (energy / (m g d), d the distance the pose moved from the start),
+    ``switches`` (friction switches so far), ``is_success``, ``sim_unstable``, ``time_s`` and
+    the reward terms.
+
+    ## Arguments
+    | argument | default | meaning |
+    |---|---|---|
+    | task | "forward" | "forward" or "goal" |
+    | goal | None | a fixed goal (x_m, y_m, heading_deg) for task "goal"; None draws one |
+    | episode_time_s | 30 | the episode's length (the spec's ``TimeLimit``), in (0, 3600] |
+    | goal_tol_bl, goal_tol_heading_deg | 0.03, 3 | success tolerances (task "goal") |
+    | w_forward, w_progress, w_heading | 10, 10, 1 | reward weights, each in [0, 1e6] |
+    | w_slip, w_effort, w_limit, w_success | 100, 1, 1, 100 | reward weights, each in [0, 1e6] |
+    | (the robot base's) | | ``xml_file``, ``robot_params``, ``action_mode``, ... (as there) |
+
+    ## Version history
+    - v0: initial release.
+    """
+
+    reward_terms = REWARD_TERMS
+    observation_structure = {  # noqa: RUF012
+        "l_rel": slice(0, 3), "phi": slice(3, 6), "theta": slice(6, 8), "dl_rel": slice(8, 11),
+        "dphi": slice(11, 14), "support_modes": slice(14, 18), "contact": slice(18, 22),
+        "slip": slice(22, 26), "goal": slice(26, 30), "setpoints": slice(30, 35),
+        "time": slice(35, 36), "velocity": slice(36, 39)}
+
+    def __init__(self, task: str = "forward", goal: tuple[float, float, float] | None = None,
+                 episode_time_s: float = 30.0, goal_tol_bl: float = 0.03,
+                 goal_tol_heading_deg: float = 3.0, w_forward: float = 10.0,
+                 w_progress: float = 10.0, w_heading: float = 1.0, w_slip: float = 100.0,
+                 w_effort: float = 1.0, w_limit: float = 1.0, w_success: float = 100.0,
+                 **kwargs: Any) -> None:
+        utils.EzPickle.__init__(
+            self, task=task, goal=goal, episode_time_s=episode_time_s, goal_tol_bl=goal_tol_bl,
+            goal_tol_heading_deg=goal_tol_heading_deg, w_forward=w_forward,
+            w_progress=w_progress, w_heading=w_heading, w_slip=w_slip, w_effort=w_effort,
+            w_limit=w_limit, w_success=w_success, **kwargs)
+        self.task = check_choice("task", task, TASKS)
+        self.fixed_goal = None if goal is None else check_vector("goal", goal, 3)
+        self.episode_time_s = check_scalar("episode_time_s", episode_time_s, 0.0, MAX_TIME_S,
+                                           lo_open=True)
+        self.goal_tol_bl = check_scalar("goal_tol_bl", goal_tol_bl, 0.0, 3.0, lo_open=True)
+        self.goal_tol_heading_rad = math.radians(check_scalar(
+            "goal_tol_heading_deg", goal_tol_heading_deg, 0.0, 180.0, lo_open=True))
+        self._w = tuple(check_scalar(f"w_{name}", w, 0.0, 1e6) for name, w in zip(
+            REWARD_TERMS, (w_forward, w_progress, w_heading, w_slip, w_effort, w_limit,
+                           w_success), strict=True))
+        CrawlerEnv.__init__(self, **kwargs)
+        self.body_length_m = float(self.l0_m.sum())
+        self.total_mass_kg = float(self.model.body_subtreemass[0])
+        self._fixed_cmd = list(self._modes)
+
+    @classmethod
+    def time_limit_steps(cls, **kwargs: Any) -> int:
+        params = kwargs.get("robot_params")
+        dt = kwargs.get("frame_skip", 10) * (0.002 if params is None else params.timestep_s)
+        return max(1, math.ceil(kwargs.get("episode_time_s", 30.0) / dt - 1e-9))
+
+    def _observation_space(self) -> spaces.Box:
+        return spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float64)
+
+    def _set_action_space(self) -> spaces.Box:
+        self.action_space = spaces.Box(-1.0, 1.0, (9,), np.float32)
+        return self.action_space
+
+    # --- reset ------------------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        unknown = set(options or {}) - RESET_OPTIONS
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; allowed: "
+                             f"{sorted(RESET_OPTIONS)}")
+        return super().reset(seed=seed, options=options)
+
+    def _reset_task(self, options: dict[str, Any]):
+        self.goal = self._choose_goal(options)
+        return ResetSpec(np.zeros(3), np.asarray(self.params.dl_max_m),
+                         np.asarray(self.params.dl_min_m), (SupportMode.FIXED,) * 4,
+                         (-0.5 * float(self.l0_m.sum()), 0.0))  # the midpoint at the origin
+
+    def _choose_goal(self, options: dict[str, Any]) -> tuple[float, float, float] | None:
+        if self.task == "forward":
+            if "goal" in options:
+                raise ValueError("reset option 'goal' is for task='goal'")
+            return None
+        bl = float(self.l0_m.sum())
+        if "goal" in options or self.fixed_goal is not None:
+            x, y, heading_deg = check_vector("goal", options.get("goal", self.fixed_goal), 3)
+            reach = GOAL_DISTANCE_BL[1] * bl
+            if math.hypot(x, y) > reach + 1e-12:
+                raise ValueError(f"goal=({x:g}, {y:g}) is {math.hypot(x, y) / bl:.3g} BL from "
+                                 f"the start; allowed: within {GOAL_DISTANCE_BL[1]:g} BL "
+                                 f"({reach:.3g} m)")
+            check_scalar("goal heading_deg", heading_deg, -360.0, 360.0)
+            return x, y, math.radians(heading_deg)
+        r = float(self.np_random.uniform(*GOAL_DISTANCE_BL)) * bl
+        bearing, heading = self.np_random.uniform(-math.pi, math.pi, 2)
+        return r * math.cos(bearing), r * math.sin(bearing), float(heading)
+
+    def _reset_observation(self) -> np.ndarray:
+        self._bl = float(self.l0_m.sum())
+        self._switches = 0
+        self._fixed_cmd = [m is SupportMode.FIXED for m in self._modes]
+        m = self._measure_now()
+        self._start_pose = self._pose_of(m.supports)
+        self._pose = self._start_pose
+        self._goal_error = self._errors(self._pose)
+        self._success = False
+        return self._obs(m, (0.0, 0.0, 0.0))
+
+    def _reset_info(self) -> dict[str, Any]:
+        x, y, h = self._pose
+        return {"x_m": x, "y_m": y, "heading_deg": math.degrees(h), "time_s": 0.0,
+                "is_success": False, "sim_unstable": False, "max_slip_fixed_m": 0.0,
+                "goal": None if self.goal is None else
+                (self.goal[0], self.goal[1], math.degrees(self.goal[2]))}
+
+    # --- step -------------------------------------------------------------------------------------
+
+    def _commands(self, act: list[float]) -> None:
+        wanted = [a > FRICTION_THRESHOLD for a in act[5:9]]
+        if wanted != self._fixed_cmd:
+            self._switches += sum(w != f for w, f in zip(wanted, self._fixed_cmd, strict=True))
+            self._fixed_cmd = wanted
+            self.set_support_modes(wanted)
+
+    def _pose_of(self, supports) -> tuple[float, float, float]:
+        return body_pose(np.array([[s[0], s[1]] for s in supports]))
+
+    def _errors(self, pose: tuple[float, float, float]) -> tuple[float, float]:
+        """(distance to the goal [BL], |heading error| [rad]); zeros for the forward task."""
+        if self.goal is None:
+            return 0.0, 0.0
+        gx, gy, gh = self.goal
+        dh = (gh - pose[2] + math.pi) % (2.0 * math.pi) - math.pi
+        return math.hypot(gx - pose[0], gy - pose[1]) / self._bl, abs(dh)
+
+    def _task_step(self, act: list[float], beyond: float, m: Measured):
+        pose = self._pose_of(m.supports)
+        before = self._pose
+        self._pose = pose
+        dt = self._dt
+        velocity = ((pose[0] - before[0]) / dt, (pose[1] - before[1]) / dt,
+                    ((pose[2] - before[2] + math.pi) % (2.0 * math.pi) - math.pi) / dt)
+        w_forward, w_progress, w_heading, w_slip, w_effort, w_limit, w_success = self._w
+        h0 = self._start_pose[2]
+        forward = velocity[0] * math.cos(h0) + velocity[1] * math.sin(h0)
+        distance, heading_error = self._errors(pose)
+        reached = (self.goal is not None and distance <= self.goal_tol_bl
+                   and heading_error <= self.goal_tol_heading_rad)
+        first = reached and not self._success
+        self._success = self._success or reached
+        excess = sum(abs(x) - 1.0 for x in act if x > 1.0 or x < -1.0)
+        terms = (
+            w_forward * forward / self._bl if self.goal is None else 0.0,
+            w_progress * (self._goal_error[0] - distance),
+            w_heading * (self._goal_error[1] - heading_error),
+            -w_slip * m.fixed_step_slip / self._l0_mean,
+            -w_effort * m.energy_step,
+            -w_limit * (excess + beyond + m.overtravel),
+            w_success * float(first),
+        )
+        self._goal_error = (distance, heading_error)
+        moved = math.hypot(pose[0] - self._start_pose[0], pose[1] - self._start_pose[1])
+        cot = self._energy / (self.total_mass_kg * GRAVITY_M_PER_S2 * moved) if moved > 0 \
+            else math.inf
+        info = {f"reward_{k}": v for k, v in zip(REWARD_TERMS, terms, strict=True)}
+        info.update({
+            "x_m": pose[0], "y_m": pose[1], "heading_deg": math.degrees(pose[2]),
+            "distance_to_goal_bl": distance, "heading_error_deg": math.degrees(heading_error),
+            "slip_m": np.array(m.slip), "max_slip_fixed_m": self._max_slip_fixed,
+            "energy_j": self._energy, "cost_of_transport": cot, "switches": self._switches,
+            "is_success": self._success, "sim_unstable": False, "time_s": self._time})
+        return (self._obs(m, velocity), float(sum(terms)),
+                bool(reached and self.goal is not None), info)
+
+    def _obs(self, m: Measured, velocity: tuple[float, float, float]) -> np.ndarray:
+        l01, l02, l03 = self._l0
+        phi, dl = m.phi, m.dl
+        x, y, h = self._pose
+        c, s = math.cos(h), math.sin(h)
+        if self.goal is None:
+            dh = self._start_pose[2] - h
+            goal = (0.0, 0.0, math.cos(dh), math.sin(dh))
+        else:
+            gx, gy, gh = self.goal
+            dx, dy = gx - x, gy - y
+            goal = ((c * dx + s * dy) / self._bl, (-s * dx + c * dy) / self._bl,
+                    math.cos(gh - h), math.sin(gh - h))
+        vx, vy, w = velocity
+        slip = [m.slip[k] / self._l0_mean if self._fixed_obs[k] else 0.0 for k in range(4)]
+        contact = physics.supports_in_contact(self.model, self.data).astype(float).tolist()
+        return np.array([
+            (m.l[0] - l01) / l01, (m.l[1] - l02) / l02, (m.l[2] - l03) / l03,
+            phi[0], phi[1], phi[2], phi[1] - phi[0], phi[2] - phi[1],
+            dl[0] / l01, dl[1] / l02, dl[2] / l03, *m.dphi,
+            *self._fixed_obs, *contact, *slip, *goal, *self._setpoints_obs(),
+            self._time / self.episode_time_s,
+            (c * vx + s * vy) / self._bl, (-s * vx + c * vy) / self._bl, w,
+        ], dtype=np.float64)
