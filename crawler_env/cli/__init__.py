@@ -24,6 +24,7 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "playback_cmd",
     "envelope_cmd",
     "train_cmd",
+    "tune_cmd",
     "evaluate_cmd",
     "compare_cmd",
     "bench_cmd",
