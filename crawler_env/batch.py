@@ -433,6 +433,15 @@ def _ships_by_value(module_name: str) -> bool:
     return top not in importlib.metadata.packages_distributions()
 
 
+def _module_not_found(exc: BaseException) -> ModuleNotFoundError | None:
+    """The ModuleNotFoundError a task failed with, raised by ``fn`` or by Ray unpickling the
+    task's code or arguments (a RaySystemError holding it)."""
+    if isinstance(exc, ModuleNotFoundError):
+        return exc
+    inner = getattr(exc, "client_exc", None)
+    return inner if isinstance(inner, ModuleNotFoundError) else None
+
+
 def _missing_module_error(exc: ModuleNotFoundError, address: str | None) -> ValueError:
     name = exc.name or str(exc)
     where = f"the Ray cluster at {address}" if address else "the local Ray instance"
@@ -478,10 +487,12 @@ def _ray_loop(ray, fn, items, backend, tick, retries) -> list:
                 i = pending.pop(ref)
                 try:
                     results[i] = ray.get(ref)
-                except ray.exceptions.RayTaskError as err:
-                    cause = err.cause if isinstance(err.cause, BaseException) else err
-                    if isinstance(cause, ModuleNotFoundError):
-                        raise _missing_module_error(cause, backend.ray_address) from None
+                except (ray.exceptions.RayTaskError, ray.exceptions.RaySystemError) as err:
+                    cause = getattr(err, "cause", None)
+                    cause = cause if isinstance(cause, BaseException) else err
+                    missing = _module_not_found(cause)
+                    if missing is not None:
+                        raise _missing_module_error(missing, backend.ray_address) from None
                     raise _note_item(cause, i, items) from err
                 except lost_errors as err:
                     raise WorkerLostError(
