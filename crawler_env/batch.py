@@ -18,7 +18,8 @@ running is run again, up to ``retries`` times. An exception raised by ``fn`` pro
 note naming the item. Ctrl-C cancels what is outstanding, stops the workers and re-raises.
 
 Ray is an optional extra (``pip install 'telescopic-crawler[cluster]'``), imported only when a
-Ray backend runs.
+Ray backend runs. Where the caller has connected already (``ray.init``), that connection is used
+as it is and left open.
 """
 
 from __future__ import annotations
@@ -151,8 +152,8 @@ def run_batch(fn: Callable[[Any], Any], items: Iterable[Any], *, backend: Backen
     """Apply ``fn`` to every item on ``backend``; return the results in the order of ``items``.
 
     Args:
-        fn: a picklable top-level function of one item, deterministic for identical results
-            across backends.
+        fn: a picklable top-level function of one item; deterministic (same item, same
+            result) for the results to be identical across backends.
         items: the tasks, each picklable.
         backend: where to run (default: in this process).
         progress: show a tqdm bar (a string is its label).
@@ -165,6 +166,8 @@ def run_batch(fn: Callable[[Any], Any], items: Iterable[Any], *, backend: Backen
         ValueError: a bad backend, Ray missing or unreachable, or a worker that cannot import
             a module the task needs (the message names the fix).
         WorkerLostError: workers died more than ``retries`` times on the same items.
+        KeyboardInterrupt: re-raised once the outstanding tasks are cancelled and the workers
+            stopped.
     """
     if isinstance(retries, bool) or not isinstance(retries, int) \
             or not 0 <= retries <= MAX_RETRIES:
@@ -225,7 +228,10 @@ def _ignore_sigint() -> None:
 
 
 def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
-    """Cancel what is queued and end the worker processes (SIGTERM, then SIGKILL)."""
+    """Cancel what is queued and end the worker processes (SIGTERM, then SIGKILL).
+
+    ``shutdown`` lets running tasks finish; ending them needs the pool's own process table.
+    """
     procs = list((getattr(pool, "_processes", None) or {}).values())
     for p in procs:
         with contextlib.suppress(Exception):
@@ -248,6 +254,7 @@ def _run_pool(fn, items, backend, tick, retries) -> list:
     # forkserver: workers start from a clean interpreter, not a fork of a threaded parent
     # (torch, Ray); they inherit sys.path, so they import the same packages as this process.
     ctx = multiprocessing.get_context("forkserver")
+    empty_breaks = 0  # pools that broke before running anything (a worker that cannot start)
     while todo:
         pool = cf.ProcessPoolExecutor(max_workers=min(backend.workers, len(todo)),
                                       mp_context=ctx, initializer=_ignore_sigint)
@@ -291,6 +298,10 @@ def _run_pool(fn, items, backend, tick, retries) -> list:
                         lost.append(i)
                 lost.sort()
                 _raise_if_exhausted(lost, attempts, retries, items)
+                empty_breaks = 0 if lost else empty_breaks + 1
+                if empty_breaks > retries:
+                    raise WorkerLostError(f"the process pool broke {empty_breaks} times before "
+                                          "running a task: its workers cannot start")
                 todo.extendleft(reversed(lost))
         except BaseException:
             _stop_pool(pool)
@@ -371,7 +382,10 @@ def _loopback_node(enabled: bool) -> Iterator[None]:
         return
     from ray._private import ray_constants
 
-    saved = ray_constants.ENABLE_RAY_CLUSTER
+    saved = getattr(ray_constants, "ENABLE_RAY_CLUSTER", None)
+    if saved is None:  # a Ray without that switch: its own choice of address stands
+        yield
+        return
     ray_constants.ENABLE_RAY_CLUSTER = False
     try:
         yield

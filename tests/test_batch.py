@@ -448,10 +448,17 @@ def test_a_trial_whose_worker_died_resumes_from_its_checkpoint(tmp_path):
 
 def test_tune_runs_a_trial_on_a_ray_head(ray_head, tmp_path):
     pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+
     from crawler_env.tune import make_trials, tune
 
-    trials = make_trials([3], [3e-4], tmp_path, total_timesteps=512, **TINY_TRAIN)
-    [row] = tune(trials, tmp_path, backend=Backend("ray", 1, ray_head))
+    trials = make_trials([3], [3e-4], tmp_path / "ray", total_timesteps=512, **TINY_TRAIN)
+    [row] = tune(trials, tmp_path / "ray", backend=Backend("ray", 1, ray_head))
     assert row["trial"] == "seed3_lr0.0003" and row["num_timesteps"] >= 512
-    assert (tmp_path / "seed3_lr0.0003" / "model.zip").is_file()
-    assert "| seed3_lr0.0003 | 3 |" in (tmp_path / "trials.md").read_text()
+    assert "| seed3_lr0.0003 | 3 |" in (tmp_path / "ray" / "trials.md").read_text()
+    # The same trial in this process trains the same weights, bit for bit.
+    local = make_trials([3], [3e-4], tmp_path / "local", total_timesteps=512, **TINY_TRAIN)
+    tune(local, tmp_path / "local")
+    a, b = (PPO.load(tmp_path / d / "seed3_lr0.0003" / "model.zip", device="cpu")
+            .policy.state_dict() for d in ("ray", "local"))
+    assert all(a[k].equal(b[k]) for k in a)
