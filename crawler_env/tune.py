@@ -9,7 +9,9 @@ is not trained again. The run folders must be on a file system every worker sees
 or a shared mount on a cluster).
 
 At the end ``DIR/trials.json`` and ``DIR/trials.md`` summarise the trials: seed, learning rate,
-steps, wall time, throughput and the last evaluation's success rate.
+steps (in all, and trained by this call), wall time and throughput of this call's training, and
+the last evaluation's success rate. A resumed trial trains with a constant learning rate (as
+``crawler train --resume`` does), so it is not bitwise the run it would have been uninterrupted.
 
 Ray tasks rather than Ray Tune trials: a trial is already a complete, checkpointed ``train()``
 run, so Tune's schedulers, result reporting and its own trial folders would add a second layout
