@@ -284,7 +284,8 @@ class Goto:
     ``approach_m``, turn towards it (steps of at most ``max_turn_rad``) until it lies within
     ``aim_rad`` of the heading, then crawl (inchworm cycles, the last one shortened to land
     on the goal's distance); once near, turn to the goal's heading (the same steps) and step
-    onto the goal pose (steps scaled to fit the links' limits). Done when within ``tol_bl`` · BL and ``tol_rad``, or after
+    onto the goal pose (steps scaled to fit the links' limits); links at a limit go back to
+    mid-stroke first. Done when within ``tol_bl`` · BL and ``tol_rad``, or after
     ``max_stages``.
     """
 
