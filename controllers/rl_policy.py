@@ -1,9 +1,10 @@
 """The RL baseline as a policy object: an SB3 model plus its VecNormalize statistics.
 
 ``load_policy(path)`` takes a run folder (``model.zip``, ``vecnormalize.pkl``, ``config.json``)
-or a ``.zip`` with a ``vecnormalize.pkl`` beside it, checks that both match the environment's
-spaces, and returns an ``RLPolicy`` whose ``predict`` normalises observations exactly as the
-training ``VecNormalize`` did.
+or a ``.zip`` with a ``vecnormalize.pkl`` beside it, checks that both match the spaces of the
+environment the run trained on (its ``config.json``; ``CrawlerReconfigure`` without one), and
+returns an ``RLPolicy`` whose ``predict`` normalises observations exactly as the training
+``VecNormalize`` did.
 """
 
 from __future__ import annotations
@@ -17,11 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from controllers.registry import ControllerSpec
-from crawler_env import consts
-from crawler_env.envs.reconfigure import OBS_SIZE  # one source of the observation layout
+from crawler_env.envs import env_class
 
-ACTION_SIZE = len(consts.ACTUATORS)
 SHIPPED_POLICY = "ppo_crawler"
+DEFAULT_ENV = "CrawlerReconfigure-v1"  # what a run without a config.json trained on
 
 
 def shipped_policy_dir() -> Path:
@@ -33,9 +33,12 @@ class RLPolicy:
     """A trained policy with observation normalisation (SB3 ``predict`` signature)."""
 
     def __init__(self, model, obs_mean: np.ndarray, obs_var: np.ndarray, clip_obs: float,
-                 epsilon: float, env_kwargs: dict | None = None) -> None:
+                 epsilon: float, env_kwargs: dict | None = None,
+                 env_id: str = DEFAULT_ENV) -> None:
         self.model = model
+        self.env_id = env_id  # the env it was trained on
         self.env_kwargs = dict(env_kwargs or {})  # how the env was made in training
+        self.obs_size = int(np.shape(obs_mean)[0])
         self.obs_mean, self.obs_var = obs_mean, obs_var
         self.clip_obs, self.epsilon = clip_obs, epsilon
 
@@ -49,8 +52,9 @@ class RLPolicy:
                 deterministic: bool = True) -> tuple[np.ndarray, None]:
         """Return the action for ``obs`` (one observation or a batch)."""
         obs = np.asarray(obs)
-        if obs.shape[-1] != OBS_SIZE:
-            raise ValueError(f"observation must have {OBS_SIZE} values, got shape {obs.shape}")
+        if obs.shape[-1] != self.obs_size:
+            raise ValueError(f"observation must have {self.obs_size} values, got shape "
+                             f"{obs.shape}")
         action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
         return action, None
 
@@ -78,9 +82,11 @@ def load_policy(path: str | Path | None = None) -> RLPolicy:
     except Exception as exc:
         raise ValueError(f"{str(stats_path)!r} is not valid VecNormalize statistics: "
                          f"{type(exc).__name__}: {exc}") from None
-    if mean.shape != (OBS_SIZE,) or var.shape != (OBS_SIZE,):
+    env_id, env_kwargs = _run_config(model_path.parent)
+    obs_size, act_size = _space_sizes(env_id)
+    if mean.shape != (obs_size,) or var.shape != (obs_size,):
         raise ValueError(f"normalisation statistics {str(stats_path)!r} are for observations of "
-                         f"shape {mean.shape}, the environment has ({OBS_SIZE},)")
+                         f"shape {mean.shape}, {env_id} has ({obs_size},)")
 
     from stable_baselines3 import PPO, SAC
 
@@ -97,11 +103,19 @@ def load_policy(path: str | Path | None = None) -> RLPolicy:
                          f"({'; '.join(errors)[:300]})")
     obs_shape = tuple(model.observation_space.shape)
     act_shape = tuple(model.action_space.shape)
-    if obs_shape != (OBS_SIZE,) or act_shape != (ACTION_SIZE,):
+    if obs_shape != (obs_size,) or act_shape != (act_size,):
         raise ValueError(f"model {str(model_path)!r} was trained for observations {obs_shape} and "
-                         f"actions {act_shape}; CrawlerReconfigure-v1 has ({OBS_SIZE},) and "
-                         f"({ACTION_SIZE},)")
-    return RLPolicy(model, mean, var, clip_obs, epsilon, _env_kwargs(model_path.parent))
+                         f"actions {act_shape}; {env_id} has ({obs_size},) and ({act_size},)")
+    return RLPolicy(model, mean, var, clip_obs, epsilon, env_kwargs, env_id)
+
+
+def _space_sizes(env_id: str) -> tuple[int, int]:
+    """(observation size, action size) of ``env_id`` (one env built to read them)."""
+    env = env_class(env_id)()
+    try:
+        return int(env.observation_space.shape[0]), int(env.action_space.shape[0])
+    finally:
+        env.close()
 
 
 def vecnormalize_beside(model_path: Path) -> Path:
@@ -118,17 +132,22 @@ def vecnormalize_beside(model_path: Path) -> Path:
                             f"for {', '.join(c.name for c in candidates)})")
 
 
-def _env_kwargs(folder: Path) -> dict:
-    """The env settings the policy was trained with (``config.json``), absolute if unknown."""
+def _run_config(folder: Path) -> tuple[str, dict]:
+    """(env id, env arguments) the policy was trained with (``config.json``); without one,
+    ``CrawlerReconfigure`` with absolute actions."""
     import json
 
     config = folder / "config.json"
     if not config.is_file() and folder.name == "checkpoints":  # a checkpoint of a run folder
         config = folder.parent / "config.json"
     if not config.is_file():
-        return {"action_mode": "absolute"}
+        return DEFAULT_ENV, {"action_mode": "absolute"}
     try:
-        return dict(json.loads(config.read_text()).get("env_kwargs", {"action_mode": "absolute"}))
+        data = json.loads(config.read_text())
+        env_id = str(data.get("env_id", DEFAULT_ENV))
+        if env_id == "CrawlerReconfigure-v0":  # same env; its arguments are in env_kwargs
+            env_id = DEFAULT_ENV
+        return env_id, dict(data.get("env_kwargs", {"action_mode": "absolute"}))
     except (ValueError, AttributeError) as exc:
         raise ValueError(f"{str(config)!r} is not a valid run config: {exc}") from None
 
@@ -137,4 +156,5 @@ def spec(model: str | Path | None = None) -> ControllerSpec:
     """The registry's entry: a trained policy (the shipped one when ``model`` is None), with
     the env settings it was trained with."""
     policy = load_policy(model)
-    return ControllerSpec(make=lambda env: policy, env_kwargs=policy.env_kwargs)
+    return ControllerSpec(make=lambda env: policy, env_kwargs=policy.env_kwargs,
+                          envs=(policy.env_id,))

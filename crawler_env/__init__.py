@@ -19,10 +19,12 @@ __version__ = "0.2.0"
 ENV_ID = "CrawlerReconfigure-v1"
 HOLD_ENV_ID = "CrawlerHold-v0"
 LOCOMOTION_ENV_ID = "CrawlerLocomotion-v0"
+GOAL_ENV_ID = "CrawlerGoal-v0"
 
 __all__ = [
     "ENVS",
     "ENV_ID",
+    "GOAL_ENV_ID",
     "HOLD_ENV_ID",
     "LOCOMOTION_ENV_ID",
     "RobotParams",

@@ -20,7 +20,7 @@ import numpy as np
 from controllers.gait import body_pose
 from controllers.gait_controller import GaitController
 from controllers.gaits import GAITS, GaitSettings, Inchworm
-from crawler_env import LOCOMOTION_ENV_ID, consts, make
+from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, consts, make
 from crawler_env.io import atomic_path
 from crawler_env.rollout import rollout
 
@@ -112,8 +112,8 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
     episode_s = max_time_s if max_time_s is not None else cycles * cycle_s + 2 * settle_s
     kwargs = {"action_mode": "absolute", "episode_time_s": episode_s, **(env_kwargs or {})}
     if gait == "goto":  # the episode ends where the gait block's tolerances are met
-        kwargs.update(task="goal", goal_tol_bl=GOTO_TOL_BL, goal_tol_heading_deg=GOTO_TOL_DEG)
-    env = make(LOCOMOTION_ENV_ID, **kwargs)
+        kwargs.update(goal_tol_bl=GOTO_TOL_BL, goal_tol_heading_deg=GOTO_TOL_DEG)
+    env = make(GOAL_ENV_ID if gait == "goto" else LOCOMOTION_ENV_ID, **kwargs)
     try:
         if wrap_env is not None:
             env = wrap_env(env)

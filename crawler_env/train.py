@@ -1,4 +1,4 @@
-"""Train the RL baseline on CrawlerReconfigure-v1 with Stable-Baselines3 (CleanRL-style).
+"""Train an RL baseline on a crawler environment with Stable-Baselines3 (CleanRL-style).
 
 Read top to bottom: arguments, environments, model, callbacks, training, outputs. The run folder
 holds ``model.zip``, ``vecnormalize.pkl``, ``config.json``, ``learning_curve.csv/.png`` and
@@ -35,6 +35,8 @@ class TrainArgs:
     """Hyper-parameters and run settings (every field is a ``--flag``)."""
 
     algo: str = _arg("ppo", "algorithm: ppo or sac", choices=("ppo", "sac"))
+    env: str = _arg("CrawlerReconfigure-v1", "environment id (CrawlerReconfigure-v1, "
+                    "CrawlerLocomotion-v0, CrawlerGoal-v0, ...)")
     total_timesteps: int = _arg(10_000_000, "environment steps to train for, in total")
     n_envs: int = _arg(16, "parallel environments (more than the cores amortises the learner's "
                           "per-step work and the pipes)")
@@ -62,9 +64,10 @@ class TrainArgs:
     use_sde: bool = _arg(False, "PPO: state-dependent exploration (gSDE), smooth in time")
     action_mode: str = _arg("delta", "env action mode: delta (rate-limited setpoints, smooth) "
                                      "or absolute", choices=("delta", "absolute"))
-    w_near: float = _arg(0.1, "env reward: weight of the near-target tolerance term per step")
-    near_scale: float = _arg(0.05, "env reward: width of the near-target tolerance term "
-                                   "(E at which it falls to 1/e; smaller asks for precision)")
+    w_near: float = _arg(0.1, "CrawlerReconfigure: weight of the near-target tolerance term "
+                              "per step")
+    near_scale: float = _arg(0.05, "CrawlerReconfigure: width of the near-target tolerance "
+                                   "term (E at which it falls to 1/e; smaller asks for precision)")
     w_success: float = _arg(100.0, "env reward: bonus on success (above what hovering near the "
                                    "target could collect)")
     eval_freq: int = _arg(200_000, "environment steps between evaluations (0 = none)")
@@ -87,6 +90,10 @@ class TrainArgs:
         for name in ("eval_freq", "checkpoint_freq"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        from crawler_env.envs import ENVS, LEGACY
+
+        if self.env not in ENVS and self.env not in LEGACY:
+            raise ValueError(f"env must be one of {sorted([*ENVS, *LEGACY])}, got {self.env!r}")
         if self.algo not in ("ppo", "sac"):
             raise ValueError(f"algo must be 'ppo' or 'sac', got {self.algo!r}")
         for name, lo, hi in (("learning_rate", 0.0, 1.0), ("gamma", 0.0, 1.0),
@@ -133,19 +140,34 @@ def args_from_namespace(ns: argparse.Namespace) -> TrainArgs:
     return TrainArgs(**values)
 
 
-def make_env_fn(rank: int, seed: int, env_kwargs: dict | None = None):
-    """A thunk creating one monitored training environment seeded ``seed * 1000 + rank``."""
+def make_env_fn(rank: int, seed: int, env_kwargs: dict | None = None,
+                env_id: str = "CrawlerReconfigure-v1"):
+    """A thunk creating one training environment seeded ``seed * 1000 + rank``."""
 
     def _init():
         import crawler_env
 
-        env = crawler_env.make(crawler_env.ENV_ID, disable_env_checker=True,
-                               **(env_kwargs or {}))
+        env = crawler_env.make(env_id, disable_env_checker=True, **(env_kwargs or {}))
         env.reset(seed=seed * TRAIN_SEED_STRIDE + rank)
         env.action_space.seed(seed * TRAIN_SEED_STRIDE + rank)
         return env
 
     return _init
+
+
+def env_kwargs_of(args: TrainArgs) -> dict:
+    """The env arguments a run trains with (recorded in its config.json): the reward fields
+    of ``TrainArgs`` that the env takes."""
+    import inspect
+
+    from crawler_env.envs import env_class
+
+    takes = inspect.signature(env_class(args.env).__init__).parameters
+    kwargs: dict = {"action_mode": args.action_mode}
+    for name in ("w_near", "near_scale", "w_success"):
+        if name in takes:
+            kwargs[name] = getattr(args, name)
+    return kwargs
 
 
 def train(args: TrainArgs) -> dict:
@@ -155,7 +177,6 @@ def train(args: TrainArgs) -> dict:
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
-    import crawler_env
     from controllers.rl_policy import vecnormalize_beside
     from crawler_env.evaluation import VALIDATION_SEED
     from crawler_env.io import atomic_open
@@ -169,12 +190,12 @@ def train(args: TrainArgs) -> dict:
     (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
 
     # --- environments: training (normalised obs and reward) and validation -------------------
-    env_kwargs = {"action_mode": args.action_mode, "w_near": args.w_near,
-                  "near_scale": args.near_scale, "w_success": args.w_success}
-    fns = [make_env_fn(rank, args.seed, env_kwargs) for rank in range(args.n_envs)]
+    env_kwargs = env_kwargs_of(args)
+    fns = [make_env_fn(rank, args.seed, env_kwargs, args.env) for rank in range(args.n_envs)]
     venv = ShardedVecEnv(fns, args.processes)
     venv = VecMonitor(venv, info_keywords=("is_success",))
-    eval_env = VecMonitor(DummyVecEnv([make_env_fn(0, VALIDATION_SEED, env_kwargs)]))
+    eval_env = VecMonitor(DummyVecEnv([make_env_fn(0, VALIDATION_SEED, env_kwargs,
+                                                    args.env)]))
 
     algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
     if args.resume:
@@ -204,7 +225,7 @@ def train(args: TrainArgs) -> dict:
     eval_env = VecNormalize(eval_env, training=False, norm_reward=False, clip_obs=10.0)
 
     with atomic_open(run_dir / "config.json") as fh:
-        json.dump({**dataclasses.asdict(args), "env_id": crawler_env.ENV_ID,
+        json.dump({**dataclasses.asdict(args), "env_id": args.env,
                    "env_kwargs": env_kwargs,
                    "observation_size": int(venv.observation_space.shape[0]),
                    "action_size": int(venv.action_space.shape[0])}, fh, indent=2)

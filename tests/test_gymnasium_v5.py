@@ -47,7 +47,7 @@ def _check_env_quietly(env: gym.Env) -> None:
 def test_spec_has_max_episode_steps_and_the_time_limit_truncates(env_id):
     env = gym.make(env_id)
     steps = env.spec.max_episode_steps
-    assert steps == env_class(env_id).time_limit_steps() == ENVS[env_id][1]
+    assert steps == env_class(env_id).time_limit_steps(**env.spec.kwargs) == ENVS[env_id][1]
     env.reset(seed=0)
     zero = np.zeros(env.action_space.shape, np.float32)
     for k in range(steps):

@@ -12,8 +12,9 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from controllers.rl_policy import OBS_SIZE, load_policy
+from controllers.rl_policy import load_policy
 from crawler_env.cli import main
+from crawler_env.envs.reconfigure import OBS_SIZE
 from crawler_env.evaluation import evaluate, held_out_tasks, success_rate_in, summarize
 from crawler_env.train import TrainArgs, latest_checkpoint, train
 

@@ -4,7 +4,8 @@
 |---|---|---|
 | ``CrawlerReconfigure-v1`` | ``reconfigure`` | the paper's configuration change, O1 and O4 fixed |
 | ``CrawlerHold-v0`` | ``hold`` | hold the start configuration with every support fixed |
-| ``CrawlerLocomotion-v0`` | ``locomotion`` | crawl (forward or to a goal), friction in the action |
+| ``CrawlerLocomotion-v0`` | ``locomotion`` | crawl forward, each support's friction in the action |
+| ``CrawlerGoal-v0`` | ``locomotion`` | the same, reach a goal pose (``task="goal"``) |
 
 ``CrawlerReconfigure-v0`` stays registered with that version's defaults (absolute actions,
 no near term, a success bonus of 10). A new task is one module here with a ``CrawlerEnv``
@@ -22,7 +23,12 @@ ENVS: dict[str, tuple[str, int]] = {
     # id: (entry point, max_episode_steps with the default arguments)
     "CrawlerReconfigure-v1": ("crawler_env.envs.reconfigure:CrawlerReconfigureEnv", 500),
     "CrawlerHold-v0": ("crawler_env.envs.hold:CrawlerHoldEnv", 250),
-    "CrawlerLocomotion-v0": ("crawler_env.envs.locomotion:CrawlerLocomotionEnv", 1500),
+    "CrawlerLocomotion-v0": ("crawler_env.envs.locomotion:CrawlerLocomotionEnv", 1000),
+    "CrawlerGoal-v0": ("crawler_env.envs.locomotion:CrawlerLocomotionEnv", 3000),
+}
+SPEC_KWARGS: dict[str, dict[str, Any]] = {
+    # id: the arguments it is registered with (a task of a shared module)
+    "CrawlerGoal-v0": {"task": "goal", "episode_time_s": 60.0},
 }
 LEGACY: dict[str, tuple[str, dict[str, Any]]] = {
     # id: (the id it is a version of, the defaults it keeps)
@@ -35,7 +41,8 @@ def register_envs() -> None:
     """Register every id of ``ENVS`` and ``LEGACY`` with Gymnasium (once)."""
     for env_id, (entry_point, steps) in ENVS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps)
+            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps,
+                         kwargs=SPEC_KWARGS.get(env_id, {}))
     for env_id, (current, defaults) in LEGACY.items():
         if env_id not in gym.registry:
             entry_point, steps = ENVS[current]

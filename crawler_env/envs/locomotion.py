@@ -35,6 +35,9 @@ MAX_TIME_S = 3600.0
 class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     r"""Crawl on the plane, switching the friction of each support.
 
+    Registered as ``CrawlerLocomotion-v0`` (task "forward", 20 s) and ``CrawlerGoal-v0``
+    (task "goal", 60 s).
+
     The chain starts straight along +x, its midpoint at the origin, every link at l^0 and
     every support fixed. BL = Σ l_i^0 is the body length; the robot's pose is the midpoint of
     O1 and O4 and the heading of O4 − O1 (``controllers.gait.body_pose``).
@@ -84,7 +87,8 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     ## Episode end
     Task "goal": success when the pose is within ``goal_tol_bl`` · BL and
     ``goal_tol_heading_deg`` of the goal (terminates). Both tasks: the ``TimeLimit``
-    (``episode_time_s`` / dt steps: 1500 by default) and ``sim_unstable``.
+    (``episode_time_s`` / dt steps: 1000 for ``CrawlerLocomotion-v0``, 3000 for
+    ``CrawlerGoal-v0``) and ``sim_unstable``.
 
     ## Goals
     Drawn at reset (task "goal"): distance uniform in ``GOAL_DISTANCE_BL`` = [0.25, 3] BL,
@@ -103,7 +107,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     |---|---|---|
     | task | "forward" | "forward" or "goal" |
     | goal | None | a fixed goal (x_m, y_m, heading_deg) for task "goal"; None draws one |
-    | episode_time_s | 30 | the episode's length (the spec's ``TimeLimit``), in (0, 3600] |
+    | episode_time_s | 20 (goal: 60) | the episode's length (the ``TimeLimit``), in (0, 3600] |
     | goal_tol_bl, goal_tol_heading_deg | 0.03, 3 | success tolerances (task "goal") |
     | w_forward, w_progress, w_heading | 10, 10, 1 | reward weights, each in [0, 1e6] |
     | w_slip, w_effort, w_limit, w_success | 100, 1, 1, 100 | reward weights, each in [0, 1e6] |
@@ -121,7 +125,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
         "time": slice(35, 36), "velocity": slice(36, 39)}
 
     def __init__(self, task: str = "forward", goal: tuple[float, float, float] | None = None,
-                 episode_time_s: float = 30.0, goal_tol_bl: float = 0.03,
+                 episode_time_s: float = 20.0, goal_tol_bl: float = 0.03,
                  goal_tol_heading_deg: float = 3.0, w_forward: float = 10.0,
                  w_progress: float = 10.0, w_heading: float = 1.0, w_slip: float = 100.0,
                  w_effort: float = 1.0, w_limit: float = 1.0, w_success: float = 100.0,
@@ -150,7 +154,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     def time_limit_steps(cls, **kwargs: Any) -> int:
         params = kwargs.get("robot_params")
         dt = kwargs.get("frame_skip", 10) * (0.002 if params is None else params.timestep_s)
-        return max(1, math.ceil(kwargs.get("episode_time_s", 30.0) / dt - 1e-9))
+        return max(1, math.ceil(kwargs.get("episode_time_s", 20.0) / dt - 1e-9))
 
     def _observation_space(self) -> spaces.Box:
         return spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float64)
