@@ -117,6 +117,7 @@ class LinkControlBlock:
 
         ``moving=False`` holds the first row with the feed-forward off (a refused plan).
         """
+        self.references = (l_m, phi_rad, o1_m)  # what is tracked, for recordings
         self._q_ref = np.concatenate((l_m - self.l0, np.diff(phi_rad, axis=1)), axis=1)
         yaw_ref = phi_rad[:, 0]
         self._dq_ref = np.gradient(self._q_ref, self.dt, axis=0)

@@ -220,6 +220,16 @@ class GaitController:
         """Stages started so far."""
         return self._index
 
+    def reference_at(self, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, str] | None:
+        """(l*, φ*, O1* in the stage's frame, the stage's name) at control step ``step`` of
+        the current stage, or None before the first stage."""
+        if not self.stages or self.done:
+            return None
+        l, phi, o1 = self.links.references
+        j = min(max(step - self._stage_start + 1, 0), len(l) - 1)
+        o1_j = np.zeros(2) if o1 is None else np.asarray(o1)[j]
+        return l[j], phi[j], o1_j, self.stages[-1].name
+
 
 def spec(gait: str = "inchworm", **options: Any) -> ControllerSpec:
     """The registry's entry: a gait of ``controllers.gaits`` by name on ``CrawlerLocomotion``."""

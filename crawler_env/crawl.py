@@ -10,7 +10,6 @@ against the quasi-static prediction of the kinematics.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -102,10 +101,13 @@ def gait_settings(params, stage_time_s: float, settle_s: float) -> GaitSettings:
 
 def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s: float = 0.3,
              goal: tuple[float, float, float] | None = None, max_time_s: float | None = None,
-             env_kwargs: dict | None = None,
-             wrap_env: Callable[[gym.Env], gym.Env] | None = None) -> CrawlResult:
+             env_kwargs: dict | None = None, record: str | Path | None = None,
+             walls: list[np.ndarray] | None = None) -> CrawlResult:
     """Run ``gait`` (a name of ``controllers.gaits.GAITS``) for ``cycles`` cycles, or, for
-    ``goto``, until the goal (x_m, y_m, heading_deg) is reached or ``max_time_s``."""
+    ``goto``, until the goal (x_m, y_m, heading_deg) is reached or ``max_time_s``.
+
+    ``record``: a ``.rrd`` file to write the episode to (the stages as events, the gait
+    block's references as the ghost, ``walls`` drawn)."""
     if gait not in GAITS:
         raise ValueError(f"unknown gait {gait!r}; allowed: {sorted(GAITS)}")
     cycle_s = STAGES_PER_CYCLE * (stage_time_s + settle_s)
@@ -114,9 +116,10 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
     if gait == "goto":  # the episode ends where the gait block's tolerances are met
         kwargs.update(goal_tol_bl=GOTO_TOL_BL, goal_tol_heading_deg=GOTO_TOL_DEG)
     env = make(GOAL_ENV_ID if gait == "goto" else LOCOMOTION_ENV_ID, **kwargs)
+    holder: dict = {}
     try:
-        if wrap_env is not None:
-            env = wrap_env(env)
+        if record is not None:
+            env = _recorder(env, record, holder, walls, f"crawler {gait}")
         u = env.unwrapped
         settings = gait_settings(u.params, stage_time_s, settle_s)
         made = {}
@@ -126,6 +129,7 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
             return made["gait"]
 
         controller = GaitController.for_env(env, make_gait)
+        holder["controller"] = controller
         result = CrawlResult(gait=gait, cycles=cycles, body_length_m=float(u.l0_m.sum()),
                              mass_kg=u.total_mass_kg)
         rows: list[tuple] = []
@@ -168,6 +172,46 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
         return result
     finally:
         env.close()
+
+
+def goto_summary(result: CrawlResult) -> dict:
+    """The JSON object of ``crawler goto --json``."""
+    x, y, h = result.pose[-1]
+    gx, gy, gh = result.goal
+    dh = (gh - math.degrees(h) + 180.0) % 360.0 - 180.0
+    return {"reached": bool(result.reached), "goal": list(result.goal),
+            "final_pose": [float(x), float(y), math.degrees(float(h))],
+            "position_error_m": float(math.hypot(gx - x, gy - y)),
+            "heading_error_deg": float(abs(dh)), "stages_run": len(result.stages),
+            "replans": result.replans, "sim_time_s": float(result.t_s[-1]),
+            "wall_time_s": result.wall_time_s,
+            "max_slip_fixed_rel": max((s.max_slip_fixed_rel for s in result.stages),
+                                      default=0.0)}
+
+
+def _recorder(env: gym.Env, path: str | Path, holder: dict, walls, name: str) -> gym.Env:
+    """A ``RerunRecorder`` whose reference is the gait controller's (in the world frame)."""
+    from crawler_env.recording import RerunRecorder
+
+    state = {"index": -1, "o1": None, "prev_o1": None}
+    u = env.unwrapped
+
+    def reference(t_s: float):
+        controller = holder.get("controller")
+        o1_now = u.support_positions_m()[0]
+        prev, state["prev_o1"] = state["prev_o1"], o1_now
+        if controller is None or controller.stage_index == 0:
+            return None
+        if controller.stage_index != state["index"]:  # a new stage: its frame's origin
+            state["index"] = controller.stage_index
+            state["o1"] = o1_now if prev is None else prev
+        ref = controller.reference_at(round(t_s / u.dt))
+        if ref is None:
+            return None
+        l, phi, o1, label = ref
+        return l, phi, state["o1"] + o1, controller.stage_index, label
+
+    return RerunRecorder(env, path, recording_name=name, reference=reference, walls=walls)
 
 
 def plot_paths(result: CrawlResult, path: str | Path, walls=None) -> Path:

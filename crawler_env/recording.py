@@ -1,4 +1,4 @@
-"""Rerun recordings of ``CrawlerReconfigure`` episodes: a Gymnasium wrapper that logs every frame.
+"""Rerun recordings of the crawler's episodes: a Gymnasium wrapper that logs every frame.
 
 ``RerunRecorder(env, "run.rrd")`` works with any rollout (the analytic controller, an RL
 policy, a random agent) because it only reads the env's public state after ``reset`` and each
@@ -29,6 +29,7 @@ import os
 import sys
 import uuid
 import weakref
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, SupportsFloat
 
@@ -44,13 +45,16 @@ except ImportError as exc:  # rerun-sdk is the optional extra "rerun"
                       "pip install 'telescopic-crawler[rerun]'") from exc
 
 from crawler_env import consts, physics
+from crawler_env.envs.base import CrawlerEnv
 from crawler_env.envs.reconfigure import CrawlerReconfigureEnv
 from crawler_env.physics import SupportMode
 
 APPLICATION_ID = "crawler"
 TIMELINE = "sim_time"  # simulated time [s] since the recorder's first reset
 FRAME_TIMELINE = "frame"  # frame index: 0 = reset, k = after step k
-REWARD_TERMS: tuple[str, ...] = ("progress", "near", "limit", "slip", "effort", "success")
+Reference = Callable[[float], "tuple[np.ndarray, np.ndarray, np.ndarray, int, str] | None"]
+"""``reference(t_s)``: (l* (3,), φ* (3,), O1* (2,) in the world, stage code, stage label) at
+time t_s of the episode, or None where there is none."""
 
 # Entity paths.
 WORLD = "world"
@@ -69,6 +73,7 @@ REWARD = "plots/reward/terms"
 REWARD_TOTAL = "plots/reward/total"
 SLIP = "plots/slip_mm"
 EVENTS = "events"
+WALLS = "world/walls"
 ENTITY_PATHS: tuple[str, ...] = (
     WORLD, ELEMENT_4, ELEMENT_5, SUPPORTS, TRACES, GHOST_LINKS, GHOST_SUPPORTS, L_ACTUAL,
     L_REFERENCE, PHI_ACTUAL, PHI_REFERENCE, STAGE, REWARD, REWARD_TOTAL, SLIP, EVENTS)
@@ -101,29 +106,42 @@ def default_blueprint() -> rrb.Blueprint:
 
 
 class RerunRecorder(gym.Wrapper):
-    """Log a ``CrawlerReconfigure`` env's reset and every step to a Rerun ``.rrd`` file.
+    """Log a crawler env's reset and every step to a Rerun ``.rrd`` file.
 
     Use it as a context manager or call ``close()``; see the module docstring for what a
-    frame is, how the file is written and what survives an interruption.
+    frame is, how the file is written and what survives an interruption. On
+    ``CrawlerReconfigure`` the corrector's plan is the reference (the ghost, l*, φ*, the
+    stage); on other tasks a controller can hand its own (``reference``) and mark its stages
+    with ``event``.
 
     Args:
-        env: A ``CrawlerReconfigure-v1`` env, possibly wrapped.
+        env: A crawler env (``crawler_env.envs``), possibly wrapped.
         path: The ``.rrd`` file to write; its folder must exist.
         recording_id: Rerun recording id (default: a random UUID). The viewer merges files
             that share one, so keep it unique unless you mean to merge.
         recording_name: Name shown in the viewer (default: the file's stem).
-        flush_every: Steps per chunk; data reach the partial file at least this often.
+        flush_every: Steps per chunk, in [1, 100000]; data reach the partial file at least
+            this often.
+        reference: The references to draw (``Reference``); None: the corrector's plan on
+            ``CrawlerReconfigure``, nothing elsewhere.
+        walls: Obstacles to draw, each an (n, 2) polygon of the floor [m] (static).
     """
 
     def __init__(self, env: gym.Env, path: str | os.PathLike[str], *,
                  recording_id: str | None = None, recording_name: str | None = None,
-                 flush_every: int = 100) -> None:
+                 flush_every: int = 100, reference: Reference | None = None,
+                 walls: list[np.ndarray] | None = None) -> None:
         super().__init__(env)
-        if not isinstance(env.unwrapped, CrawlerReconfigureEnv):
-            raise ValueError(f"RerunRecorder needs a CrawlerReconfigure env, got "
+        if not isinstance(env.unwrapped, CrawlerEnv):
+            raise ValueError(f"RerunRecorder needs a crawler env, got "
                              f"{type(env.unwrapped).__name__}")
-        if isinstance(flush_every, bool) or not isinstance(flush_every, int) or flush_every < 1:
-            raise ValueError(f"flush_every must be an integer >= 1, got {flush_every!r}")
+        if (isinstance(flush_every, bool) or not isinstance(flush_every, int)
+                or not 1 <= flush_every <= 100_000):
+            raise ValueError(f"flush_every must be an integer in [1, 100000], got "
+                             f"{flush_every!r}")
+        self._reference = reference
+        self._reward_terms = env.unwrapped.reward_terms
+        self._walls = walls or []
         model = env.unwrapped.model
         self._element_geoms = {  # ids by name, once (the model object lives as long as the env)
             ELEMENT_4: np.array([model.geom(n).id for n in consts.ELEMENT_4_GEOMS]),
@@ -174,18 +192,25 @@ class RerunRecorder(gym.Wrapper):
         self._t_last = self._t_offset
         self._episode += 1
         self._episode_open, self._episode_steps = True, 0
-        self._plan = u.corrector_plan
-        self._o1 = u.support_anchors_m[0]
         self._prev_supports: np.ndarray | None = None
         self._stage: int | None = None
         self._success = False
+        if isinstance(u, CrawlerReconfigureEnv):
+            plan, o1 = u.corrector_plan, u.support_anchors_m[0]
+            self._episode_reference = self._reference or _plan_reference(u, plan, o1)
+        else:
+            self._episode_reference = self._reference
         self._log_episode_constants()
         self._log_frame(0.0, None, None)
-        phi0, phi_k = np.rad2deg(u.task.phi_initial_rad), np.rad2deg(u.task.phi_target_rad)
-        self._event(f"episode {self._episode}: φ^0n = {_fmt(phi0)} deg → φ^0k = {_fmt(phi_k)} "
-                    f"deg; corrector stages {' → '.join(map(str, self._plan.stage_sequence))}")
-        if not self._plan.feasible:
-            self._event(self._plan.message, rr.TextLogLevel.WARN)
+        if isinstance(u, CrawlerReconfigureEnv):
+            phi0, phi_k = np.rad2deg(u.task.phi_initial_rad), np.rad2deg(u.task.phi_target_rad)
+            self._event(f"episode {self._episode}: φ^0n = {_fmt(phi0)} deg → φ^0k = "
+                        f"{_fmt(phi_k)} deg; corrector stages "
+                        f"{' → '.join(map(str, plan.stage_sequence))}")
+            if not plan.feasible:
+                self._event(plan.message, rr.TextLogLevel.WARN)
+        else:
+            self._event(f"episode {self._episode} of {type(u).__name__}")
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -242,6 +267,10 @@ class RerunRecorder(gym.Wrapper):
         self._at(max(self.frames - 1, 0), self._t_last)
         self._rec.log(EVENTS, rr.TextLog(text, level=level))
 
+    def event(self, text: str, level: str = "INFO") -> None:
+        """Log a text event at the current frame (e.g. a controller's stage)."""
+        self._event(text, level)
+
     def _flush(self) -> None:
         """Send the buffered frames as one chunk per entity and push out the logged rows."""
         for path, rows in self._rows.items():
@@ -257,12 +286,19 @@ class RerunRecorder(gym.Wrapper):
                 (L_REFERENCE, ("l1*", "l2*", "l3*"), dim, 1.0),
                 (PHI_ACTUAL, ("φ1", "φ2", "φ3"), _LINK_COLORS, 2.0),
                 (PHI_REFERENCE, ("φ1*", "φ2*", "φ3*"), dim, 1.0),
-                (REWARD, REWARD_TERMS, None, 1.5),
+                (REWARD, self._reward_terms, None, 1.5),
                 (REWARD_TOTAL, ("total",), [(0, 0, 0)], 2.0),
                 (SLIP, consts.SUPPORTS, None, 1.5)):
             rec.log(path, rr.SeriesLines(names=names, colors=colors, widths=width), static=True)
         rec.log(STAGE, rr.SeriesLines(names="stage (2, 1, 3; 4 = singular)", widths=2.0,
                                       interpolation_mode="StepAfter"), static=True)
+        for k, poly in enumerate(self._walls):
+            p = np.asarray(poly, dtype=float)
+            ring = np.vstack((p, p[:1]))
+            floor = np.column_stack((ring, np.zeros(len(ring))))
+            top = np.column_stack((ring, np.full(len(ring), 0.03)))
+            rec.log(f"{WALLS}/{k}", rr.LineStrips3D([floor, top], colors=[(90, 90, 90)]),
+                    static=True)
 
     def _log_episode_constants(self) -> None:
         """What stays fixed within an episode, logged once at its reset frame (latest-at)."""
@@ -305,33 +341,37 @@ class RerunRecorder(gym.Wrapper):
                                    strips=np.stack((self._prev_supports, supports), axis=1))
         self._prev_supports = supports
 
-        plan = self._plan
-        j = round(min(t_s / u.maneuver_time_s, 1.0) * (len(plan.tau) - 1))
-        l_ref, phi_ref, stage = plan.l[j], plan.phi[j], int(plan.stage[j])
-        pts = physics.chain_points(self._o1, l_ref, phi_ref)
-        z = d.geom_xpos[self._element_geoms[ELEMENT_4], 2]
-        half = np.sqrt(0.5)  # +z onto u(φ*): a quarter turn about (−sin φ*, cos φ*, 0)
-        quats = np.column_stack((-np.sin(phi_ref) * half, np.cos(phi_ref) * half,
-                                 np.zeros(3), np.full(3, half)))
-        add(GHOST_LINKS, lengths=l_ref, translations=np.column_stack((pts[:3], z)),
-            quaternions=quats)
-        add(GHOST_SUPPORTS, positions=np.column_stack((pts, supports[:, 2])))
-
+        reference = (None if self._episode_reference is None
+                     else self._episode_reference(t_s))
         add(L_ACTUAL, scalars=physics.link_lengths(m, d))
-        add(L_REFERENCE, scalars=l_ref)
         add(PHI_ACTUAL, scalars=np.rad2deg(physics.link_angles(m, d)))
-        add(PHI_REFERENCE, scalars=np.rad2deg(phi_ref))
-        add(STAGE, scalars=[stage])
+        if reference is not None:
+            l_ref, phi_ref, o1_ref, stage, label = reference
+            pts = physics.chain_points(o1_ref, l_ref, phi_ref)
+            z = d.geom_xpos[self._element_geoms[ELEMENT_4], 2]
+            half = np.sqrt(0.5)  # +z onto u(φ*): a quarter turn about (−sin φ*, cos φ*, 0)
+            quats = np.column_stack((-np.sin(phi_ref) * half, np.cos(phi_ref) * half,
+                                     np.zeros(3), np.full(3, half)))
+            add(GHOST_LINKS, lengths=l_ref, translations=np.column_stack((pts[:3], z)),
+                quaternions=quats)
+            add(GHOST_SUPPORTS, positions=np.column_stack((pts, supports[:, 2])))
+            add(L_REFERENCE, scalars=l_ref)
+            add(PHI_REFERENCE, scalars=np.rad2deg(phi_ref))
+            add(STAGE, scalars=[stage])
+            if self._stage is not None and label != self._stage:
+                old, new = self._stage.rsplit(" ", 1), label.rsplit(" ", 1)
+                change = (f"{self._stage} → {new[1]}" if len(old) == len(new) == 2
+                          and old[0] == new[0] else f"{self._stage} → {label}")
+                self._event(f"{change} at t = {t_s:.3f} s")
+            self._stage = label
         if info is not None:
-            if all(f"reward_{k}" in info for k in REWARD_TERMS):
-                add(REWARD, scalars=[info[f"reward_{k}"] for k in REWARD_TERMS])
+            terms = self._reward_terms
+            if all(f"reward_{k}" in info for k in terms):
+                add(REWARD, scalars=[info[f"reward_{k}"] for k in terms])
                 add(REWARD_TOTAL, scalars=[reward])
             if "slip_m" in info:
                 add(SLIP, scalars=1e3 * np.asarray(info["slip_m"]))
         self.frames += 1
-        if self._stage is not None and stage != self._stage:
-            self._event(f"corrector stage {self._stage} → {stage} at t = {t_s:.3f} s")
-        self._stage = stage
 
 
 class _Rows:
@@ -384,6 +424,18 @@ def _finish_file(rec: rr.RecordingStream, rows: dict[str, _Rows], tmp: Path,
     rec.flush()
     rec.disconnect()
     os.replace(tmp, target)
+
+
+def _plan_reference(env, plan, o1: np.ndarray) -> Reference:
+    """The corrector's plan of a ``CrawlerReconfigure`` episode as the recorder's reference."""
+    last = len(plan.tau) - 1
+
+    def reference(t_s: float):
+        j = round(min(t_s / env.maneuver_time_s, 1.0) * last)
+        stage = int(plan.stage[j])
+        return plan.l[j], plan.phi[j], o1, stage, f"corrector stage {stage}"
+
+    return reference
 
 
 def _describe(exc: BaseException) -> str:

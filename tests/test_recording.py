@@ -21,7 +21,7 @@ from crawler_env import ENV_ID, consts, physics
 from crawler_env import recording as rec
 from crawler_env.cli import main
 from crawler_env.cli.playback_cmd import rerun_command
-from crawler_env.envs.reconfigure import ReconfigurationTask
+from crawler_env.envs.reconfigure import REWARD_TERMS, ReconfigurationTask
 from crawler_env.maneuver import run_maneuver
 from crawler_env.recording import RerunRecorder
 
@@ -119,7 +119,7 @@ def test_frames_are_the_reset_plus_one_per_env_step(episode):
     np.testing.assert_allclose(times, frames * env.unwrapped.dt, atol=1e-9)
     reward_frames, _, terms = _rows(path, f"/{rec.REWARD}")
     np.testing.assert_array_equal(reward_frames, np.arange(1, n + 1))  # steps only
-    assert all(len(t) == len(rec.REWARD_TERMS) for t in terms)
+    assert all(len(t) == len(REWARD_TERMS) for t in terms)
     trace_frames, _, strips = _rows(path, f"/{rec.TRACES}", "LineStrips3D:strips")
     np.testing.assert_array_equal(trace_frames, np.arange(1, n + 1))
     assert all(len(s) == 4 for s in strips)  # per step, the segment each support moved
@@ -260,7 +260,7 @@ def test_recorder_rejects_bad_targets(tmp_path):
         RerunRecorder(env, tmp_path / "missing" / "x.rrd")
     with pytest.raises(ValueError, match="flush_every"):
         RerunRecorder(env, tmp_path / "x.rrd", flush_every=0)
-    with pytest.raises(ValueError, match="CrawlerReconfigure"):
+    with pytest.raises(ValueError, match="crawler env"):
         RerunRecorder(gym.make("CartPole-v1"), tmp_path / "x.rrd")
 
 

@@ -18,6 +18,8 @@ from pathlib import Path
 _SUBCOMMANDS: tuple[str, ...] = (
     "corrector_cmd",
     "plan_cmd",
+    "crawl_cmd",
+    "goto_cmd",
     "regions_cmd",
     "figures_cmd",
     "model_cmd",

@@ -1,0 +1,111 @@
+"""``crawler crawl``: one gait of the gait block in closed-loop physics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+MAX_CYCLES = 1000
+"""Most cycles of one run (a cycle is 2 stages of at most a few seconds)."""
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from controllers.gaits import GAITS
+
+    gaits = [g for g in GAITS if g != "goto"]
+    p = subparsers.add_parser(
+        "crawl", help="run a gait (inchworm, turn, shift) in physics and measure it",
+        description=(
+            "Run one gait of the gait block on CrawlerLocomotion-v0 in closed-loop physics: "
+            "each stage fixes some supports (f_max) and frees the others (f_min), the "
+            "reference-input block plans it from the measured state with the anchored pair "
+            "of supports, the link control block tracks it (eq. 41). Prints displacement per "
+            "cycle in body lengths (BL = Σ l_i^0), speed, heading change, the slip of the "
+            "fixed supports in every stage, energy and cost of transport, and the "
+            "quasi-static prediction; writes a PNG of the supports' paths and a Rerun "
+            f"recording. Gaits: {', '.join(gaits)}."))
+    p.add_argument("--gait", choices=gaits, default=None, help="the gait to run")
+    p.add_argument("--list", action="store_true", help="name the gaits and exit")
+    p.add_argument("--cycles", type=int, default=4, metavar="N",
+                   help=f"cycles (2 stages each), in [1, {MAX_CYCLES}] (default 4)")
+    p.add_argument("--stage-time", type=float, default=1.3, metavar="S",
+                   help="duration T of each stage's motion [s], in [0.05, 600] (default 1.3; "
+                        "turns take at least |Δψ| / 0.3 rad/s)")
+    p.add_argument("--settle", type=float, default=0.2, metavar="S",
+                   help="time held at each stage's target before the pads switch [s], in "
+                        "[0, 60] (default 0.2)")
+    p.add_argument("--out", type=Path, default=Path("out/crawl"), metavar="DIR",
+                   help="folder for <gait>.png, <gait>.json and <gait>.rrd (default out/crawl)")
+    p.add_argument("--no-record", action="store_true", help="do not write the .rrd file")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object: gait, cycles, displacement_m, "
+                        "body_lengths_per_cycle, speed_body_lengths_per_s, "
+                        "heading_change_deg_per_cycle, predicted_body_lengths_per_cycle, "
+                        "max_slip_fixed_rel, energy_j, cost_of_transport, stages, wall_time_s")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from controllers.gaits import GAITS
+    from controllers.validation import check_int
+    from crawler_env.crawl import plot_paths, run_gait
+    from crawler_env.io import atomic_open
+
+    if args.list:
+        for name in GAITS:
+            if name != "goto":
+                print(name)
+        return 0
+    if args.gait is None:
+        raise ValueError("--gait NAME is required (crawler crawl --list names the gaits)")
+    check_int("--cycles", args.cycles, 1, MAX_CYCLES)
+    args.out.mkdir(parents=True, exist_ok=True)
+    record = None if args.no_record else _record_path(args.out / f"{args.gait}.rrd")
+    result = run_gait(args.gait, cycles=args.cycles, stage_time_s=args.stage_time,
+                      settle_s=args.settle, record=record)
+    summary = result.summary()
+    summary["outputs"] = {"plot": str(plot_paths(result, args.out / f"{args.gait}.png"))}
+    if record is not None:
+        summary["outputs"]["recording"] = str(record)
+    with atomic_open(args.out / f"{args.gait}.json") as fh:
+        json.dump(summary, fh, indent=2)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print_summary(summary)
+    return 0
+
+
+def _record_path(path: Path) -> Path | None:
+    """``path`` if rerun-sdk is installed, else None (with a note)."""
+    import sys
+
+    try:
+        import crawler_env.recording  # noqa: F401
+    except ImportError as exc:
+        print(f"crawler: no recording ({exc}; --no-record silences this)", file=sys.stderr)
+        return None
+    return path
+
+
+def print_summary(s: dict) -> None:
+    """The text report of a gait's run."""
+    predicted = s.get("predicted_body_lengths_per_cycle")
+    print(f"crawler {s['gait']}: {s['displacement_m']:.4f} m in {s['sim_time_s']:.2f} s "
+          f"simulated ({s['wall_time_s']:.2f} s wall)")
+    print(f"  per cycle        : {s['body_lengths_per_cycle']:.4f} BL"
+          + ("" if predicted is None else f" (quasi-static prediction {predicted:.4f} BL)")
+          + f", {s['heading_change_deg_per_cycle']:.2f}° heading")
+    print(f"  speed            : {s['speed_body_lengths_per_s']:.4f} BL/s")
+    print(f"  max slip, fixed  : {100 * s['max_slip_fixed_rel']:.3f} % of l0")
+    cot = s["cost_of_transport"]
+    print(f"  energy           : {s['energy_j']:.3f} J, cost of transport "
+          f"{'-' if cot is None else f'{cot:.4f}'}")
+    for k, st in enumerate(s["stages"]):
+        fixed = "".join("F" if f else "." for f in st["fixed"])
+        note = f"  {st['message']}" if st["impossible"] else ""
+        print(f"  stage {k:3d} {fixed} {st['name']:<40s} {st['duration_s']:5.2f} s  slip "
+              f"{100 * st['max_slip_fixed_rel']:.3f} %{note}")
+    for name, path in s.get("outputs", {}).items():
+        print(f"  {name:16s} : {path}")

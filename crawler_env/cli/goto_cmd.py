@@ -1,0 +1,69 @@
+"""``crawler goto``: the goal-seeking gait block, from the start to a goal pose."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "goto", help="crawl to a goal pose (x, y, heading) on the plane",
+        description=(
+            "Plan stages from the start (the straight chain along +x, its midpoint at the "
+            "origin) to the goal pose and run them in closed-loop physics on CrawlerGoal-v0, "
+            "re-deciding from the measured pose after every stage: turn towards the goal, "
+            "crawl (inchworm), turn to the goal's heading, step onto it. A stage the corrector "
+            "declares impossible goes back to the gait block, which offers a smaller one. The "
+            "pose is the midpoint of O1 and O4 and the direction from O1 to O4. Reached: "
+            "within 1 % of BL and 1°. Exit code 0 when reached, 1 when not."))
+    p.add_argument("--x", type=float, required=True, metavar="M", help="goal x [m]")
+    p.add_argument("--y", type=float, required=True, metavar="M", help="goal y [m]")
+    p.add_argument("--heading", type=float, default=0.0, metavar="DEG",
+                   help="goal heading [deg], in [-360, 360] (default 0); the goal must lie "
+                        "within 3 BL (1.8 m) of the start")
+    p.add_argument("--max-time", type=float, default=180.0, metavar="S",
+                   help="simulated time allowed [s], in (0, 3600] (default 180)")
+    p.add_argument("--stage-time", type=float, default=1.3, metavar="S",
+                   help="duration of an inchworm stage [s], in [0.05, 600] (default 1.3)")
+    p.add_argument("--out", type=Path, default=Path("out/goto"), metavar="DIR",
+                   help="folder for goto.png, goto.json, goto.rrd (default out/goto)")
+    p.add_argument("--no-record", action="store_true", help="do not write the .rrd file")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object: reached, final_pose, position_error_m, "
+                        "heading_error_deg, stages_run, replans, sim_time_s, wall_time_s")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from controllers.validation import check_scalar
+    from crawler_env.cli.crawl_cmd import _record_path
+    from crawler_env.crawl import goto_summary, plot_paths, run_gait
+    from crawler_env.io import atomic_open
+
+    goal = (check_scalar("--x", args.x, -10.0, 10.0), check_scalar("--y", args.y, -10.0, 10.0),
+            check_scalar("--heading", args.heading, -360.0, 360.0))
+    check_scalar("--max-time", args.max_time, 0.0, 3600.0, lo_open=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    record = None if args.no_record else _record_path(args.out / "goto.rrd")
+    result = run_gait("goto", stage_time_s=args.stage_time, settle_s=0.2, goal=goal,
+                      max_time_s=args.max_time, record=record)
+    summary = goto_summary(result)
+    summary["outputs"] = {"plot": str(plot_paths(result, args.out / "goto.png"))}
+    if record is not None:
+        summary["outputs"]["recording"] = str(record)
+    with atomic_open(args.out / "goto.json") as fh:
+        json.dump(summary, fh, indent=2)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        x, y, h = summary["final_pose"]
+        print(f"crawler goto: {'REACHED' if summary['reached'] else 'NOT REACHED'} "
+              f"({x:.4f}, {y:.4f}, {h:.2f}°) in {summary['sim_time_s']:.1f} s simulated, "
+              f"{summary['stages_run']} stages, {summary['replans']} replans")
+        print(f"  errors: {1e3 * summary['position_error_m']:.2f} mm, "
+              f"{summary['heading_error_deg']:.2f}°")
+        for name, path in summary["outputs"].items():
+            print(f"  {name:10s}: {path}")
+    return 0 if summary["reached"] else 1
