@@ -157,6 +157,17 @@ class Inchworm:
         reach, pull = self.lengths()
         return float(np.sum(reach - pull))
 
+    def predicted_displacement_m(self, start_lengths: np.ndarray) -> float:
+        """The pose's displacement over the gait with the supports held (the quasi-static
+        prediction of the kinematics): the head moves Σ (reach − start) in the first reach
+        and Σ (reach − pull) in each later one, the tail Σ (reach − pull) in every pull; the
+        pose is their midpoint."""
+        reach, pull = self.lengths()
+        stroke = float(np.sum(reach - pull))
+        head = float(np.sum(reach - np.asarray(start_lengths))) + (self.cycles - 1) * stroke
+        tail = self.cycles * stroke
+        return 0.5 * (head + tail) * (1.0 if self.forward else -1.0)
+
     def stage(self, index: int, start: ChainState) -> Stage | None:
         if index >= 2 * self.cycles:
             return None

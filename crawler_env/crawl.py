@@ -18,8 +18,8 @@ import numpy as np
 
 from controllers.gait import body_pose
 from controllers.gait_controller import GaitController
-from controllers.gaits import GAITS, GaitSettings, Inchworm
-from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, consts, make
+from controllers.gaits import GAITS, GaitSettings, Inchworm, Stepper
+from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, consts, make, physics
 from crawler_env.io import atomic_path
 from crawler_env.rollout import rollout
 
@@ -39,6 +39,7 @@ class StageResult:
     fixed: tuple[bool, ...]
     duration_s: float
     max_slip_fixed_rel: float  # largest slip of a fixed support in this stage / l^0
+    friction_use: float  # largest |F_t| / (f_max N) of a fixed support: its holding margin
     impossible: bool
     message: str
 
@@ -58,7 +59,8 @@ class CrawlResult:
     stage_of_step: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     stages: list[StageResult] = field(default_factory=list)
     energy_j: float = 0.0
-    predicted_cycle_m: float | None = None
+    predicted_cycle_m: float | None = None  # the kinematics' displacement per cycle
+    predicted_turn_deg: float | None = None  # and heading change per cycle
     wall_time_s: float = 0.0
     reached: bool | None = None
     goal: tuple[float, float, float] | None = None
@@ -81,12 +83,14 @@ class CrawlResult:
             / self.cycles,
             "predicted_body_lengths_per_cycle": None if self.predicted_cycle_m is None
             else self.predicted_cycle_m / bl,
+            "predicted_heading_change_deg_per_cycle": self.predicted_turn_deg,
             "max_slip_fixed_rel": max((s.max_slip_fixed_rel for s in self.stages), default=0.0),
             "energy_j": self.energy_j,
             "cost_of_transport": self.energy_j / (self.mass_kg * GRAVITY_M_PER_S2 * moved)
             if moved > 0 else None,
             "stages": [{"name": s.name, "fixed": list(s.fixed), "duration_s": s.duration_s,
-                        "max_slip_fixed_rel": s.max_slip_fixed_rel, "impossible": s.impossible,
+                        "max_slip_fixed_rel": s.max_slip_fixed_rel,
+                        "friction_use": s.friction_use, "impossible": s.impossible,
                         "message": s.message} for s in self.stages],
             "sim_time_s": t, "wall_time_s": self.wall_time_s,
         }
@@ -140,14 +144,16 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
                                                    math.radians(info.get("heading_deg",
                                                                          math.nan))),
                          u.support_positions_m(), [m == "fixed" for m in u.support_modes],
-                         info.get("slip_m", np.zeros(4)), controller.stage_index - 1))
+                         info.get("slip_m", np.zeros(4)), controller.stage_index - 1,
+                         physics.friction_use(u.model, u.data)))
 
         options = None if goal is None else {"goal": goal}
         episode = rollout(env, controller, options=options, history=False, on_step=record,
                           stop=lambda: controller.done)
         info = episode.final_info
         result.wall_time_s = episode.wall_time_s
-        t, pose, supports, fixed, slip, stage = (list(c) for c in zip(*rows, strict=True))
+        t, pose, supports, fixed, slip, stage, use = (list(c) for c in zip(*rows, strict=True))
+        uses = np.array(use)
         result.t_s, result.pose = np.array(t), np.array(pose)
         result.supports_m, result.fixed = np.array(supports), np.array(fixed)
         result.stage_of_step = np.array(stage)
@@ -156,13 +162,20 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
         l0 = float(u.l0_m.mean())
         for log in controller.stages:
             steps = (result.stage_of_step == log.index)
-            run = slips[steps][:, list(log.fixed)] if steps.any() and any(log.fixed) else []
+            held = steps.any() and any(log.fixed)
+            run = slips[steps][:, list(log.fixed)] if held else []
             result.stages.append(StageResult(
                 name=log.name, fixed=log.fixed, duration_s=log.steps * u.dt,
                 max_slip_fixed_rel=float(np.max(run)) / l0 if len(run) else 0.0,
+                friction_use=float(uses[steps][:, list(log.fixed)].max()) if held else 0.0,
                 impossible=log.impossible, message=log.message))
-        if isinstance(made.get("gait"), Inchworm):
-            result.predicted_cycle_m = made["gait"].predicted_cycle_m()
+        gait_made = made.get("gait")
+        if isinstance(gait_made, Inchworm):
+            moved = gait_made.predicted_displacement_m(u.l0_m)
+            result.predicted_cycle_m = abs(moved) / cycles
+        elif isinstance(gait_made, Stepper):
+            result.predicted_cycle_m = math.hypot(gait_made.dx_m, gait_made.dy_m)
+            result.predicted_turn_deg = math.degrees(gait_made.dpsi_rad)
         if gait == "goto":
             final = controller.chain(episode.final_obs)
             made["gait"].goal = controller.goal_in_frame(episode.final_obs, final)

@@ -97,6 +97,49 @@ def evaluate(make_policy: Callable[[gym.Env], Controller],
         env.close()
 
 
+@dataclass(frozen=True)
+class EpisodeJob:
+    """One held-out episode as a batch item: the controller by its registry name."""
+
+    controller: str
+    task: ReconfigurationTask
+    model: str | None = None
+    options: tuple[tuple[str, object], ...] = ()
+    env_kwargs: tuple[tuple[str, object], ...] = ()
+
+
+_WORKER_CACHE: dict[tuple, tuple[gym.Env, Controller]] = {}
+
+
+def run_job(job: EpisodeJob) -> EpisodeMetrics:
+    """Run one ``EpisodeJob`` (in any process: the env and the controller are built once per
+    process and configuration, then reused)."""
+    from controllers.registry import load_controller
+
+    key = (job.controller, job.model, job.options, job.env_kwargs)
+    if key not in _WORKER_CACHE:
+        spec = load_controller(job.controller, job.model, **dict(job.options))
+        env = make(ENV_ID, **{**spec.env_kwargs, **dict(job.env_kwargs)})
+        _WORKER_CACHE[key] = (env, spec.make(env))
+    env, controller = _WORKER_CACHE[key]
+    return run_episode(env, controller, job.task)
+
+
+def evaluate_controller(name: str, tasks: Sequence[ReconfigurationTask], *,
+                        model: str | None = None, options: dict | None = None,
+                        env_kwargs: dict | None = None, backend=None,
+                        progress: bool | str = False) -> list[EpisodeMetrics]:
+    """Evaluate the registered controller ``name`` on every task, on ``backend`` (this process
+    by default, a process pool or Ray: ``crawler_env.batch``); the same numbers on every
+    backend, in the order of ``tasks``."""
+    from crawler_env.batch import LOCAL, run_batch
+
+    jobs = [EpisodeJob(name, task, None if model is None else str(model),
+                       tuple(sorted((options or {}).items())),
+                       tuple(sorted((env_kwargs or {}).items()))) for task in tasks]
+    return run_batch(run_job, jobs, backend=backend or LOCAL, progress=progress)
+
+
 def success_rate_in(summary: dict, regions: Sequence[int] = (2, 1, 3)) -> float:
     """Success over the episodes of ``summary`` whose task lies in ``regions`` (default 2, 1,
     3, where the paper's laws can plan); NaN when there are none."""

@@ -14,10 +14,26 @@ import numpy as np
 from controllers.gait import PAPER_MODES, SupportMode, parse_modes
 from crawler_env import consts
 
-__all__ = ["PAPER_MODES", "Indices", "SupportMode", "chain_history", "chain_points",
-           "chain_state", "link_angle_rates", "link_angles", "link_length_rates", "link_lengths",
-           "parse_modes", "set_support_modes", "support_modes", "support_normal_forces",
-           "support_positions", "supports_in_contact", "unit"]
+__all__ = [
+    "PAPER_MODES",
+    "Indices",
+    "SupportMode",
+    "chain_history",
+    "chain_points",
+    "chain_state",
+    "friction_use",
+    "link_angle_rates",
+    "link_angles",
+    "link_length_rates",
+    "link_lengths",
+    "parse_modes",
+    "set_support_modes",
+    "support_modes",
+    "support_normal_forces",
+    "support_positions",
+    "supports_in_contact",
+    "unit",
+]
 
 
 @dataclass(frozen=True)
@@ -175,6 +191,25 @@ def support_normal_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndar
         if k is not None:
             mujoco.mj_contactForce(model, data, i, wrench)
             out[k] += wrench[0]
+    return out
+
+
+def friction_use(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """(4,) |tangential force| / (μ · normal force) of each support's contact: 1 where the
+    friction cone is saturated (the support slides or is about to), 0 without contact."""
+    idx = Indices.of(model)
+    out = np.zeros(4)
+    wrench = np.zeros(6)
+    geom_to_support = {int(g): k for k, g in enumerate(idx.support_geoms)}
+    for i in range(data.ncon):
+        con = data.contact[i]
+        k = geom_to_support.get(int(con.geom1), geom_to_support.get(int(con.geom2)))
+        if k is None:
+            continue
+        mujoco.mj_contactForce(model, data, i, wrench)
+        mu = con.friction[0]
+        if wrench[0] > 1e-9 and mu > 0:
+            out[k] = max(out[k], float(np.hypot(wrench[1], wrench[2]) / (mu * wrench[0])))
     return out
 
 

@@ -32,6 +32,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "tests)")
     p.add_argument("--out", type=Path, default=Path("out/compare"), metavar="DIR",
                    help="output folder, created if missing (default out/compare)")
+    from crawler_env.batch import add_backend_arguments
+
+    add_backend_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -48,25 +51,28 @@ def _names(text: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from controllers.registry import CONTROLLERS, load_controller
+    from crawler_env.batch import backend_from_args
     from crawler_env.cli.evaluate_cmd import check_episodes, format_table
     from crawler_env.envs.reconfigure import ReconfigurationTask
-    from crawler_env.evaluation import evaluate, held_out_tasks, summarize
+    from crawler_env.evaluation import evaluate_controller, held_out_tasks, summarize
     from crawler_env.io import atomic_open
 
     check_episodes(args.episodes)
-    factories = {}
-    for name in args.controllers:
-        spec = load_controller(name, args.model if CONTROLLERS[name].takes_model else None)
-        factories[name] = (spec.make, spec.env_kwargs)
+    backend = backend_from_args(args)
+    models = {name: args.model if CONTROLLERS[name].takes_model else None
+              for name in args.controllers}
+    for name, model in models.items():  # a missing model fails before any work
+        load_controller(name, model)
     args.out.mkdir(parents=True, exist_ok=True)
     phis, dls = (PHI_GRID_DEG, DL1M_GRID) if args.grid == "paper" else ((30, 90, 150), (0.1, 0.6))
     grid_tasks = [ReconfigurationTask.from_paper(phi, dl, 1.0) for dl in dls for phi in phis]
     held_out = held_out_tasks(n_per_region=args.episodes // 4)
     summaries, maps = {}, {}
-    for name, (factory, env_kwargs) in factories.items():
-        summaries[name] = summarize(evaluate(factory, held_out, env_kwargs=env_kwargs,
-                                             progress=True))
-        grid = evaluate(factory, grid_tasks, env_kwargs=env_kwargs, progress=True)
+    for name, model in models.items():
+        episodes = evaluate_controller(name, [*held_out, *grid_tasks], model=model,
+                                       backend=backend, progress=name)
+        summaries[name] = summarize(episodes[:len(held_out)])
+        grid = episodes[len(held_out):]
         maps[name] = [[grid[i * len(phis) + j].success for j in range(len(phis))]
                       for i in range(len(dls))]
     table = format_table(summaries)

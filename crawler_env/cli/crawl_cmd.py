@@ -106,6 +106,7 @@ def print_summary(s: dict) -> None:
         fixed = "".join("F" if f else "." for f in st["fixed"])
         note = f"  {st['message']}" if st["impossible"] else ""
         print(f"  stage {k:3d} {fixed} {st['name']:<40s} {st['duration_s']:5.2f} s  slip "
-              f"{100 * st['max_slip_fixed_rel']:.3f} %{note}")
+              f"{100 * st['max_slip_fixed_rel']:.3f} %  friction use "
+              f"{100 * st['friction_use']:.0f} %{note}")
     for name, path in s.get("outputs", {}).items():
         print(f"  {name:16s} : {path}")

@@ -15,7 +15,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     "paper's family, the same number from each corrector region 2, 1, 3, 4) and "
                     "report success rate, final angle error, final length error, max slip of "
                     "the fixed supports, energy and episode time, overall and per region.")
+    from crawler_env.batch import add_backend_arguments
+
     add_controller_arguments(p, required=True)
+    add_backend_arguments(p)
     p.add_argument("--episodes", type=int, default=100, metavar="N",
                    help="held-out episodes, split evenly over the 4 regions, in [4, 10000] "
                         "(default 100)")
@@ -34,14 +37,16 @@ def check_episodes(episodes: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from controllers.registry import load_controller
-    from crawler_env.evaluation import evaluate as run_eval
-    from crawler_env.evaluation import held_out_tasks, summarize
+    from crawler_env.batch import backend_from_args
+    from crawler_env.evaluation import evaluate_controller, held_out_tasks, summarize
 
     check_episodes(args.episodes)
-    spec = load_controller(args.controller, args.model)
+    backend = backend_from_args(args)
+    load_controller(args.controller, args.model)  # a missing model fails before any work
     tasks = held_out_tasks(n_per_region=args.episodes // 4)
-    summary = summarize(run_eval(spec.make, tasks, env_kwargs=spec.env_kwargs,
-                                 progress=not args.json))
+    summary = summarize(evaluate_controller(args.controller, tasks, model=args.model,
+                                            backend=backend,
+                                            progress=False if args.json else "evaluating"))
     summary = {"controller": args.controller, **summary}
     if args.json:
         print(json.dumps(summary))
