@@ -1,0 +1,154 @@
+"""Time ``controllers.configuration_space.reachability`` on the paper's task family.
+
+Draws tasks of the physical family (``ReconfigurationTask.sample``: φ* in [10°, 170°], Δl_1m in
+[0.05, 0.9], p in [0.2, 2], shortening capped at 0.9 l^0) until each bucket holds ``--n``:
+region 4 of the corrector (any φ*), φ* <= 22° (any region), and the others. For every task it
+times one ``reachability`` call (which also builds the path), re-verifies the path on 4,001
+samples of τ, and prints per bucket the share reachable, the share with a valid path, the
+time's median, 95th percentile and maximum, and the grid that decided.
+
+Usage: python scripts/bench_configuration_space.py [--n 200] [--seed 1] [--resolutions]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from controllers.configuration_space import N_L, N_PHI, CSpacePath, reachability
+from controllers.corrector import CorrectorTask, plan
+from controllers.gait import ConfigurationChangeGait
+from crawler_env.params import RobotParams
+from crawler_env.tasks import ReconfigurationTask
+
+HINGE_RANGE_RAD = RobotParams().hinge_range_rad
+BUCKETS = ("region 4", "phi* <= 22 deg", "other")
+
+
+def corrector_task(task: ReconfigurationTask) -> CorrectorTask:
+    """The corrector's task for ``task`` with l^0 = 1 (as ``crawler_env.evaluation``)."""
+    one = np.ones(3)
+    return ConfigurationChangeGait().task(task.phi_initial_rad, task.phi_target_rad, one,
+                                          np.asarray(task.dl_max_rel),
+                                          np.asarray(task.dl_min_rel))
+
+
+def draw(n: int, seed: int) -> dict[str, list[tuple[ReconfigurationTask, CorrectorTask]]]:
+    """``n`` family tasks per bucket, drawn with generator ``seed``."""
+    rng = np.random.default_rng(seed)
+    out: dict[str, list] = {b: [] for b in BUCKETS}
+    while min(len(v) for v in out.values()) < n:
+        task = ReconfigurationTask.sample(rng)
+        ct = corrector_task(task)
+        if plan(ct, 1001).worst_region == 4:
+            bucket = BUCKETS[0]
+        elif task.phi_star_deg <= 22.0:
+            bucket = BUCKETS[1]
+        else:
+            bucket = BUCKETS[2]
+        if task.phi_star_deg <= 22.0 and len(out[BUCKETS[1]]) < n:
+            out[BUCKETS[1]].append((task, ct))   # φ* <= 22° counts whatever its region
+        if bucket != BUCKETS[1] and len(out[bucket]) < n:
+            out[bucket].append((task, ct))
+    return out
+
+
+def path_error(path: CSpacePath, task: CorrectorTask) -> str:
+    """'' when the path is valid on 4,001 samples, else what is wrong."""
+    l, phi = path.evaluate(np.linspace(0.0, 1.0, 4001))
+    o4 = task.o1 + (l[:, :, None] * np.stack([np.cos(phi), np.sin(phi)], -1)).sum(1)
+    theta = np.diff(phi, axis=1)
+    checks = {
+        "closure": np.abs(o4 - task.o4).max() <= 1e-9,
+        "lengths": np.all(l >= task.l_min - 1e-12) and np.all(l <= task.l_max + 1e-12),
+        "hinges": np.abs(theta).max() <= HINGE_RANGE_RAD,
+        "continuity": np.abs(np.diff(phi, axis=0)).max() < 0.05,
+        "ends": np.array_equal(phi[0], task.phi_initial_rad)
+        and np.array_equal(phi[-1], task.phi_target_rad)
+        and np.array_equal(l[0], task.l0) and np.array_equal(l[-1], task.l0),
+    }
+    return ", ".join(k for k, ok in checks.items() if not ok)
+
+
+def run(buckets: dict, **kwargs: object) -> dict[str, list[dict]]:
+    """One reachability call per task (``kwargs`` go to it); rows of verdict, validity, time."""
+    rows: dict[str, list[dict]] = {}
+    reachability(buckets[BUCKETS[0]][0][1], HINGE_RANGE_RAD, **kwargs)  # warm-up
+    for name, tasks in buckets.items():
+        rows[name] = []
+        for task, ct in tasks:
+            start = time.perf_counter()
+            r = reachability(ct, HINGE_RANGE_RAD, **kwargs)
+            elapsed = time.perf_counter() - start
+            error = path_error(r.path, ct) if r.path is not None else ""
+            rows[name].append({"task": task, "reachable": r.reachable, "error": error,
+                               "time_s": elapsed, "grid": r.grid_shape, "reason": r.reason})
+    return rows
+
+
+def report(rows: dict[str, list[dict]]) -> None:
+    print(f"{'bucket':<16}{'n':>5}{'reachable':>11}{'valid path':>12}{'median':>10}"
+          f"{'p95':>10}{'max':>10}  grids")
+    for name, rs in rows.items():
+        t = np.array([r["time_s"] for r in rs]) * 1e3
+        reach = np.mean([r["reachable"] for r in rs])
+        valid = np.mean([r["reachable"] and not r["error"] for r in rs])
+        grids: dict[str, int] = {}
+        for r in rs:
+            key = "x".join(map(str, r["grid"][1:]))
+            grids[key] = grids.get(key, 0) + 1
+        print(f"{name:<16}{len(rs):>5}{reach:>10.1%}{valid:>12.1%}{np.median(t):>8.1f}ms"
+              f"{np.percentile(t, 95):>8.1f}ms{t.max():>8.1f}ms  {grids}")
+    for name, rs in rows.items():
+        for r in rs:
+            if not r["reachable"] or r["error"]:
+                task = r["task"]
+                print(f"  {name}: φ*={task.phi_star_deg:.2f} Δl_1m={task.dl1m:.3f} "
+                      f"p={task.p:.3f}: {r['error'] or r['reason']}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=200, help="tasks per bucket")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--n-phi", type=int, default=N_PHI)
+    parser.add_argument("--n-l", type=int, default=N_L)
+    parser.add_argument("--resolutions", action="store_true",
+                        help="verdict stability: single grids (no refinement) from coarse to "
+                        "fine, each compared with the finest")
+    args = parser.parse_args()
+    buckets = draw(args.n, args.seed)
+    print(f"hinge range {math.degrees(HINGE_RANGE_RAD):.2f} deg, seed {args.seed}")
+    if args.resolutions:
+        study(buckets)
+        return
+    print(f"grid n_phi={args.n_phi}, n_l={args.n_l}, refined when no certified path")
+    report(run(buckets, n_phi=args.n_phi, n_l=args.n_l))
+
+
+RESOLUTIONS = ((24, 5), (32, 5), (48, 7), (64, 9), (96, 11), (128, 13), (192, 17))
+
+
+def study(buckets: dict) -> None:
+    """Reachable share, time and verdicts that differ from the finest grid, per grid size."""
+    runs = {res: run(buckets, n_phi=res[0], n_l=res[1], refine=False,
+                     max_nodes=10_000_000) for res in RESOLUTIONS}
+    finest = runs[RESOLUTIONS[-1]]
+    print(f"{'n_phi x n_l':<12}" + "".join(f"{b:>28}" for b in BUCKETS))
+    print(f"{'':<12}" + f"{'reach  differ  median  p95':>28}" * len(BUCKETS))
+    for res, rows in runs.items():
+        line = f"{res[0]:>4} x {res[1]:<5}"
+        for name in BUCKETS:
+            rs, ref = rows[name], finest[name]
+            t = np.array([r["time_s"] for r in rs]) * 1e3
+            reach = np.mean([r["reachable"] for r in rs])
+            diff = sum(a["reachable"] != b["reachable"] for a, b in zip(rs, ref, strict=True))
+            line += (f"{reach:>9.1%}{diff:>6}{np.median(t):>7.1f}{np.percentile(t, 95):>6.0f}")
+        print(line)
+
+
+if __name__ == "__main__":
+    main()
