@@ -35,7 +35,7 @@ import numpy as np
 
 from controllers.correction_blocks import angle_turns
 from controllers.corrector import CorrectorTask, _scalar
-from controllers.cspace_path import Chain, CSpacePath, Limits, certify
+from controllers.cspace_path import Chain, CSpacePath, Limits, certify, length_scale
 
 __all__ = ["MAX_NODES", "N_L", "N_PHI", "CSpacePath", "Reachability", "reachability",
            "search_path"]
@@ -44,8 +44,8 @@ N_PHI = 64
 """Default grid steps of φ1 between the ends of the searched range."""
 N_L = 9
 """Default grid values of each length with a stroke (l^0 is one of them)."""
-MAX_NODES = 4_000_000
-"""Budget: the most grid nodes (2 sheets x φ1 x l1 x l2 x l3) a search allocates (~40 MB)."""
+MAX_NODES = 2_000_000
+"""Budget: the most grid nodes (2 sheets x φ1 x l1 x l2 x l3) a search allocates."""
 PHI_MARGIN_RAD = math.pi / 4
 """The searched φ1 range reaches this far beyond the start's and the target's φ1."""
 MARGIN_STROKE_FRAC = 0.01
@@ -90,21 +90,24 @@ class _Grid:
 
 def _axis_through(a: float, b: float, lo: float, hi: float, n_steps: int
                   ) -> tuple[np.ndarray, int, int]:
-    """Uniform values within [lo, hi], about ``n_steps`` steps, with a and b among them.
+    """Uniform values within [lo, hi], about ``n_steps`` steps, with a among them and b too
+    unless it lies within half a step of a (then b's index is a's).
 
     Returns (values, index of a, index of b); needs lo <= a, b <= hi.
     """
-    span = abs(b - a)
     h = (hi - lo) / n_steps
-    if span > 0.0:
-        h = span / max(1, round(span / h))
-    first = min(a, b)
+    inner = round((b - a) / h)
+    if inner != 0:
+        h = (b - a) / inner
+        inner = abs(inner)
+    first = min(a, b) if inner else a
     below = math.floor((first - lo) / h + 1e-9)
-    inner = round(span / h)
-    above = math.floor((hi - max(a, b)) / h + 1e-9)
+    above = math.floor((hi - (max(a, b) if inner else a)) / h + 1e-9)
     values = first + h * np.arange(-below, inner + above + 1)
     ia, ib = (below, below + inner) if a <= b else (below + inner, below)
-    values[ia], values[ib] = a, b
+    values[ia] = a
+    if inner:
+        values[ib] = b
     return values, ia, ib
 
 
@@ -160,7 +163,7 @@ def _chart_configs(task: CorrectorTask, sign: np.ndarray, phi1: np.ndarray, l: n
     phi3 = phi2 + np.arctan2(rel.imag, rel.real) + 2.0 * math.pi * turns[1]
     lengths = np.stack([l[:, 0], l[:, 1], np.abs(rel)], axis=1)
     return np.concatenate([np.stack([phi1, phi2, phi3], axis=1),
-                           lengths / float(task.l0.mean())], axis=1)
+                           lengths / length_scale(task)], axis=1)
 
 
 def _free_space(task: CorrectorTask, grid: _Grid, hinge_rad: float
@@ -212,7 +215,7 @@ class _FlatGrid:
 def _flatten(free: np.ndarray, theta2: np.ndarray, glue: np.ndarray) -> _FlatGrid:
     shape = (2, *(n + 2 for n in free.shape[1:]))
     inner = (slice(None), *([slice(1, -1)] * 4))
-    padded, padded_theta = np.zeros(shape, dtype=bool), np.zeros(shape)
+    padded, padded_theta = np.zeros(shape, dtype=bool), np.zeros(shape, dtype=np.float32)
     padded[inner], padded_theta[inner] = free, theta2
     padded_glue = np.zeros(shape[1:], dtype=bool)
     padded_glue[inner[1:]] = glue
@@ -244,29 +247,34 @@ def _bfs(flat: _FlatGrid, seeds: tuple[list[int], list[int]], prefer: tuple[int,
     target seed, "") or (None, "start"/"target": the side whose free component closed).
     """
     avail = [flat.free.copy(), flat.free.copy()]
-    layers: list[list[np.ndarray]] = []           # layers[side][k]: nodes at distance k
+    layers: list[list[np.ndarray]] = []     # layers[side][k]: sorted nodes at distance k
+    fronts = []
     for side in range(2):
         front = np.zeros(flat.free.size, dtype=bool)
         front[seeds[side]] = True
         avail[side] &= ~front
-        layers.append([front])
+        layers.append([np.flatnonzero(front)])
+        fronts.append(front)
     buf = np.empty_like(flat.free)
-    meet = layers[0][0] & layers[1][0]
-    counts = [len(seeds[0]), len(seeds[1])]
+    meet = fronts[0] & fronts[1]
     side = 0
     while not meet.any():
-        side = 0 if counts[0] <= counts[1] else 1
-        new = _dilate(flat, layers[side][-1], buf)
+        side = 0 if layers[0][-1].size <= layers[1][-1].size else 1
+        new = _dilate(flat, fronts[side], buf)
         new &= avail[side]
-        counts[side] = int(np.count_nonzero(new))
-        if counts[side] == 0:
+        index = np.flatnonzero(new)
+        if index.size == 0:
             return None, ("start" if side == 0 else "target")
         avail[side] &= ~new
-        layers[side].append(new)
+        layers[side].append(index.astype(np.int32))
+        fronts[side] = new
         meet = new & ~avail[1 - side]             # new nodes the other side has reached
-    # the meeting node nearest the other side's seeds, ties to the lowest index
-    m = next(int(np.argmax(meet & layer)) for layer in layers[1 - side]
-             if (meet & layer).any())
+    # The meeting node nearest the other side's seeds (ties: the lowest index). It lies in
+    # the other side's last layer or the one before: deeper ones would have met earlier.
+    met = np.flatnonzero(meet)
+    other = layers[1 - side]
+    first = np.isin(met, other[-2]) if len(other) > 1 else np.zeros(met.size, dtype=bool)
+    m = int(met[first][0] if first.any() else met[0])
     back = [_descend(flat, layers[k], m, prefer) for k in range(2)]
     return back[0][::-1] + back[1][1:], ""
 
@@ -276,7 +284,7 @@ def _descend(flat: _FlatGrid, layers: list[np.ndarray], node: int,
     """Walk down the layers from ``node`` to a seed; ties go to lengths nearer ``prefer`` (the
     padded indices of l^0), so that the path keeps its lengths near l^0."""
     half = flat.free.size // 2
-    d = next(k for k, layer in enumerate(layers) if layer[node])
+    d = next(k for k, layer in enumerate(layers) if _holds(layer, node))
     path = [node]
     while d > 0:
         cur = path[-1]
@@ -285,12 +293,18 @@ def _descend(flat: _FlatGrid, layers: list[np.ndarray], node: int,
                   if ok[cur - k]]
         if flat.glue[cur % half]:
             cands.append(cur + half if cur < half else cur - half)
-        below = [c for c in cands if layers[d - 1][c]]
+        below = [c for c in cands if _holds(layers[d - 1], c)]
         idx = np.unravel_index(np.array(below), flat.shape)
         key = sum(np.abs(idx[2 + i] - prefer[i]) for i in range(3))
         path.append(below[int(np.argmin(key))])
         d -= 1
     return path
+
+
+def _holds(layer: np.ndarray, node: int) -> bool:
+    """Whether the sorted index array ``layer`` contains ``node``."""
+    k = int(np.searchsorted(layer, node))
+    return k < layer.size and int(layer[k]) == node
 
 
 def _densify(task: CorrectorTask, grid: _Grid, nodes: list[tuple[int, ...]],
@@ -368,7 +382,7 @@ def reachability(task: CorrectorTask, hinge_range_rad: float, *, n_phi: int = N_
     hard = Limits(l_min, task.l_max, hinge)
     phi_n, phi_k = task.phi_initial_rad, task.phi_target_rad
     turns = np.array([angle_turns(float(x)) for x in np.diff(phi_n)], dtype=float)
-    chain = Chain(task, turns, float(task.l0.mean()), ~(task.l_max > l_min))
+    chain = Chain(task, turns, length_scale(task), ~(task.l_max > l_min))
 
     def verdict(ok: bool, reason: str, grid: _Grid | None = None,
                 path: CSpacePath | None = None) -> Reachability:
@@ -384,10 +398,13 @@ def reachability(task: CorrectorTask, hinge_range_rad: float, *, n_phi: int = N_
     if not ends_ok[1]:
         return verdict(False, "target not free: " + _why_not_free(phi_k, turns, hinge))
 
-    margins = [_margins(task, hard, np.stack([phi_n, phi_k]), turns, f) for f in (1.0, 0.5)]
-    attempts = [(n_phi, n_l, *margins)]
+    # grid boxes and check limits: the planning margins, half of them, and (for the last
+    # attempt) a hair inside the hard limits, so that round-off keeps the grid's nodes valid
+    full, half, hair = (_margins(task, hard, np.stack([phi_n, phi_k]), turns, f)
+                        for f in (1.0, 0.5, 1e-6))
+    attempts = [(n_phi, n_l, full, half)]
     if refine:
-        attempts += [(2 * n_phi, n_l + 4, *margins), (2 * n_phi, n_l + 4, hard, hard)]
+        attempts += [(2 * n_phi, n_l + 4, full, half), (2 * n_phi, n_l + 4, hair, hard)]
     reason, grid = "", None
     for k, (steps, values, box, check) in enumerate(attempts):
         candidate = _build_grid(task, box, steps, values)

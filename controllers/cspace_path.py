@@ -1,6 +1,6 @@
 """Smooth, closure-exact paths of the closed chain with O1 and O4 fixed (eq. 4-7).
 
-A path is a curve in y = (φ1, φ2, φ3, l1/L, l2/L, l3/L) (L the mean l^0): straight segments
+A path is a curve in y = (φ1, φ2, φ3, l1/L, l2/L, l3/L) (``length_scale``): straight segments
 joined by quadratic Bézier arcs at the corners (tangent-continuous). Every point of the curve
 is projected onto the closure manifold O1 + Σ l_i u(φ_i) = O4 (eq. 6-7) before it is checked or
 returned, so the chain closes to round-off whatever the curve. ``certify`` turns waypoints
@@ -21,7 +21,7 @@ CLOSURE_TOL = 1e-9
 """Closure |O1 + Σ l_i u(φ_i) − O4| / L every sample of a path meets."""
 VERIFY_STEP = 0.005
 """Sample spacing of the final check along the curve, in y (rad, l/L)."""
-CHECK_STEP = 0.01
+CHECK_STEP = 0.02
 """Sample spacing of the checks of candidate segments and arcs, in y."""
 DEVIATION_SLACK = 0.1
 """How much farther from l^0 (as a fraction of the stroke) a shortcut may take the lengths
@@ -29,6 +29,13 @@ than the waypoints it replaces."""
 _NEWTON_ITERS = 8
 _NEWTON_TOL = 1e-13      # rows closed to this x L are left untouched (exact ends)
 _ARC_HALVINGS = 12
+_WEIGHT_KNEE = 0.02      # x stroke: where a length's correction weight is 1/2
+_WEIGHT_FLOOR = 1e-4     # its weight on a limit
+
+
+def length_scale(task: CorrectorTask) -> float:
+    """L: the power of two nearest the mean l^0 (l / L · L == l exactly, ends stay exact)."""
+    return 2.0 ** round(math.log2(float(task.l0.mean())))
 
 
 @dataclass(frozen=True)
@@ -52,17 +59,20 @@ class Chain:
     def project(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return (φ, l), each (N, 3), of the rows of ``y`` projected onto closure.
 
-        With a stroke on every link: the minimum-norm change of the lengths alone (closure is
-        linear in l: one exact step), so the angles are the curve's. Otherwise Gauss-Newton
-        with minimum-norm steps in y, the fixed links keeping their length. Rows closed to
-        1e-13 L are returned unchanged, but for the fixed lengths, which are set to l^0.
+        With a stroke on every link: a weighted minimum-norm change of the lengths alone
+        (closure is linear in l: one exact step), so the angles are the curve's. Otherwise
+        Gauss-Newton with weighted minimum-norm steps in y, the fixed links keeping their
+        length. A link's weight (``length_weights``) falls smoothly from 1 to 1e-4 near its
+        limits, so that a length riding on a limit stays there while the others close the
+        chain. Rows closed to 1e-13 L are returned unchanged (the fixed lengths set to l^0).
         """
         phi, l = y[:, :3].copy(), y[:, 3:] * self.scale
         l[:, self.fixed] = self.task.l0[self.fixed]     # exactly, whatever the scaling did
         target = self.task.o4_complex - complex(self.task.o1[0], self.task.o1[1])
-        w_l = np.where(self.fixed, 0.0, self.scale * self.scale)  # metric weight of l
+        w_l = np.where(self.fixed, 0.0, self.scale * self.scale) * self.length_weights(l)
+        moves_phi = float(self.fixed.any())              # φ moves only when a link is fixed
         rows = np.arange(len(phi))
-        for _ in range(1 if not self.fixed.any() else _NEWTON_ITERS):
+        for _ in range(_NEWTON_ITERS if moves_phi else 1):
             p, q = phi[rows], l[rows]
             e = np.exp(1j * p)
             r = (q * e).sum(axis=1) - target
@@ -71,8 +81,8 @@ class Chain:
                 break
             rows, p, q, e, r = rows[todo], p[todo], q[todo], e[todo], r[todo]
             # J = [i l_i e_i (d/dφ_i), e_i (d/dl_i)]; step −W Jᵀ (J W Jᵀ)⁻¹ r, real 2 x 2
-            ja = 1j * q * e * float(self.fixed.any())    # φ moves only when a link is fixed
-            jl = e * w_l
+            ja = 1j * q * e * moves_phi
+            jl = e * w_l[rows]
             a = (ja.real ** 2).sum(1) + (jl.real * e.real).sum(1)
             b = (ja.real * ja.imag).sum(1) + (jl.real * e.imag).sum(1)
             c = (ja.imag ** 2).sum(1) + (jl.imag * e.imag).sum(1)
@@ -83,6 +93,15 @@ class Chain:
             phi[rows] = p - (ja.real * mx + ja.imag * my)
             l[rows] = q - (jl.real * mx + jl.imag * my)
         return phi, l
+
+    def length_weights(self, l: np.ndarray) -> np.ndarray:
+        """(N, 3) weights of the length corrections: ε + (1 − ε) s² / (s² + s0²), with
+        s = (l − l_min)(l_max − l) / stroke (0 outside the limits), s0 = 2 % of the stroke and
+        ε = 1e-4; about 1 at mid-stroke, smooth in l."""
+        lo, hi, stroke = self.task.l_min, self.task.l_max, self.stroke
+        s = np.maximum(0.0, (l - lo) * (hi - l)) / stroke
+        s2, s02 = s * s, (_WEIGHT_KNEE * stroke) ** 2
+        return _WEIGHT_FLOOR + (1.0 - _WEIGHT_FLOOR) * s2 / (s2 + s02)
 
     def sample_ok(self, phi: np.ndarray, l: np.ndarray, lim: Limits) -> np.ndarray:
         """(N,) True where a sample closes the chain (``CLOSURE_TOL``) and meets ``lim``."""
@@ -204,7 +223,8 @@ def shortcut(chain: Chain, y: np.ndarray, lim: Limits) -> np.ndarray | None:
 def bezier_at(pieces: np.ndarray, cum: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Points at curve lengths ``s`` of the chain of quadratic Bézier pieces (P, 3, 6)."""
     k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(pieces) - 1)
-    t = np.clip((s - cum[k]) / (cum[k + 1] - cum[k]), 0.0, 1.0)[:, None]
+    span = cum[k + 1] - cum[k]
+    t = np.clip((s - cum[k]) / np.where(span > 0.0, span, 1.0), 0.0, 1.0)[:, None]
     a, m, c = pieces[k, 0], pieces[k, 1], pieces[k, 2]
     return (1.0 - t) ** 2 * a + 2.0 * t * (1.0 - t) * m + t * t * c
 
@@ -267,6 +287,14 @@ def certify(chain: Chain, y: np.ndarray, check: Limits, hard: Limits) -> CSpaceP
     kept), falling back to ``hard``; the final curve is checked against ``hard`` at every
     ``VERIFY_STEP``. Returns None when any of this fails.
     """
+    if len(y) == 1 or not np.any(y[1:] != y[0]):       # the target is the start
+        return CSpacePath(chain=chain, waypoints_phi_rad=y[:1, :3],
+                          waypoints_l=chain.task.l0[None, :].copy(), length=0.0,
+                          min_length_slack=float(np.min(np.minimum(
+                              chain.task.l0 - hard.lo, hard.hi - chain.task.l0) / chain.stroke)),
+                          min_hinge_slack_rad=float(hard.hinge_rad - np.abs(
+                              np.diff(y[0, :3]) - 2.0 * math.pi * chain.turns).max()),
+                          pieces=np.repeat(y[:1, None], 3, axis=1), cum=np.zeros(2))
     p = shortcut(chain, y, check)
     if p is None:
         p = shortcut(chain, y, hard)

@@ -83,9 +83,13 @@ def run(buckets: dict, **kwargs: object) -> dict[str, list[dict]]:
             start = time.perf_counter()
             r = reachability(ct, HINGE_RANGE_RAD, **kwargs)
             elapsed = time.perf_counter() - start
-            error = path_error(r.path, ct) if r.path is not None else ""
-            rows[name].append({"task": task, "reachable": r.reachable, "error": error,
-                               "time_s": elapsed, "grid": r.grid_shape, "reason": r.reason})
+            row = {"task": task, "reachable": r.reachable, "time_s": elapsed,
+                   "grid": r.grid_shape, "reason": r.reason, "error": ""}
+            if r.path is not None:
+                l, _ = r.path.evaluate(np.linspace(0.0, 1.0, 1001))
+                row.update(error=path_error(r.path, ct), length=r.path.length,
+                           deviation=float((np.abs(l - ct.l0) / (ct.l_max - ct.l_min)).max()))
+            rows[name].append(row)
     return rows
 
 
@@ -129,24 +133,30 @@ def main() -> None:
     report(run(buckets, n_phi=args.n_phi, n_l=args.n_l))
 
 
-RESOLUTIONS = ((24, 5), (32, 5), (48, 7), (64, 9), (96, 11), (128, 13), (192, 17))
+RESOLUTIONS = ((24, 5), (32, 5), (48, 7), (64, 9), (96, 11), (128, 13))
 
 
 def study(buckets: dict) -> None:
-    """Reachable share, time and verdicts that differ from the finest grid, per grid size."""
-    runs = {res: run(buckets, n_phi=res[0], n_l=res[1], refine=False,
-                     max_nodes=10_000_000) for res in RESOLUTIONS}
+    """Per single grid (no refinement): reachable share, verdicts that differ from the finest
+    grid's, time median and 95th percentile [ms], and the paths' median length S in (φ, l/L)
+    and median largest |l − l^0| / stroke."""
+    runs = {res: run(buckets, n_phi=res[0], n_l=res[1], refine=False) for res in RESOLUTIONS}
     finest = runs[RESOLUTIONS[-1]]
-    print(f"{'n_phi x n_l':<12}" + "".join(f"{b:>28}" for b in BUCKETS))
-    print(f"{'':<12}" + f"{'reach  differ  median  p95':>28}" * len(BUCKETS))
+    columns = "reach  diff   med   p95     S   dev"
+    print(f"{'n_phi x n_l':<12}" + "".join(f"{b:>{len(columns) + 2}}" for b in BUCKETS))
+    print(f"{'':<12}" + f"  {columns}" * len(BUCKETS))
     for res, rows in runs.items():
-        line = f"{res[0]:>4} x {res[1]:<5}"
+        line = f"{res[0]:>4} x {res[1]:<6}"
         for name in BUCKETS:
             rs, ref = rows[name], finest[name]
             t = np.array([r["time_s"] for r in rs]) * 1e3
             reach = np.mean([r["reachable"] for r in rs])
             diff = sum(a["reachable"] != b["reachable"] for a, b in zip(rs, ref, strict=True))
-            line += (f"{reach:>9.1%}{diff:>6}{np.median(t):>7.1f}{np.percentile(t, 95):>6.0f}")
+            paths = [r for r in rs if r["reachable"]]
+            length = np.median([r["length"] for r in paths])
+            dev = np.median([r["deviation"] for r in paths])
+            line += (f"{reach:>7.1%}{diff:>5}{np.median(t):>6.1f}{np.percentile(t, 95):>6.0f}"
+                     f"{length:>6.2f}{dev:>6.2f}")
         print(line)
 
 

@@ -150,6 +150,28 @@ def test_reachable_wherever_the_paper_corrector_plans_within_the_hinge_range(p):
     assert checked >= 12
 
 
+def test_scale_and_position_of_the_task_do_not_matter():
+    base = paper_task(30.0, 0.05, 1.0)
+    task = CorrectorTask(phi_initial_rad=base.phi_initial_rad,
+                         phi_target_rad=base.phi_target_rad, l0=0.2 * base.l0,
+                         dl_max=0.2 * base.dl_max, dl_min=0.2 * base.dl_min, o1=(0.3, -1.7))
+    r = reachability(task, HINGE)
+    assert r.reachable, r.reason
+    assert_valid_path(r.path, task)
+    assert np.allclose(r.resolution[1:], 0.2 * np.array(reachability(base, HINGE).resolution[1:]))
+
+
+def test_a_target_equal_to_the_start_is_a_path_at_rest():
+    task = paper_task(60.0, 0.3, 1.0)
+    same = CorrectorTask(phi_initial_rad=task.phi_initial_rad,
+                         phi_target_rad=task.phi_initial_rad, l0=task.l0, dl_max=task.dl_max,
+                         dl_min=task.dl_min)
+    r = reachability(same, HINGE)
+    assert r.reachable and r.path.length == 0.0
+    l, phi = r.path.evaluate(TAU)
+    assert np.all(phi == same.phi_initial_rad) and np.all(l == same.l0)
+
+
 # --- verdicts without a search -----------------------------------------------------------------
 
 def test_start_beyond_the_hinge_range_is_not_free():
