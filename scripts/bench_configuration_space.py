@@ -2,12 +2,16 @@
 
 Draws tasks of the physical family (``ReconfigurationTask.sample``: φ* in [10°, 170°], Δl_1m in
 [0.05, 0.9], p in [0.2, 2], shortening capped at 0.9 l^0) until each bucket holds ``--n``:
-region 4 of the corrector (any φ*), φ* <= 22° (any region), and the others. For every task it
-times one ``reachability`` call (which also builds the path), re-verifies the path on 4,001
-samples of τ, and prints per bucket the share reachable, the share with a valid path, the
-time's median, 95th percentile and maximum, and the grid that decided.
+region 4 of the corrector (any φ*), φ* <= 22° (any region; the two overlap), and the others.
+For every task it times one ``reachability`` call (which also builds the path: wall clock and
+this process' CPU time, the latter robust to other load on a shared machine), re-verifies the
+path on 4,001 samples of τ, and prints per bucket the share reachable, the share with a valid
+path, the times and how many tasks the finer grid decided. ``--resolutions`` instead compares
+single grids (no refinement) from 24 x 5 to 128 x 13 nodes: verdicts, time, path length and
+how far the lengths leave l^0.
 
-Usage: python scripts/bench_configuration_space.py [--n 200] [--seed 1] [--resolutions]
+Usage: python scripts/bench_configuration_space.py [--n 200] [--seed 1] [--n-phi 64] [--n-l 9]
+       [--resolutions]
 """
 
 from __future__ import annotations
@@ -43,16 +47,11 @@ def draw(n: int, seed: int) -> dict[str, list[tuple[ReconfigurationTask, Correct
     while min(len(v) for v in out.values()) < n:
         task = ReconfigurationTask.sample(rng)
         ct = corrector_task(task)
-        if plan(ct, 1001).worst_region == 4:
-            bucket = BUCKETS[0]
-        elif task.phi_star_deg <= 22.0:
-            bucket = BUCKETS[1]
-        else:
-            bucket = BUCKETS[2]
-        if task.phi_star_deg <= 22.0 and len(out[BUCKETS[1]]) < n:
-            out[BUCKETS[1]].append((task, ct))   # φ* <= 22° counts whatever its region
-        if bucket != BUCKETS[1] and len(out[bucket]) < n:
-            out[bucket].append((task, ct))
+        region4 = plan(ct, 1001).worst_region == 4
+        small = task.phi_star_deg <= 22.0
+        for name, member in zip(BUCKETS, (region4, small, not (region4 or small)), strict=True):
+            if member and len(out[name]) < n:
+                out[name].append((task, ct))
     return out
 
 
@@ -80,10 +79,10 @@ def run(buckets: dict, **kwargs: object) -> dict[str, list[dict]]:
     for name, tasks in buckets.items():
         rows[name] = []
         for task, ct in tasks:
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             r = reachability(ct, HINGE_RANGE_RAD, **kwargs)
-            elapsed = time.perf_counter() - start
-            row = {"task": task, "reachable": r.reachable, "time_s": elapsed,
+            elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+            row = {"task": task, "reachable": r.reachable, "time_s": elapsed, "cpu_s": cpu,
                    "grid": r.grid_shape, "reason": r.reason, "error": ""}
             if r.path is not None:
                 l, _ = r.path.evaluate(np.linspace(0.0, 1.0, 1001))
@@ -94,18 +93,20 @@ def run(buckets: dict, **kwargs: object) -> dict[str, list[dict]]:
 
 
 def report(rows: dict[str, list[dict]]) -> None:
-    print(f"{'bucket':<16}{'n':>5}{'reachable':>11}{'valid path':>12}{'median':>10}"
-          f"{'p95':>10}{'max':>10}  grids")
+    print("times in ms: wall clock (median, p95, max), then CPU time of this process (median, "
+          "p95; robust to other load on the machine); refined: tasks decided on a finer grid")
+    print(f"{'bucket':<16}{'n':>5}{'reachable':>11}{'valid path':>12}{'median':>8}"
+          f"{'p95':>7}{'max':>7}{'cpu med':>9}{'p95':>7}{'refined':>9}")
     for name, rs in rows.items():
         t = np.array([r["time_s"] for r in rs]) * 1e3
+        c = np.array([r["cpu_s"] for r in rs]) * 1e3
         reach = np.mean([r["reachable"] for r in rs])
         valid = np.mean([r["reachable"] and not r["error"] for r in rs])
-        grids: dict[str, int] = {}
-        for r in rs:
-            key = "x".join(map(str, r["grid"][1:]))
-            grids[key] = grids.get(key, 0) + 1
-        print(f"{name:<16}{len(rs):>5}{reach:>10.1%}{valid:>12.1%}{np.median(t):>8.1f}ms"
-              f"{np.percentile(t, 95):>8.1f}ms{t.max():>8.1f}ms  {grids}")
+        first = min(r["grid"][1] for r in rs if r["grid"])
+        refined = sum(1 for r in rs if r["grid"] and r["grid"][1] > 1.5 * first)
+        print(f"{name:<16}{len(rs):>5}{reach:>10.1%}{valid:>12.1%}{np.median(t):>8.1f}"
+              f"{np.percentile(t, 95):>7.1f}{t.max():>7.0f}{np.median(c):>9.1f}"
+              f"{np.percentile(c, 95):>7.1f}{refined:>9}")
     for name, rs in rows.items():
         for r in rs:
             if not r["reachable"] or r["error"]:
@@ -138,8 +139,8 @@ RESOLUTIONS = ((24, 5), (32, 5), (48, 7), (64, 9), (96, 11), (128, 13))
 
 def study(buckets: dict) -> None:
     """Per single grid (no refinement): reachable share, verdicts that differ from the finest
-    grid's, time median and 95th percentile [ms], and the paths' median length S in (φ, l/L)
-    and median largest |l − l^0| / stroke."""
+    grid's, CPU time median and 95th percentile [ms], and the paths' median length S in
+    (φ, l/L) and median largest |l − l^0| / stroke."""
     runs = {res: run(buckets, n_phi=res[0], n_l=res[1], refine=False) for res in RESOLUTIONS}
     finest = runs[RESOLUTIONS[-1]]
     columns = "reach  diff   med   p95     S   dev"
@@ -149,7 +150,7 @@ def study(buckets: dict) -> None:
         line = f"{res[0]:>4} x {res[1]:<6}"
         for name in BUCKETS:
             rs, ref = rows[name], finest[name]
-            t = np.array([r["time_s"] for r in rs]) * 1e3
+            t = np.array([r["cpu_s"] for r in rs]) * 1e3
             reach = np.mean([r["reachable"] for r in rs])
             diff = sum(a["reachable"] != b["reachable"] for a, b in zip(rs, ref, strict=True))
             paths = [r for r in rs if r["reachable"]]
