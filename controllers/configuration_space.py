@@ -21,8 +21,16 @@ Paths. The grid path (bidirectional breadth-first search by boolean dilation) is
 along the chart (each edge interpolated in (φ1, l1, l2, l3): closed configurations within the
 box), then ``controllers.cspace_path.certify`` shortcuts, rounds and re-verifies it. A
 "reachable" verdict is certified by that path, checked at every sample against closure,
-lengths and hinge range; "unreachable" means no path at the resolution of the finest grid
-searched, inside the searched range of φ1.
+lengths and hinge range; "unreachable" means no grid path at the resolution of the last grid
+searched inside the searched range of φ1, or a grid path along which no smooth path could be
+certified (the few tasks that pass within hundredths of a degree of the hinge range).
+
+Resolution. Measured on 600 tasks of the paper's family (``scripts/bench_configuration_space.py
+--resolutions``: 200 of region 4, 200 with φ* <= 22°, 200 others), single grids of 32 x 5 up to
+128 x 13 (φ1 steps x length values) give the same verdicts; 24 x 5 loses 2.5 % of region 4.
+Finer grids give paths whose lengths stay nearer l^0 where φ* is small (the largest
+|l − l^0| / stroke, median: 0.34 at 32 x 5, 0.22 at 64 x 9, 0.18 at 128 x 13) and take
+longer (the script prints the times); 64 x 9 is the default.
 """
 
 from __future__ import annotations
@@ -45,7 +53,8 @@ N_PHI = 64
 N_L = 9
 """Default grid values of each length with a stroke (l^0 is one of them)."""
 MAX_NODES = 2_000_000
-"""Budget: the most grid nodes (2 sheets x φ1 x l1 x l2 x l3) a search allocates."""
+"""Budget: the most grid nodes (2 sheets x φ1 x l1 x l2 x l3) a search allocates; a search
+takes about 50 bytes per node at its peak (2 million nodes: about 100 MB)."""
 PHI_MARGIN_RAD = math.pi / 4
 """The searched φ1 range reaches this far beyond the start's and the target's φ1."""
 MARGIN_STROKE_FRAC = 0.01
