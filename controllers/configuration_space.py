@@ -252,8 +252,11 @@ def _bfs(flat: _FlatGrid, seeds: tuple[list[int], list[int]], prefer: tuple[int,
          ) -> tuple[list[int] | None, str]:
     """Bidirectional breadth-first search from the start seeds to the target seeds.
 
-    Each step grows the smaller front by one node. Returns (flat nodes from a start seed to a
-    target seed, "") or (None, "start"/"target": the side whose free component closed).
+    Each step grows the smaller front by one node. Where a path exists this is as fast as
+    growing the start's front alone (the length axes fill within a few steps, so either way
+    the explored volume grows with the distance along φ1); where none does, the smaller
+    closed component ends the search early. Returns (flat nodes from a start seed to a target
+    seed, "") or (None, "start"/"target": the side whose free component closed).
     """
     avail = [flat.free.copy(), flat.free.copy()]
     layers: list[list[np.ndarray]] = []     # layers[side][k]: sorted nodes at distance k
