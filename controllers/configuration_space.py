@@ -15,7 +15,8 @@ task with ±0.05 strokes is a thin tube around the rigid four-bar's curve; in (�
 thin slab around l2 = const). The sheets meet where links 2 and 3 are collinear (θ3 = 0); the
 other fold of the triangle (θ3 = ±π) lies beyond every hinge range. A link without a stroke is
 one grid value, so the same search covers the rigid four-bar (φ1 times two sheets: its curve).
-Grid edges along which θ2 would pass ±π between the nodes are cut.
+Grid edges along which θ2 would pass ±π between the nodes are cut (θ3 cannot: its sign is the
+sheet's).
 
 Paths. The grid path (bidirectional breadth-first search by boolean dilation) is densified
 along the chart (each edge interpolated in (φ1, l1, l2, l3): closed configurations within the

@@ -197,7 +197,7 @@ def shortcut(chain: Chain, y: np.ndarray, lim: Limits) -> np.ndarray | None:
     dev = chain.deviation(y[:, 3:] * chain.scale)
     keep, i, last = [0], 0, len(y) - 1
 
-    def reachable(cand: np.ndarray) -> np.ndarray:
+    def valid(cand: np.ndarray) -> np.ndarray:
         bound = np.maximum.accumulate(dev[i:])[cand - i] + DEVIATION_SLACK
         return chain.curves_ok(*segment_samples(y[i], y[cand]), cand.size, lim, bound)
 
@@ -205,14 +205,14 @@ def shortcut(chain: Chain, y: np.ndarray, lim: Limits) -> np.ndarray | None:
         n = last - i
         cand = np.unique(i + np.ceil(n * 0.5 ** np.arange(math.ceil(math.log2(n)) + 1)))
         cand = cand.astype(int)
-        ok = reachable(cand)
+        ok = valid(cand)
         if not ok.any():
             return None
         best = int(cand[ok].max())
         above = cand[cand > best]
         if above.size and above.min() > best + 1:
             fill = np.unique(np.linspace(best + 1, above.min() - 1, 8).round()).astype(int)
-            ok = reachable(fill)
+            ok = valid(fill)
             if ok.any():
                 best = int(fill[ok].max())
         i = best
