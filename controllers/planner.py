@@ -93,9 +93,9 @@ class Plan:
     Attributes:
         task: The task planned.
         method: One of ``METHODS`` (``"none"``: no plan).
-        reachable: The kinematic bound's verdict (True when any plan was found, False when
-            the configuration-space search proves no path at its resolution, None when it
-            could not be run).
+        reachable: The kinematic bound's verdict (True when any plan was found or the
+            configuration-space grid connects start and target, False when it shows no path
+            at its resolution, None when it was not run).
         laws: A description of the chosen laws, waypoints or search path.
         candidates_checked: Candidate plans evaluated (the grid counts as one).
         plan_time_ms: Wall time of the planning.
@@ -388,13 +388,13 @@ def plan_configuration_change(task: CorrectorTask, hinge_range_rad: float, *,
 
     checked += 1
     bound = cs.reachability(task, r_own)
-    if not bound.reachable:
+    found = bound.path
+    if not bound.reachable or found is None:
+        if bound.reason.startswith("grid path found"):  # connected, but nothing certified
+            return done("none", None, None, reachable=True,
+                        message=f"reachable, the planner failed: {bound.reason}")
         return done("none", None, None, reachable=False,
                     message=f"unreachable for this robot: {bound.reason}")
-    found = cs.search_path(task, r_own)
-    if found is None:
-        return done("none", None, None, reachable=True,
-                    message="reachable, but the planner found no path it can verify")
     tau = np.linspace(0.0, 1.0, VERIFY_SAMPLES)
     traj = _cspace_references(task, found, tau)
     return done("search", None, traj, cspace=found,
