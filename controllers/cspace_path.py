@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.angle_laws import AngleLaw, quintic
 from controllers.corrector import CorrectorTask
 
 CLOSURE_TOL = 1e-9
@@ -147,9 +148,9 @@ class Chain:
 class CSpacePath:
     """A closure-exact, limit-respecting path from the start to the target, τ in [0, 1].
 
-    The curve (see the module docstring) is traversed along its length by the rest-to-rest
-    quintic s(τ) = S (10τ³ − 15τ⁴ + 6τ⁵): zero velocity and acceleration at both ends,
-    continuous velocity in between.
+    The curve (see the module docstring) is traversed along its length by a time law,
+    s(τ) = S q(τ): by default the rest-to-rest quintic q = 10τ³ − 15τ⁴ + 6τ⁵ (zero velocity
+    and acceleration at both ends, continuous velocity in between).
     """
 
     chain: Chain
@@ -161,8 +162,10 @@ class CSpacePath:
     pieces: np.ndarray              # (P, 3, 6) Bézier control points (A, M, C) in y
     cum: np.ndarray                 # (P + 1,) cumulative piece lengths, cum[-1] = S
 
-    def evaluate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return lengths l (N, 3) and absolute angles φ (N, 3) [rad] at times ``tau``.
+    def evaluate(self, tau: np.ndarray,
+                 time_law: AngleLaw = quintic) -> tuple[np.ndarray, np.ndarray]:
+        """Return lengths l (N, 3) and absolute angles φ (N, 3) [rad] at times ``tau``
+        (``time_law`` q(τ), q(0) = 0, q(1) = 1, is the share of the curve's length done).
 
         φ is real-valued and continuous (no 2π jumps); l and φ close the chain at O4 to
         round-off and equal the task's start at τ = 0 and its target at τ = 1 exactly.
@@ -174,7 +177,7 @@ class CSpacePath:
         if t.ndim != 1 or t.size == 0 or not (t.min() >= 0.0 and t.max() <= 1.0):
             raise ValueError(f"tau must be a non-empty 1-D array within [0, 1], got shape "
                              f"{t.shape}, range [{np.min(t, initial=0)}, {np.max(t, initial=0)}]")
-        s = self.length * t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+        s = self.length * time_law(t)
         phi, l = self.chain.project(bezier_at(self.pieces, self.cum, s))
         return l, phi
 

@@ -21,8 +21,9 @@ Candidates 2-4 are checked with the paper's corrector (2 → 1 → 3, eq. 12-30)
 grid of (s1, s3): every stage is a function of the law values alone (``corrector.references``),
 so one evaluation of the grid answers every law at once. A configuration is allowed when it is
 not a singular position and both rotary drives stay within their range (no folding). Paths are
-shortened on the grid, then each straight piece becomes a rest-to-rest quintic in time, and
-the whole plan is verified densely before it is accepted.
+shortened on the grid and done at constant speed along their length, as the paper's law is
+(rest-to-rest quintics, per piece or along the whole path, slipped the fixed supports more in
+closed loop), and the whole plan is verified densely before it is accepted.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.angle_laws import quintic
+from controllers.angle_laws import linear
 from controllers.correction_blocks import STAGE_SINGULAR
 from controllers.corrector import CorrectorTask, ReferenceTrajectory, evaluate, references
 from controllers.validation import check_int, check_scalar
@@ -57,8 +58,9 @@ METHODS = ("paper", "family", "monotone", "waypoints", "search", "none")
 class LawPath:
     """A polyline of the side links' law parameters (s1, s3) from (0, 0) to (1, 1).
 
-    In time, each straight piece is a rest-to-rest quintic, its share of T proportional to its
-    length (the paper's path is the diagonal at constant speed: ``paper=True``).
+    In time, each straight piece is done at constant speed, as the paper's law (eq. 46) does
+    its diagonal, its share of T proportional to its length (``paper=True``: the paper's law
+    itself).
     """
 
     vertices: np.ndarray  # (K, 2)
@@ -74,7 +76,7 @@ class LawPath:
         ends = np.concatenate(([0.0], np.cumsum(seg) / seg.sum()))
         k = np.clip(np.searchsorted(ends, t, side="right") - 1, 0, len(seg) - 1)
         local = (t - ends[k]) / (ends[k + 1] - ends[k])
-        q = quintic(np.clip(local, 0.0, 1.0))[:, None]
+        q = np.clip(local, 0.0, 1.0)[:, None]
         s = v[k] + q * (v[k + 1] - v[k])
         return s[:, 0], s[:, 0], s[:, 1]
 
@@ -83,7 +85,7 @@ class LawPath:
         if self.paper:
             return "paper's linear law (eq. 46): s1 = s3 = τ"
         pts = " → ".join(f"({a:.3g}, {b:.3g})" for a, b in self.vertices)
-        return f"(s1, s3) = {pts}, rest-to-rest quintic on each piece"
+        return f"(s1, s3) = {pts}, constant speed on each piece"
 
 
 @dataclass(frozen=True)
@@ -404,7 +406,7 @@ def plan_configuration_change(task: CorrectorTask, hinge_range_rad: float, *,
 def _cspace_references(task: CorrectorTask, path, tau: np.ndarray) -> ReferenceTrajectory:
     """A configuration-space path as the block's output (stage 0: no corrector stage)."""
     t = np.asarray(tau, dtype=float)
-    l, phi = path.evaluate(t)
+    l, phi = path.evaluate(t, time_law=linear)
     to_max, to_min = task.l_max - l, l - task.l_min
     dphi = phi - task.phi_target_rad
     n = len(t)
