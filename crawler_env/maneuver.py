@@ -9,7 +9,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from controllers.analytic import AnalyticController
+from controllers.registry import load_controller
 from crawler_env import ENV_ID, consts, make, physics
 from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.io import atomic_path
@@ -65,11 +65,16 @@ class ManeuverResult:
         }
 
 
+ANALYTIC_CONTROLLERS = ("analytic", "planner")  # the registry's controllers with a plan
+
+
 def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
                  settle_time_s: float = 2.0, law: str = "linear", seed: int = 0,
                  env_kwargs: dict | None = None, on_step: StepHook | None = None,
-                 wrap_env: Callable[[gym.Env], gym.Env] | None = None) -> ManeuverResult:
-    """Drive ``CrawlerReconfigure-v1`` through ``task`` with the analytic controller.
+                 wrap_env: Callable[[gym.Env], gym.Env] | None = None,
+                 controller: str = "analytic") -> ManeuverResult:
+    """Drive ``CrawlerReconfigure-v1`` through ``task`` with an analytic controller
+    (``controller``: "analytic", the paper's laws, or "planner", the gait block's planner).
 
     The episode runs for the whole ``maneuver_time_s + settle_time_s`` (no early stop on
     success); success is judged on the final state. A task the corrector finds impossible is
@@ -84,7 +89,10 @@ def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
     try:
         if wrap_env is not None:
             env = wrap_env(env)
-        controller = AnalyticController.for_env(env, law=law)
+        if controller not in ANALYTIC_CONTROLLERS:
+            raise ValueError(f"controller must be one of {ANALYTIC_CONTROLLERS}, got "
+                             f"{controller!r}")
+        controller = load_controller(controller, law=law).make(env)
         obs, info = env.reset(seed=seed, options={"task": task})
         traj = controller.plan(obs)
         u = env.unwrapped

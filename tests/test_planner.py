@@ -150,3 +150,63 @@ def test_plan_bad_input_is_one_line_exit_2(capsys, argv, word):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and word in err
+
+
+# --- the kinematic bound ----------------------------------------------------------------------
+
+def test_a_rigid_chain_target_it_cannot_reach_is_reported_unreachable():
+    """Zero strokes: the chain is a rigid four-bar with O1, O4 fixed (l = 0.5, 1, 1, ground
+    1.2). Its two assembly modes (O3 on either side of O2O4) are not connected: links 2 and 3
+    never line up, so the mirrored target is unreachable; the paper's own maneuver with zero
+    strokes (equal links) is a four-bar motion the planner finds."""
+    o2 = 0.5 * np.exp(0.3j)
+    w = 1.2 - o2
+    beta = math.acos((1.0 + abs(w) ** 2 - 1.0) / (2 * abs(w)))
+    angles = []
+    for mode in (1.0, -1.0):
+        o3 = o2 + (w / abs(w)) * np.exp(1j * mode * beta)
+        angles.append([0.3, float(np.angle(o3 - o2)), float(np.angle(1.2 - o3))])
+    task = CorrectorTask(phi_initial_rad=angles[0], phi_target_rad=angles[1],
+                         l0=[0.5, 1.0, 1.0], dl_max=np.zeros(3), dl_min=np.zeros(3))
+    plan = plan_configuration_change(task, HINGE)
+    assert not plan.feasible and plan.reachable is False
+    assert plan.message.startswith("unreachable for this robot")
+    rigid_paper = plan_configuration_change(_task(30.0, 0.0, 1.0), HINGE)
+    assert rigid_paper.feasible and rigid_paper.method == "search"
+    assert np.all(np.abs(rigid_paper.references(np.linspace(0, 1, 101)).l - 1.0) < 1e-9)
+
+
+def test_the_bound_and_the_planner_agree_on_a_grid():
+    from controllers.configuration_space import reachability
+
+    agree = total = 0
+    for phi in (12.0, 20.0, 30.0, 60.0, 120.0):
+        for dl in (0.03, 0.1, 0.3):
+            task = _task(phi, dl, 1.0)
+            plan = plan_configuration_change(task, HINGE)
+            bound = reachability(task, HINGE - HINGE_MARGIN_RAD)
+            total += 1
+            agree += plan.feasible == bound.reachable or (plan.feasible and plan.method
+                                                          != "search")
+            if plan.feasible:
+                assert plan.reachable
+    assert agree == total
+
+
+# --- closed loop ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("phi_star", "dl1m", "p"), [(30.0, 0.05, 1.0), (15.0, 0.3, 1.0)])
+def test_the_planner_controller_executes_what_the_paper_calls_impossible(phi_star, dl1m, p):
+    """A region-4 task and a φ* <= 22° task: planned and executed in physics, the supports
+    held (slip within 0.5 % of l^0), the target reached."""
+    import crawler_env
+    from controllers.analytic import AnalyticController
+    from crawler_env.rollout import rollout
+
+    env = crawler_env.make(crawler_env.ENV_ID, action_mode="absolute")
+    controller = AnalyticController.for_env(env, planner="planner", observer=True)
+    task = ReconfigurationTask.from_paper(phi_star, dl1m, p)
+    episode = rollout(env, controller, options={"task": task}, history=False)
+    assert controller.planned.method != "paper" and not controller.motion_impossible
+    assert episode.success
+    assert episode.final_info["max_slip_fixed_m"] < 0.005 * 0.2

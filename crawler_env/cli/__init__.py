@@ -18,6 +18,7 @@ from pathlib import Path
 _SUBCOMMANDS: tuple[str, ...] = (
     "corrector_cmd",
     "plan_cmd",
+    "plan_maps_cmd",
     "crawl_cmd",
     "goto_cmd",
     "regions_cmd",

@@ -20,9 +20,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     "at p = 1, then write compare.md (markdown table), compare.json, "
                     "success_maps.png (success per grid cell with the corrector's region "
                     "boundaries) and the RL policy's learning curve beside them.")
-    p.add_argument("--controllers", type=_names, default=["analytic", "rl"], metavar="LIST",
-                   help=f"comma-separated controllers, of {controller_names()} (default "
-                        "analytic,rl)")
+    p.add_argument("--controllers", type=_names, default=["analytic", "planner", "rl"],
+                   metavar="LIST", help=f"comma-separated controllers, of {controller_names()} "
+                                        "(default analytic,planner,rl)")
     p.add_argument("--model", type=Path, default=None, metavar="PATH",
                    help="RL run folder or model .zip (default: the shipped policy)")
     p.add_argument("--episodes", type=int, default=100, metavar="N",

@@ -21,8 +21,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "a PNG of simulated l_i(t), φ_i(t) over the analytic references and a Rerun recording "
             "of the episode (view it with `crawler playback`). Exit code 0 when the "
             "maneuver succeeds, 1 when it fails or the corrector declares it impossible."))
-    add_task_arguments(p, settle_help="simulated seconds held at the target after T, >= 0 "
-                                      "(default 2)")
+    add_task_arguments(p, settle_help="simulated seconds held at the target after T, in "
+                                      "[0, 3600] (default 2)")
+    p.add_argument("--controller", choices=("analytic", "planner"), default="analytic",
+                   help="analytic: the paper's laws (region 4 and φ* <= 22° are refused); "
+                        "planner: the gait block's planner chooses the laws, waypoints or "
+                        "lengths (default analytic)")
     p.add_argument("--out", type=Path, default=Path("out/demo"), metavar="DIR",
                    help="folder for demo.png, demo.json and demo.rrd, created if missing "
                         "(default out/demo)")
@@ -45,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     recording, wrap_env = _recorder(args.out / "demo.rrd", args.no_record)
     result = run_maneuver(task, maneuver_time_s=args.time, settle_time_s=args.settle,
-                          law=args.law, wrap_env=wrap_env)
+                          law=args.law, wrap_env=wrap_env, controller=args.controller)
     summary = result.summary()
     outputs = {} if recording is None else {"recording": str(recording)}
     if not result.motion_impossible and not args.no_plot:
