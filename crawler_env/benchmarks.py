@@ -40,7 +40,7 @@ TARGET_OVERHEAD_SHARE = 0.25
 TARGET_CLOSED_LOOP = 50.0  # simulated seconds per wall-clock second
 TARGET_TRAINING = 2500.0  # PPO env steps per second
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
-_SECTIONS = 6
+_SECTIONS = 9
 
 METHOD = """\
 - **Interleaving.** Each section runs its cases once per round, in order (A, B, A, B, ...), after
@@ -465,8 +465,9 @@ def bench_closed_loop(env: gym.Env, rec: DemoRecording, cfg: BenchConfig) -> lis
     ]
 
 
-def measure_training_throughput(total_timesteps: int) -> float | None:
-    """PPO env steps per second of ``crawler_env.train`` with its defaults; None if it is missing.
+def measure_training_throughput(total_timesteps: int, env: str | None = None) -> float | None:
+    """PPO env steps per second of ``crawler_env.train`` with its defaults (on ``env``, its
+    default when None); None if it is missing.
 
     Contract: ``crawler_env.train`` has a ``TrainArgs`` dataclass with a ``total_timesteps``
     field and ``train(args)``. It runs for n and 2n steps in a temporary working directory (so
@@ -490,6 +491,8 @@ def measure_training_throughput(total_timesteps: int) -> float | None:
             folder.mkdir()
             with contextlib.chdir(folder):
                 args = dataclasses.replace(module.TrainArgs(), total_timesteps=n)
+                if env is not None:
+                    args = dataclasses.replace(args, env=env)
                 start = time.perf_counter()
                 result = module.train(args)
                 runs.append(_steps_and_wall(result, n, time.perf_counter() - start))
@@ -550,6 +553,14 @@ def run_benchmarks(cfg: BenchConfig,
         env.close()
     say(f"[bench 6/{_SECTIONS}] PPO training")
     report.rows += bench_training(cfg)
+    from crawler_env import bench_gait_block as gb
+
+    say(f"[bench 7/{_SECTIONS}] gait block: planner and gaits")
+    report.rows += gb.bench_planner(cfg) + gb.bench_gaits(cfg)
+    say(f"[bench 8/{_SECTIONS}] PPO training on CrawlerLocomotion-v0")
+    report.rows += gb.bench_locomotion_training(cfg)
+    say(f"[bench 9/{_SECTIONS}] batch backends: process pool and Ray")
+    report.rows += gb.bench_backends(cfg)
     report.wall_s = time.perf_counter() - start
     if hasattr(os, "getloadavg"):  # other processes on the machine, the main source of noise
         report.machine["load average (1, 5, 15 min) at end"] = _load()

@@ -140,6 +140,36 @@ def evaluate_controller(name: str, tasks: Sequence[ReconfigurationTask], *,
     return run_batch(run_job, jobs, backend=backend or LOCAL, progress=progress)
 
 
+PHI_GRID_DEG = (10, 30, 50, 70, 90, 110, 130, 150, 170)
+"""φ* of the success maps (``compare``), at p = 1."""
+DL1M_GRID = (0.05, 0.1, 0.15, 0.2, 0.3, 0.45, 0.6, 0.9)
+"""Δl_1m of the success maps."""
+SMALL_GRID = ((30, 90, 150), (0.1, 0.6))
+
+
+def compare(controllers: Sequence[str], *, model: str | None = None, episodes: int = 100,
+            grid: str = "paper", backend=None, progress: bool = True) -> dict:
+    """The held-out evaluation and the p = 1 success map of several registered controllers
+    (``crawler compare``): {"summaries": {name: summarize(...)}, "maps": {name: rows of
+    success}, "phi_star_deg", "dl1m"}. ``model`` goes to the controllers that take one."""
+    from controllers.registry import CONTROLLERS
+
+    phis, dls = (PHI_GRID_DEG, DL1M_GRID) if grid == "paper" else SMALL_GRID
+    grid_tasks = [ReconfigurationTask.from_paper(phi, dl, 1.0) for dl in dls for phi in phis]
+    held_out = held_out_tasks(n_per_region=episodes // len(REGIONS))
+    summaries, maps = {}, {}
+    for name in controllers:
+        runs = evaluate_controller(name, [*held_out, *grid_tasks],
+                                   model=model if CONTROLLERS[name].takes_model else None,
+                                   backend=backend, progress=name if progress else False)
+        summaries[name] = summarize(runs[:len(held_out)])
+        cells = runs[len(held_out):]
+        maps[name] = [[cells[i * len(phis) + j].success for j in range(len(phis))]
+                      for i in range(len(dls))]
+    return {"summaries": summaries, "maps": maps, "phi_star_deg": list(phis),
+            "dl1m": list(dls)}
+
+
 def success_rate_in(summary: dict, regions: Sequence[int] = (2, 1, 3)) -> float:
     """Success over the episodes of ``summary`` whose task lies in ``regions`` (default 2, 1,
     3, where the paper's laws can plan); NaN when there are none."""

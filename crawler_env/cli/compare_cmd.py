@@ -7,9 +7,6 @@ import json
 import shutil
 from pathlib import Path
 
-PHI_GRID_DEG = (10, 30, 50, 70, 90, 110, 130, 150, 170)
-DL1M_GRID = (0.05, 0.1, 0.15, 0.2, 0.3, 0.45, 0.6, 0.9)
-
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.registry import controller_names
@@ -53,28 +50,18 @@ def run(args: argparse.Namespace) -> int:
     from controllers.registry import CONTROLLERS, load_controller
     from crawler_env.batch import backend_from_args
     from crawler_env.cli.evaluate_cmd import check_episodes, format_table
-    from crawler_env.envs.reconfigure import ReconfigurationTask
-    from crawler_env.evaluation import evaluate_controller, held_out_tasks, summarize
+    from crawler_env.evaluation import compare
     from crawler_env.io import atomic_open
 
     check_episodes(args.episodes)
     backend = backend_from_args(args)
-    models = {name: args.model if CONTROLLERS[name].takes_model else None
-              for name in args.controllers}
-    for name, model in models.items():  # a missing model fails before any work
-        load_controller(name, model)
+    for name in args.controllers:  # a missing model fails before any work
+        load_controller(name, args.model if CONTROLLERS[name].takes_model else None)
     args.out.mkdir(parents=True, exist_ok=True)
-    phis, dls = (PHI_GRID_DEG, DL1M_GRID) if args.grid == "paper" else ((30, 90, 150), (0.1, 0.6))
-    grid_tasks = [ReconfigurationTask.from_paper(phi, dl, 1.0) for dl in dls for phi in phis]
-    held_out = held_out_tasks(n_per_region=args.episodes // 4)
-    summaries, maps = {}, {}
-    for name, model in models.items():
-        episodes = evaluate_controller(name, [*held_out, *grid_tasks], model=model,
-                                       backend=backend, progress=name)
-        summaries[name] = summarize(episodes[:len(held_out)])
-        grid = episodes[len(held_out):]
-        maps[name] = [[grid[i * len(phis) + j].success for j in range(len(phis))]
-                      for i in range(len(dls))]
+    result = compare(args.controllers, model=args.model, episodes=args.episodes,
+                     grid=args.grid, backend=backend)
+    summaries, maps = result["summaries"], result["maps"]
+    phis, dls = result["phi_star_deg"], result["dl1m"]
     table = format_table(summaries)
     with atomic_open(args.out / "compare.md") as fh:
         fh.write(f"# Controllers on the held-out tasks: {', '.join(summaries)}\n\n" + table

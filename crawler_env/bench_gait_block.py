@@ -1,0 +1,107 @@
+"""Benchmark rows of the gait block and what builds on it: planning time, gaits in closed loop,
+locomotion training, the batch backends (sections 7-9 of ``crawler bench``)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from crawler_env.benchmarks import BenchConfig, Row, _status, measure_training_throughput
+
+TARGET_PLAN_MEDIAN_S = 0.050
+TARGET_PLAN_P95_S = 0.200
+TARGET_GAIT_REAL_TIME = 50.0  # simulated seconds per wall-clock second
+TARGET_LOCOMOTION_TRAINING = 2500.0  # PPO env steps per second
+TARGET_RAY_OVERHEAD = 1.20  # Ray over the process pool, same work
+
+
+def bench_planner(cfg: BenchConfig) -> list[Row]:
+    """Section 7a-b: planning time of the gait block's planner on the held-out tasks."""
+    from controllers.planner import plan_configuration_change
+    from crawler_env.evaluation import held_out_tasks
+    from crawler_env.params import RobotParams
+
+    tasks = [t.corrector_task(np.ones(3)) for t in held_out_tasks(5 if cfg.quick else 25)]
+    hinge = RobotParams().hinge_range_rad
+    plan_configuration_change(tasks[0], hinge)  # warm-up
+    times = []
+    for task in tasks:
+        start = time.perf_counter()
+        plan_configuration_change(task, hinge)
+        times.append(time.perf_counter() - start)
+    median, p95 = float(np.median(times)), float(np.percentile(times, 95))
+    note = f"{len(tasks)} held-out tasks (every region), one plan each"
+    return [Row("7a", "planner, median per task", 1e3 * median, "ms",
+                median / TARGET_PLAN_MEDIAN_S, "time / target", "<= 50 ms",
+                _status(median <= TARGET_PLAN_MEDIAN_S), note),
+            Row("7b", "planner, 95th percentile", 1e3 * p95, "ms", p95 / TARGET_PLAN_P95_S,
+                "time / target", "<= 200 ms", _status(p95 <= TARGET_PLAN_P95_S), note)]
+
+
+def bench_gaits(cfg: BenchConfig) -> list[Row]:
+    """Section 7c: a gait in closed loop (``crawler crawl --gait inchworm``), simulated time
+    per wall-clock second of its control loop."""
+    from crawler_env.crawl import run_gait
+
+    cycles = 1 if cfg.quick else 4
+    rates = []
+    for _ in range(cfg.repeats):
+        result = run_gait("inchworm", cycles=cycles, stage_time_s=1.3, settle_s=0.2)
+        rates.append(float(result.t_s[-1]) / result.wall_time_s)
+    rate = float(np.median(rates))
+    return [Row("7c", "gait in closed loop, `crawler crawl --gait inchworm`", rate,
+                "sim s / s", rate / TARGET_GAIT_REAL_TIME, "rate / target", ">= 50",
+                _status(rate >= TARGET_GAIT_REAL_TIME),
+                f"{cycles} cycles, median of {cfg.repeats}")]
+
+
+def bench_locomotion_training(cfg: BenchConfig) -> list[Row]:
+    """Section 8: PPO on ``CrawlerLocomotion-v0`` with the training script's defaults."""
+    name, target = "PPO training, CrawlerLocomotion-v0, TrainArgs defaults", ">= 2,500"
+    if cfg.training_steps == 0:
+        return [Row("8a", name, None, "steps/s", target=target, status="SKIP",
+                    note="skipped (training steps 0; --quick skips it by default)")]
+    rate = measure_training_throughput(cfg.training_steps, env="CrawlerLocomotion-v0")
+    return [Row("8a", name, rate, "steps/s", rate / TARGET_LOCOMOTION_TRAINING,
+                "rate / target", target, _status(rate >= TARGET_LOCOMOTION_TRAINING),
+                f"n = {cfg.training_steps}: rate from runs of n and 2n steps")]
+
+
+def bench_backends(cfg: BenchConfig) -> list[Row]:
+    """Section 9: ``crawler compare`` with its defaults (three controllers on the held-out
+    set and the p = 1 map; ``--quick``: 8 episodes and the small map, the analytic controller)
+    in 1 process, on a process pool and on a local Ray instance of 2 workers (its start and
+    shutdown included)."""
+    from crawler_env.batch import Backend
+    from crawler_env.evaluation import compare
+
+    kwargs = ({"controllers": ["analytic"], "episodes": 8, "grid": "small"} if cfg.quick
+              else {"controllers": ["analytic", "planner", "rl"]})
+
+    def timed(backend: Backend) -> float:
+        start = time.perf_counter()
+        compare(backend=backend, progress=False, **kwargs)
+        return time.perf_counter() - start
+
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        ray_s = None
+    else:
+        ray_s = timed(Backend("ray", workers=2))
+    one, two = timed(Backend("local")), timed(Backend("process", workers=2))
+    note = "`crawler compare`" + (" --quick sizes" if cfg.quick else " defaults")
+    rows = [Row("9a", "crawler compare, 1 process", one, "s", note=note),
+            Row("9b", "crawler compare, process pool of 2", two, "s", one / two,
+                "speed-up over 1 worker", note=note)]
+    if ray_s is None:
+        rows.append(Row("9c", "crawler compare, Ray (2 CPUs)", None, "s", status="SKIP",
+                        note="ray is not installed (pip install 'telescopic-crawler[cluster]')"))
+    else:
+        rows.append(Row("9c", "crawler compare, local Ray instance of 2 CPUs", ray_s, "s",
+                        ray_s / two, "Ray / process pool", "<= 1.2",
+                        _status(ray_s / two <= TARGET_RAY_OVERHEAD),
+                        note + "; Ray's start and shutdown included"))
+    return rows
+
