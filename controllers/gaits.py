@@ -37,6 +37,12 @@ MIDDLE = (F, X, X, F)
 ENDS = (X, F, F, X)
 
 
+STAGE_TIME_RANGE_S = (0.05, 600.0)
+"""Allowed duration T of a stage's motion."""
+SETTLE_RANGE_S = (0.0, 60.0)
+"""Allowed hold at a stage's target before the pads switch."""
+
+
 @dataclass(frozen=True)
 class GaitSettings:
     """What every gait needs to know about the robot and the timing.
@@ -69,8 +75,8 @@ class GaitSettings:
         return 0.5 * float(np.sum(np.add(self.l_min_m, self.l_max_m)))
 
     def __post_init__(self) -> None:
-        check_scalar("stage_time_s", self.stage_time_s, 0.05, 600.0)
-        check_scalar("settle_s", self.settle_s, 0.0, 60.0)
+        check_scalar("stage_time_s", self.stage_time_s, *STAGE_TIME_RANGE_S)
+        check_scalar("settle_s", self.settle_s, *SETTLE_RANGE_S)
         for i in range(3):
             check_scalar(f"l_max_m[{i}]", self.l_max_m[i], self.l_min_m[i], None)
 
@@ -312,6 +318,15 @@ class Goto:
     _pending: Stage | None = field(default=None, repr=False)
     _crawl_pull: np.ndarray | None = field(default=None, repr=False)
     replans: int = 0
+
+    @staticmethod
+    def least_time_s(settings: GaitSettings, distance_m: float, turn_rad: float) -> float:
+        """A lower bound of the time to the goal: whole strokes at the longest reach (each
+        cycle two stages and two settles) and the turns at the settings' turn rate."""
+        stroke_m = float(np.sum(np.subtract(settings.l_max_m, settings.l_min_m)))
+        cycles = distance_m / stroke_m
+        crawl_s = cycles * 2.0 * (settings.stage_time_s + settings.settle_s)
+        return crawl_s + abs(turn_rad) / settings.turn_rate_rad_per_s
 
     def error(self, start: ChainState) -> tuple[float, float, float]:
         """The goal in the robot's frame: (Δx, Δy) [m] and Δψ [rad] wrapped to (−π, π]."""

@@ -18,7 +18,15 @@ import numpy as np
 
 from controllers.gait import body_pose
 from controllers.gait_controller import GaitController
-from controllers.gaits import GAITS, GaitSettings, Inchworm, Stepper
+from controllers.gaits import (
+    GAITS,
+    SETTLE_RANGE_S,
+    STAGE_TIME_RANGE_S,
+    GaitSettings,
+    Inchworm,
+    Stepper,
+)
+from controllers.validation import check_scalar
 from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, consts, make, physics
 from crawler_env.io import atomic_path
 from crawler_env.rollout import rollout
@@ -114,7 +122,12 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
     block's references as the ghost, ``walls`` drawn)."""
     if gait not in GAITS:
         raise ValueError(f"unknown gait {gait!r}; allowed: {sorted(GAITS)}")
-    cycle_s = STAGES_PER_CYCLE * (stage_time_s + settle_s)
+    check_scalar("stage_time_s", stage_time_s, *STAGE_TIME_RANGE_S)
+    check_scalar("settle_s", settle_s, *SETTLE_RANGE_S)
+    # Room for the slowest stage a gait can ask for (a half turn at the settings' turn
+    # rate); the run ends when the gait block says done.
+    longest_stage_s = max(stage_time_s, math.pi / GaitSettings.turn_rate_rad_per_s)
+    cycle_s = STAGES_PER_CYCLE * (longest_stage_s + settle_s)
     episode_s = max_time_s if max_time_s is not None else cycles * cycle_s + 2 * settle_s
     kwargs = {"action_mode": "absolute", "episode_time_s": episode_s, **(env_kwargs or {})}
     if gait == "goto":  # the episode ends where the gait block's tolerances are met

@@ -47,8 +47,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.gaits import GAITS
-    from controllers.validation import check_int
+    from controllers.gaits import GAITS, SETTLE_RANGE_S, STAGE_TIME_RANGE_S
+    from controllers.validation import check_int, check_scalar
     from crawler_env.crawl import plot_paths, run_gait
     from crawler_env.io import atomic_open
 
@@ -60,6 +60,8 @@ def run(args: argparse.Namespace) -> int:
     if args.gait is None:
         raise ValueError("--gait NAME is required (crawler crawl --list names the gaits)")
     check_int("--cycles", args.cycles, 1, MAX_CYCLES)
+    check_scalar("--stage-time", args.stage_time, *STAGE_TIME_RANGE_S)
+    check_scalar("--settle", args.settle, *SETTLE_RANGE_S)
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / f"{args.gait}.rrd")
     result = run_gait(args.gait, cycles=args.cycles, stage_time_s=args.stage_time,

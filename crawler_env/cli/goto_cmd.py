@@ -22,7 +22,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--y", type=float, required=True, metavar="M", help="goal y [m]")
     p.add_argument("--heading", type=float, default=0.0, metavar="DEG",
                    help="goal heading [deg], in [-360, 360] (default 0); the goal must lie "
-                        "within 3 BL (1.8 m) of the start")
+                        "within 3 BL (1.8 m) of the start, and one the robot cannot reach "
+                        "within --max-time (whole strokes, turns at 0.3 rad/s) is refused "
+                        "before the run")
     p.add_argument("--max-time", type=float, default=180.0, metavar="S",
                    help="simulated time allowed [s], in (0, 3600] (default 180)")
     p.add_argument("--stage-time", type=float, default=1.3, metavar="S",
@@ -37,6 +39,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from controllers.gaits import STAGE_TIME_RANGE_S
     from controllers.validation import check_scalar
     from crawler_env.cli.crawl_cmd import _record_path
     from crawler_env.crawl import goto_summary, plot_paths, run_gait
@@ -45,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
     goal = (check_scalar("--x", args.x, -10.0, 10.0), check_scalar("--y", args.y, -10.0, 10.0),
             check_scalar("--heading", args.heading, -360.0, 360.0))
     check_scalar("--max-time", args.max_time, 0.0, 3600.0, lo_open=True)
+    check_scalar("--stage-time", args.stage_time, *STAGE_TIME_RANGE_S)
+    check_goal_in_time(goal, args.max_time, args.stage_time)
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / "goto.rrd")
     result = run_gait("goto", stage_time_s=args.stage_time, settle_s=0.2, goal=goal,
@@ -67,3 +72,30 @@ def run(args: argparse.Namespace) -> int:
         for name, path in summary["outputs"].items():
             print(f"  {name:10s}: {path}")
     return 0 if summary["reached"] else 1
+
+
+def check_goal_in_time(goal: tuple[float, float, float], max_time_s: float,
+                       stage_time_s: float) -> None:
+    """ValueError when even whole strokes and the fastest turns need more than
+    ``max_time_s`` to reach ``goal`` from the start pose (the origin, heading 0)."""
+    import math
+
+    from controllers.gaits import Goto
+    from crawler_env.crawl import gait_settings
+    from crawler_env.envs.locomotion import check_goal
+    from crawler_env.params import RobotParams
+
+    def wrap(a: float) -> float:
+        return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+    params = RobotParams()
+    settings = gait_settings(params, stage_time_s, 0.2)
+    x, y, heading_deg = goal
+    check_goal(goal, float(sum(params.l0_m)))
+    distance, heading = math.hypot(x, y), math.radians(heading_deg)
+    bearing = math.atan2(y, x) if distance > Goto.approach_m else heading
+    turn = abs(wrap(bearing)) + abs(wrap(heading - bearing))
+    least = Goto.least_time_s(settings, distance, turn)
+    if least > max_time_s:
+        raise ValueError(f"goal ({x:g}, {y:g}, {heading_deg:g}°) needs at least {least:.0f} s "
+                         f"of simulated time; --max-time is {max_time_s:g} s")

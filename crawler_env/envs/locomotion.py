@@ -32,6 +32,19 @@ GRAVITY_M_PER_S2 = 9.81
 MAX_TIME_S = 3600.0
 
 
+def check_goal(goal: Any, body_length_m: float) -> tuple[float, float, float]:
+    """(x [m], y [m], heading [rad]) of a goal given as (x_m, y_m, heading_deg), or
+    ``ValueError`` naming what is wrong: non-finite, farther than 3 BL, heading beyond ±360°."""
+    x, y, heading_deg = check_vector("goal", goal, 3)
+    reach = GOAL_DISTANCE_BL[1] * body_length_m
+    if math.hypot(x, y) > reach + 1e-12:
+        raise ValueError(f"goal=({x:g}, {y:g}) is {math.hypot(x, y) / body_length_m:.3g} BL "
+                         f"from the start; allowed: within {GOAL_DISTANCE_BL[1]:g} BL "
+                         f"({reach:.3g} m)")
+    check_scalar("goal heading_deg", heading_deg, -360.0, 360.0)
+    return x, y, math.radians(heading_deg)
+
+
 class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     r"""Crawl on the plane, switching the friction of each support.
 
@@ -185,14 +198,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
             return None
         bl = float(self.l0_m.sum())
         if "goal" in options or self.fixed_goal is not None:
-            x, y, heading_deg = check_vector("goal", options.get("goal", self.fixed_goal), 3)
-            reach = GOAL_DISTANCE_BL[1] * bl
-            if math.hypot(x, y) > reach + 1e-12:
-                raise ValueError(f"goal=({x:g}, {y:g}) is {math.hypot(x, y) / bl:.3g} BL from "
-                                 f"the start; allowed: within {GOAL_DISTANCE_BL[1]:g} BL "
-                                 f"({reach:.3g} m)")
-            check_scalar("goal heading_deg", heading_deg, -360.0, 360.0)
-            return x, y, math.radians(heading_deg)
+            return check_goal(options.get("goal", self.fixed_goal), bl)
         r = float(self.np_random.uniform(*GOAL_DISTANCE_BL)) * bl
         bearing, heading = self.np_random.uniform(-math.pi, math.pi, 2)
         return r * math.cos(bearing), r * math.sin(bearing), float(heading)

@@ -1,0 +1,271 @@
+"""The gait block in closed-loop physics: crawling, turning, shifting, going to a goal pose.
+
+Each run is a ``CrawlerLocomotion`` episode driven by the gait controller; the measures are
+those of ``crawler crawl`` (``crawler_env.crawl``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+
+import numpy as np
+import pytest
+
+from controllers.corrector import evaluate
+from controllers.gait import PAPER_MODES, ChainState, Stage, SupportMode, limits_from
+from controllers.gait_controller import GaitController
+from controllers.gaits import GAITS, TURN_PER_CYCLE_RAD, Inchworm
+from crawler_env import LOCOMOTION_ENV_ID, cli, make
+from crawler_env.crawl import GOTO_TOL_BL, GOTO_TOL_DEG, gait_settings, goto_summary, run_gait
+from crawler_env.envs.reconfigure import ReconfigurationTask
+from crawler_env.params import RobotParams
+
+SLIP_BOUND_REL = 0.005  # every fixed support within 0.5 % of l^0 in every stage
+BL_M = float(sum(RobotParams().l0_m))
+
+
+def _check_slip(summary: dict) -> None:
+    assert summary["max_slip_fixed_rel"] <= SLIP_BOUND_REL
+    for stage in summary["stages"]:
+        assert stage["max_slip_fixed_rel"] <= SLIP_BOUND_REL, stage
+        assert not stage["impossible"], stage
+
+
+@pytest.mark.parametrize("gait, sign", [("inchworm", 1.0), ("inchworm-back", -1.0)])
+def test_slow_crawl_moves_the_predicted_distance_in_the_commanded_direction(gait, sign):
+    result = run_gait(gait, cycles=3, stage_time_s=3.0, settle_s=0.3)
+    s = result.summary()
+    dx, dy = result.pose[-1, :2] - result.pose[0, :2]
+    assert sign * dx > 0.3 * BL_M * 3  # along the heading, in the commanded direction
+    assert abs(dy) < 0.002 * BL_M and abs(s["heading_change_deg_per_cycle"]) < 0.1
+    # physics within 2 % of the quasi-static prediction at the slow setting
+    assert s["body_lengths_per_cycle"] == pytest.approx(
+        s["predicted_body_lengths_per_cycle"], rel=0.02)
+    _check_slip(s)
+    assert len(s["stages"]) == 6
+    assert [st["fixed"] for st in s["stages"][:2]] == (
+        [[True, False, False, False], [False, False, False, True]] if sign > 0
+        else [[False, False, False, True], [True, False, False, False]])
+
+
+def test_default_crawl_meets_the_speed_and_stride_targets():
+    s = run_gait("inchworm", cycles=4, stage_time_s=1.3, settle_s=0.2).summary()
+    assert s["body_lengths_per_cycle"] >= 1 / 3
+    assert s["speed_body_lengths_per_s"] >= 0.15
+    _check_slip(s)
+    assert s["energy_j"] > 0 and 0 < s["cost_of_transport"] < 1
+
+
+def test_predicted_displacement_is_the_strokes_sum():
+    settings = gait_settings(RobotParams(), 1.3, 0.2)
+    worm = Inchworm(settings, cycles=2)
+    reach, pull = worm.lengths()
+    assert worm.predicted_cycle_m() == pytest.approx(float(np.sum(reach - pull)))
+    # from the pulled lengths every cycle moves both ends by the whole stroke
+    assert worm.predicted_displacement_m(pull) == pytest.approx(2 * worm.predicted_cycle_m())
+    back = Inchworm(settings, forward=False, cycles=2)
+    assert back.predicted_displacement_m(pull) == pytest.approx(-2 * worm.predicted_cycle_m())
+
+
+@pytest.mark.parametrize("gait, sign", [("turn-left", 1.0), ("turn-right", -1.0)])
+def test_turn_in_place_changes_the_heading_by_the_planned_angle(gait, sign):
+    s = run_gait(gait, cycles=2, stage_time_s=1.3, settle_s=0.2).summary()
+    planned = sign * math.degrees(TURN_PER_CYCLE_RAD)
+    assert s["predicted_heading_change_deg_per_cycle"] == pytest.approx(planned)
+    assert s["heading_change_deg_per_cycle"] == pytest.approx(planned, abs=1.5)
+    assert abs(s["heading_change_deg_per_cycle"]) >= 30.0
+    assert s["displacement_m"] < 0.01 * BL_M  # in place
+    _check_slip(s)
+
+
+def test_shift_moves_sideways_by_the_planned_step():
+    result = run_gait("shift-left", cycles=2, stage_time_s=1.3, settle_s=0.2)
+    s = result.summary()
+    dx, dy = result.pose[-1, :2] - result.pose[0, :2]
+    assert dy == pytest.approx(2 * 0.2 * BL_M, rel=0.02) and abs(dx) < 0.01 * BL_M
+    assert s["body_lengths_per_cycle"] == pytest.approx(
+        s["predicted_body_lengths_per_cycle"], rel=0.02)
+    assert abs(s["heading_change_deg_per_cycle"]) < 0.5
+    _check_slip(s)
+
+
+def test_a_stage_switch_changes_the_friction_of_exactly_the_named_supports():
+    env = make(LOCOMOTION_ENV_ID, action_mode="absolute")
+    try:
+        u = env.unwrapped
+        settings = gait_settings(u.params, 1.0, 0.1)
+        controller = GaitController.for_env(
+            env, lambda goal: GAITS["turn-left"](settings, goal, 2))
+        obs, _ = env.reset(seed=0)
+        f_max, f_min = u.params.f_max, u.params.f_min
+        frictions, stages = [], []
+        while True:
+            action, _ = controller.predict(obs)
+            obs, *_ = env.step(action)
+            friction = u.model.geom_friction[u.idx.support_geoms, 0].copy()
+            if controller.done:  # the gait is over: the chain held on every support
+                np.testing.assert_array_equal(friction, [f_max] * 4)
+                break
+            frictions.append(friction)
+            stages.append(controller.stage_index - 1)
+        frictions, stages = np.array(frictions), np.array(stages)
+        logs = [log for log in controller.stages if not log.impossible]
+        assert len(logs) == 4
+        for log in logs:  # every step of a stage: f_max on its fixed supports, f_min elsewhere
+            want = np.where(log.fixed, f_max, f_min)
+            np.testing.assert_array_equal(frictions[stages == log.index], np.tile(
+                want, ((stages == log.index).sum(), 1)))
+        for before, after in itertools.pairwise(logs):
+            first = np.flatnonzero(stages == after.index)[0]
+            changed = np.flatnonzero(frictions[first] != frictions[first - 1])
+            np.testing.assert_array_equal(
+                changed, np.flatnonzero(np.not_equal(before.fixed, after.fixed)))
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("phi_star, dl1m, p", [(30.0, 0.4, 1.0), (100.0, 0.2, 0.5),
+                                               (150.0, 0.7, 2.0), (12.0, 0.05, 0.7)])
+def test_the_papers_stage_is_the_papers_corrector_exactly(phi_star, dl1m, p):
+    task = ReconfigurationTask.from_paper(phi_star, dl1m, p)
+    l0 = np.asarray(RobotParams().l0_m)
+    paper = task.corrector_task(l0)
+    stage = Stage(modes=PAPER_MODES, phi_target_rad=task.phi_target_rad)
+    start = ChainState(o1_m=np.zeros(2), l_m=l0, phi_rad=np.asarray(task.phi_initial_rad))
+    dl_max, dl_min = task.limits_m(l0)
+    ours = stage.corrector_task(start, dl_max, dl_min)
+    assert ours.anchors == (1, 4) and stage.fixed == (True, False, False, True)
+    tau = np.linspace(0.0, 1.0, 801)
+    a, b = evaluate(paper, tau), evaluate(ours, tau)
+    for name in ("l", "phi", "stage", "dl_to_max", "dl_to_min", "limit_signal", "dphi",
+                 "angle_signal", "o1"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    # the drives' absolute limits give the same Δl as the task's when they are the task's
+    abs_max, abs_min = limits_from(start, l0 - dl_min, l0 + dl_max)
+    np.testing.assert_allclose(abs_max, dl_max, atol=1e-15)
+    np.testing.assert_allclose(abs_min, dl_min, atol=1e-15)
+
+
+def _goals(n: int, seed: int) -> list[tuple[float, float, float]]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        r, bearing = rng.uniform(0.25, 2.95) * BL_M, rng.uniform(-math.pi, math.pi)
+        out.append((r * math.cos(bearing), r * math.sin(bearing), rng.uniform(-180, 180)))
+    return out
+
+
+@pytest.mark.slow
+def test_goto_reaches_20_seeded_goals_within_1_percent_of_bl_and_1_degree():
+    missed = []
+    for goal in _goals(20, seed=2020):
+        s = goto_summary(run_gait("goto", stage_time_s=1.3, settle_s=0.2, goal=goal,
+                                  max_time_s=180.0))
+        ok = (s["reached"] and s["position_error_m"] <= GOTO_TOL_BL * BL_M
+              and s["heading_error_deg"] <= GOTO_TOL_DEG)
+        assert s["replans"] >= 1 and s["stages_run"] >= 2
+        if not ok:
+            missed.append((goal, s["position_error_m"], s["heading_error_deg"]))
+    assert not missed
+
+
+# --- CLI -----------------------------------------------------------------------------------------
+
+CRAWL_KEYS = {"gait", "cycles", "displacement_m", "body_lengths_per_cycle",
+              "speed_body_lengths_per_s", "heading_change_deg_per_cycle",
+              "predicted_body_lengths_per_cycle", "max_slip_fixed_rel", "energy_j",
+              "cost_of_transport", "stages", "wall_time_s"}
+STAGE_KEYS = {"fixed", "duration_s", "max_slip_fixed_rel", "impossible"}
+GOTO_KEYS = {"reached", "final_pose", "position_error_m", "heading_error_deg", "stages_run",
+             "replans", "sim_time_s", "wall_time_s"}
+
+
+@pytest.fixture
+def crawler(monkeypatch):
+    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("crawl_cmd", "goto_cmd"))
+    return cli.main
+
+
+def test_crawl_json_has_every_key_and_writes_plot_and_recording(crawler, tmp_path, capsys):
+    assert crawler(["crawl", "--gait", "shift-right", "--cycles", "1", "--json",
+                    "--out", str(tmp_path)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert CRAWL_KEYS <= set(s) and s["gait"] == "shift-right" and s["cycles"] == 1
+    assert len(s["stages"]) == 2 and all(STAGE_KEYS <= set(st) for st in s["stages"])
+    assert [st["fixed"] for st in s["stages"]] == [[False, True, True, False],
+                                                   [True, False, False, True]]
+    png = tmp_path / "shift-right.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert json.loads((tmp_path / "shift-right.json").read_text())["gait"] == "shift-right"
+    assert (tmp_path / "shift-right.rrd").stat().st_size > 0
+
+
+def test_crawl_list_names_every_gait(crawler, capsys):
+    assert crawler(["crawl", "--list"]) == 0
+    names = capsys.readouterr().out.split()
+    assert set(names) == set(GAITS) - {"goto"}
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--gait", "inchworm", "--cycles", "0"], "--cycles"),
+    (["--gait", "inchworm", "--stage-time", "nan"], "--stage-time=nan must be finite"),
+    (["--gait", "inchworm", "--settle", "-1"], "--settle=-1"),
+    ([], "--gait NAME is required"),
+])
+def test_crawl_bad_input_is_one_line_and_exit_2(crawler, argv, words, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert crawler(["crawl", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_crawl_unknown_gait_is_refused(crawler, capsys):
+    with pytest.raises(SystemExit) as exc:
+        crawler(["crawl", "--gait", "moonwalk"])
+    assert exc.value.code == 2 and "invalid choice: 'moonwalk'" in capsys.readouterr().err
+
+
+def test_goto_json_has_every_key(crawler, tmp_path, capsys):
+    assert crawler(["goto", "--x", "0.12", "--y", "-0.05", "--heading", "10", "--json",
+                    "--no-record", "--out", str(tmp_path)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert GOTO_KEYS <= set(s) and s["reached"] is True
+    x, y, heading = s["final_pose"]
+    assert math.hypot(x - 0.12, y + 0.05) == pytest.approx(s["position_error_m"])
+    assert s["position_error_m"] <= GOTO_TOL_BL * BL_M and abs(heading - 10) <= GOTO_TOL_DEG
+    assert (tmp_path / "goto.png").exists() and not (tmp_path / "goto.rrd").exists()
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--x", "nan", "--y", "0"], "--x=nan must be finite"),
+    (["--x", "1e9", "--y", "0"], "outside the allowed range [-10, 10]"),
+    (["--x", "0.1", "--y", "0", "--stage-time", "0"], "--stage-time"),
+    (["--x", "1.5", "--y", "1.5"], "within 3 BL"),
+    (["--x", "1.0", "--y", "0.5", "--heading", "90", "--max-time", "5"],
+     "needs at least"),
+    (["--x", "0.1", "--y", "0", "--heading", "1000"], "--heading"),
+])
+def test_goto_bad_or_unreachable_goals_are_one_line_and_exit_2(crawler, argv, words, tmp_path,
+                                                               capsys):
+    out = tmp_path / "out"
+    assert crawler(["goto", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_stages_of_the_gaits_fix_the_supports_they_name():
+    settings = gait_settings(RobotParams(), 1.3, 0.2)
+    l0 = np.asarray(RobotParams().l0_m)
+    start = ChainState(o1_m=np.zeros(2), l_m=l0, phi_rad=np.zeros(3))
+    expected = {"inchworm": (True, False, False, False),
+                "inchworm-back": (False, False, False, True),
+                "turn-left": (False, True, True, False),
+                "shift-right": (False, True, True, False)}
+    for name, fixed in expected.items():
+        stage = GAITS[name](settings, None, 1).stage(0, start)
+        assert stage.fixed == fixed, name
+        assert all(isinstance(m, SupportMode) for m in stage.modes)
