@@ -29,7 +29,7 @@ from controllers.gaits import (
 from controllers.validation import check_scalar
 from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, consts, make, physics
 from crawler_env.io import atomic_path
-from crawler_env.rollout import rollout
+from crawler_env.rollout import StepHook, rollout
 
 GRAVITY_M_PER_S2 = 9.81
 GOTO_TOL_BL = 0.01
@@ -104,19 +104,27 @@ class CrawlResult:
         }
 
 
-def gait_settings(params, stage_time_s: float, settle_s: float) -> GaitSettings:
+def gait_settings(params, stage_time_s: float, settle_s: float,
+                  turn_rate_rad_per_s: float = GaitSettings.turn_rate_rad_per_s
+                  ) -> GaitSettings:
     """The gait block's settings for a robot."""
     return GaitSettings(l_min_m=params.l_min_m, l_max_m=params.l_max_m,
                         stage_time_s=stage_time_s, settle_s=settle_s,
+                        turn_rate_rad_per_s=turn_rate_rad_per_s,
                         body_length_m=float(sum(params.l0_m)))
 
 
 def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s: float = 0.3,
              goal: tuple[float, float, float] | None = None, max_time_s: float | None = None,
              env_kwargs: dict | None = None, record: str | Path | None = None,
-             walls: list[np.ndarray] | None = None) -> CrawlResult:
+             walls: list[np.ndarray] | None = None,
+             turn_rate_rad_per_s: float = GaitSettings.turn_rate_rad_per_s,
+             on_step: StepHook | None = None) -> CrawlResult:
     """Run ``gait`` (a name of ``controllers.gaits.GAITS``) for ``cycles`` cycles, or, for
     ``goto``, until the goal (x_m, y_m, heading_deg) is reached or ``max_time_s``.
+
+    ``turn_rate_rad_per_s``: a swing lasts at least |Δψ| / this (``GaitSettings``).
+    ``on_step``: called as ``rollout``'s hook after reset and every step (a video's frames).
 
     ``record``: a ``.rrd`` file to write the episode to (the stages as events, the gait
     block's references as the ghost, ``walls`` drawn)."""
@@ -126,7 +134,8 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
     check_scalar("settle_s", settle_s, *SETTLE_RANGE_S)
     # Room for the slowest stage a gait can ask for (a half turn at the settings' turn
     # rate); the run ends when the gait block says done.
-    longest_stage_s = max(stage_time_s, math.pi / GaitSettings.turn_rate_rad_per_s)
+    check_scalar("turn_rate_rad_per_s", turn_rate_rad_per_s, 0.0, 100.0, lo_open=True)
+    longest_stage_s = max(stage_time_s, math.pi / turn_rate_rad_per_s)
     cycle_s = STAGES_PER_CYCLE * (longest_stage_s + settle_s)
     episode_s = max_time_s if max_time_s is not None else cycles * cycle_s + 2 * settle_s
     kwargs = {"action_mode": "absolute", "episode_time_s": episode_s, **(env_kwargs or {})}
@@ -138,7 +147,7 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
         if record is not None:
             env = _recorder(env, record, holder, walls, f"crawler {gait}")
         u = env.unwrapped
-        settings = gait_settings(u.params, stage_time_s, settle_s)
+        settings = gait_settings(u.params, stage_time_s, settle_s, turn_rate_rad_per_s)
         made = {}
 
         def make_gait(goal_in_frame):
@@ -159,6 +168,8 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
                          u.support_positions_m(), [m == "fixed" for m in u.support_modes],
                          info.get("slip_m", np.zeros(4)), controller.stage_index - 1,
                          physics.friction_use(u.model, u.data)))
+            if on_step is not None:
+                on_step(env_, obs, action, info)
 
         options = None if goal is None else {"goal": goal}
         episode = rollout(env, controller, options=options, history=False, on_step=record,

@@ -269,3 +269,49 @@ def test_stages_of_the_gaits_fix_the_supports_they_name():
         stage = GAITS[name](settings, None, 1).stage(0, start)
         assert stage.fixed == fixed, name
         assert all(isinstance(m, SupportMode) for m in stage.modes)
+
+
+# --- the speed/slip trade-off ---------------------------------------------------------------------
+
+def _point(t: float, slip: float, impossible: int = 0):
+    from crawler_env.gait_sweep import SweepPoint
+
+    return SweepPoint(gait="g", stage_time_s=t, body_lengths_per_cycle=0.4,
+                      predicted_body_lengths_per_cycle=0.4, speed_body_lengths_per_s=1 / t,
+                      heading_change_deg_per_cycle=0.0, turn_rate_deg_per_s=0.0,
+                      max_slip_fixed_rel=slip, max_friction_use=0.5, cost_of_transport=0.1,
+                      impossible_stages=impossible)
+
+
+def test_the_fastest_setting_is_the_shortest_from_which_every_slower_one_holds():
+    from crawler_env.gait_sweep import fastest_within_bound
+
+    points = [_point(0.5, 0.001), _point(1.0, 0.02), _point(1.5, 0.004), _point(2.0, 0.001)]
+    assert fastest_within_bound(points, "g").stage_time_s == 1.5  # 0.5 s holds by chance
+    assert fastest_within_bound([_point(1.0, 0.01)], "g") is None
+    assert fastest_within_bound([_point(1.0, 0.0, impossible=1)], "g") is None
+
+
+def test_gait_sweep_writes_the_plot_and_a_row_per_run(tmp_path, monkeypatch, capsys):
+    import csv
+
+    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("gait_sweep_cmd",))
+    assert cli.main(["gait-sweep", "--gaits", "shift-left", "--stage-times", "0.5,1.5",
+                     "--out", str(tmp_path)]) == 0
+    rows = list(csv.DictReader((tmp_path / "gait_sweep.csv").open()))
+    assert [(r["gait"], float(r["stage_time_s"])) for r in rows] == [("shift-left", 0.5),
+                                                                     ("shift-left", 1.5)]
+    slow, fast = float(rows[1]["max_slip_fixed_rel"]), float(rows[0]["max_slip_fixed_rel"])
+    assert fast > slow > 0  # faster stages, more slip
+    assert float(rows[0]["speed_body_lengths_per_s"]) > float(rows[1]["speed_body_lengths_per_s"])
+    assert (tmp_path / "gait_sweep.png").read_bytes()[:4] == b"\x89PNG"
+    assert "fastest within 0.5 % slip: T = 1.5 s" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, words", [(["--gaits", "moonwalk"], "unknown gait 'moonwalk'"),
+                                         (["--stage-times", "1,x"], "--stage-times must be"),
+                                         (["--stage-times", "0.01"], "--stage-times=0.01")])
+def test_gait_sweep_bad_input(argv, words, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("gait_sweep_cmd",))
+    assert cli.main(["gait-sweep", *argv, "--out", str(tmp_path / "o")]) == 2
+    assert words in capsys.readouterr().err and not (tmp_path / "o").exists()

@@ -21,6 +21,7 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "plan_maps_cmd",
     "crawl_cmd",
     "goto_cmd",
+    "gait_sweep_cmd",
     "regions_cmd",
     "figures_cmd",
     "model_cmd",

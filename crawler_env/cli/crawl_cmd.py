@@ -38,6 +38,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("out/crawl"), metavar="DIR",
                    help="folder for <gait>.png, <gait>.json and <gait>.rrd (default out/crawl)")
     p.add_argument("--no-record", action="store_true", help="do not write the .rrd file")
+    p.add_argument("--gif", action="store_true",
+                   help="also write an animated GIF (a camera tracking the chain, 2x real "
+                        "time; needs MUJOCO_GL=egl or osmesa without a display)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: gait, cycles, displacement_m, "
                         "body_lengths_per_cycle, speed_body_lengths_per_s, "
@@ -51,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from controllers.validation import check_int, check_scalar
     from crawler_env.crawl import plot_paths, run_gait
     from crawler_env.io import atomic_open
+    from crawler_env.video import FrameGrabber
 
     if args.list:
         for name in GAITS:
@@ -64,10 +68,17 @@ def run(args: argparse.Namespace) -> int:
     check_scalar("--settle", args.settle, *SETTLE_RANGE_S)
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / f"{args.gait}.rrd")
-    result = run_gait(args.gait, cycles=args.cycles, stage_time_s=args.stage_time,
-                      settle_s=args.settle, record=record)
-    summary = result.summary()
-    summary["outputs"] = {"plot": str(plot_paths(result, args.out / f"{args.gait}.png"))}
+    grab = FrameGrabber() if args.gif else None
+    try:
+        result = run_gait(args.gait, cycles=args.cycles, stage_time_s=args.stage_time,
+                          settle_s=args.settle, record=record, on_step=grab)
+        summary = result.summary()
+        summary["outputs"] = {"plot": str(plot_paths(result, args.out / f"{args.gait}.png"))}
+        if grab is not None:
+            summary["outputs"]["gif"] = str(grab.save(args.out / f"{args.gait}.gif"))
+    finally:
+        if grab is not None:
+            grab.close()
     if record is not None:
         summary["outputs"]["recording"] = str(record)
     with atomic_open(args.out / f"{args.gait}.json") as fh:

@@ -32,6 +32,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("out/goto"), metavar="DIR",
                    help="folder for goto.png, goto.json, goto.rrd (default out/goto)")
     p.add_argument("--no-record", action="store_true", help="do not write the .rrd file")
+    p.add_argument("--gif", action="store_true",
+                   help="also write an animated GIF (a camera tracking the chain, 4x real "
+                        "time; needs MUJOCO_GL=egl or osmesa without a display)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: reached, final_pose, position_error_m, "
                         "heading_error_deg, stages_run, replans, sim_time_s, wall_time_s")
@@ -44,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from crawler_env.cli.crawl_cmd import _record_path
     from crawler_env.crawl import goto_summary, plot_paths, run_gait
     from crawler_env.io import atomic_open
+    from crawler_env.video import FrameGrabber
 
     goal = (check_scalar("--x", args.x, -10.0, 10.0), check_scalar("--y", args.y, -10.0, 10.0),
             check_scalar("--heading", args.heading, -360.0, 360.0))
@@ -52,10 +56,17 @@ def run(args: argparse.Namespace) -> int:
     check_goal_in_time(goal, args.max_time, args.stage_time)
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / "goto.rrd")
-    result = run_gait("goto", stage_time_s=args.stage_time, settle_s=0.2, goal=goal,
-                      max_time_s=args.max_time, record=record)
-    summary = goto_summary(result)
-    summary["outputs"] = {"plot": str(plot_paths(result, args.out / "goto.png"))}
+    grab = FrameGrabber(speedup=4.0) if args.gif else None
+    try:
+        result = run_gait("goto", stage_time_s=args.stage_time, settle_s=0.2, goal=goal,
+                          max_time_s=args.max_time, record=record, on_step=grab)
+        summary = goto_summary(result)
+        summary["outputs"] = {"plot": str(plot_paths(result, args.out / "goto.png"))}
+        if grab is not None:
+            summary["outputs"]["gif"] = str(grab.save(args.out / "goto.gif"))
+    finally:
+        if grab is not None:
+            grab.close()
     if record is not None:
         summary["outputs"]["recording"] = str(record)
     with atomic_open(args.out / "goto.json") as fh:

@@ -1,0 +1,75 @@
+"""Animated GIFs of gaits in closed-loop physics (``crawler crawl --gif``).
+
+Frames come from a camera that tracks the chain's centre of mass (``mjCAMERA_TRACKING`` on
+the root body, from above and behind), so the whole robot stays in frame wherever it crawls;
+rendered offscreen by ``mujoco.Renderer`` (headless with ``MUJOCO_GL=egl`` or ``osmesa``).
+The GIF plays at ``speedup`` times real time.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from crawler_env.io import atomic_path
+
+CHASE_DISTANCE_M = 1.1
+CHASE_ELEVATION_DEG = -60.0
+CHASE_AZIMUTH_DEG = 90.0
+ROOT_BODY = "link_1"
+
+
+def chase_camera(model: mujoco.MjModel, distance_m: float = CHASE_DISTANCE_M,
+                 elevation_deg: float = CHASE_ELEVATION_DEG,
+                 azimuth_deg: float = CHASE_AZIMUTH_DEG) -> mujoco.MjvCamera:
+    """A camera tracking the centre of mass of the chain (the subtree of ``link_1``)."""
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, ROOT_BODY)
+    cam.distance, cam.elevation, cam.azimuth = distance_m, elevation_deg, azimuth_deg
+    return cam
+
+
+class FrameGrabber:
+    """A ``rollout`` step hook keeping one frame every ``speedup / fps`` of simulated time."""
+
+    def __init__(self, fps: float = 12.0, speedup: float = 2.0, width: int = 400,
+                 height: int = 300) -> None:
+        self.fps, self.speedup = float(fps), float(speedup)
+        self.width, self.height = int(width), int(height)
+        self.frames: list[np.ndarray] = []
+        self._next_s = 0.0
+        self._renderer: mujoco.Renderer | None = None
+        self._camera: mujoco.MjvCamera | None = None
+
+    def __call__(self, env, obs, action, info) -> None:
+        u = env.unwrapped
+        if float(u.time_s) + 1e-9 < self._next_s:
+            return
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(u.model, self.height, self.width)
+            self._camera = chase_camera(u.model)
+        self._renderer.update_scene(u.data, camera=self._camera)
+        self.frames.append(self._renderer.render().copy())
+        self._next_s += self.speedup / self.fps
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def save(self, path: str | Path) -> Path:
+        """Write the frames as a looping GIF (one shared palette)."""
+        from PIL import Image
+
+        if not self.frames:
+            raise ValueError("no frames to write: the run rendered nothing")
+        images = [Image.fromarray(f) for f in self.frames]
+        palette = images[len(images) // 2].quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+        quantized = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
+        with atomic_path(path) as tmp:
+            quantized[0].save(tmp, format="GIF", save_all=True, append_images=quantized[1:],
+                              duration=round(1000 / self.fps), loop=0, optimize=True)
+        return Path(path)
