@@ -98,8 +98,10 @@ DEFAULT_EPS_L = 1e-9
 DEFAULT_EPS_PHI_RAD = 1e-9
 PAPER_ANCHORS: tuple[int, int] = (1, 4)
 """The fixed supports of the paper's maneuver, eq. (4)-(5)."""
-MAX_SAMPLES = 1_000_000
-"""Largest ``n_samples`` of ``plan`` (a 1,000,000-sample plan takes ~0.5 s and ~0.5 GB)."""
+MAX_SAMPLES = 200_000
+"""Largest ``n_samples`` of ``plan``: a plan holds about 300 bytes per sample while it is
+formed, so 200,000 samples (one every 5e-6 of the motion) take 60 MB and 0.1 s. ``evaluate``
+takes the caller's ``tau`` as it is, at the same cost per sample."""
 _CLOSURE_RTOL = 1e-6  # x Σ l0, as the environment's task check
 
 Laws = str | AngleLaw | tuple
@@ -443,7 +445,7 @@ def _open_chain(task: CorrectorTask, t: np.ndarray, law_phi: tuple,
 def plan(task: CorrectorTask, n_samples: int = 1000, law: Laws = "linear") -> ReferenceTrajectory:
     """Form the reference inputs on ``n_samples`` equally spaced τ in [0, 1].
 
-    ``n_samples`` is an integer in [3, ``MAX_SAMPLES``].
+    ``n_samples`` is an integer in [3, ``MAX_SAMPLES``] (200,000: 60 MB, 0.1 s).
     """
     n = check_int("n_samples", n_samples, 3, MAX_SAMPLES)
     # arange/(n-1) is exact at both ends (0 and 1) and faster than linspace for small n

@@ -25,11 +25,17 @@ true one by at most |f''| h² / 8. Measured on the Fig. 9 set (p = 0.5, 1, 2; φ
 9e-6 at 801). Sampling can only miss violations, so it biases a boundary low; the bisection
 returns the upper end of its bracket, biased high by at most ``tol``: with the default
 tol = 1e-4 a reported boundary lies within [−3e-5, +1e-4] of the exact one.
+
+Cost. A sweep evaluates the correction blocks at every sample of every (p, φ*) pair once per
+bisection step, about 80 ns per evaluation on one core (``SECONDS_PER_EVALUATION``): the Fig. 9
+set takes 0.15 s, a 20,001-point grid at the defaults 7 s. ``boundary_sweep`` refuses a sweep
+of more than ``MAX_SWEEP_EVALUATIONS`` evaluations (about 13 min) or ``MAX_SWEEP_PAIRS`` pairs.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -46,16 +52,32 @@ from controllers.correction_blocks import (
 )
 from controllers.corrector import DEFAULT_EPS_L, MAX_SAMPLES
 from controllers.paper import paper_angles_rad, paper_limits
-from controllers.validation import check_array, check_int, check_scalar
+from controllers.validation import check_array, check_int, check_scalar, format_duration
 
 REGION_SAMPLES = 401
 """Default number of samples of s in [0, 1] for region work (see the module docstring)."""
 DEFAULT_TOL = 1e-4
 """Default accuracy of the boundaries in Δl_1m."""
 MAX_GRID_POINTS = 20_001
-"""Largest φ* grid of ``phi_grid_deg`` (160° at 0.008°; about 20 s per p on one core)."""
+"""Largest φ* grid of ``phi_grid_deg`` (160° at 0.008°; 7 s per p at the default samples)."""
+MAX_SWEEP_PAIRS = 2_000_000
+"""Most (p, φ*) pairs of ``boundary_sweep``: the results hold 24 bytes per pair (48 MB)."""
+SECONDS_PER_EVALUATION = 80e-9
+"""Wall time of one evaluation (one sample of one pair in one bisection step), measured on one
+core of a 2-core VM: 45 to 85 ns."""
+MAX_SWEEP_EVALUATIONS = 10_000_000_000
+"""Most evaluations of ``boundary_sweep``: about 13 min at ``SECONDS_PER_EVALUATION``."""
 _CHUNK = 1 << 15  # samples per batch block: keeps temporaries in cache, memory bounded
 _K_MAX = 1.0      # boundaries are capped at Δl_1m = 1 (the paper's sweep range)
+
+
+def check_grid_step(name: str, step: float, start: float, stop: float) -> float:
+    """Return ``step`` if the grid ``start, start + step, ... <= stop`` has at most
+    ``MAX_GRID_POINTS`` values and ``step`` <= 180, else raise naming the allowed steps."""
+    smallest = (stop - start) / (MAX_GRID_POINTS - 1)
+    return check_scalar(name, step, smallest if smallest > 0 else 0.0, 180.0,
+                        lo_open=smallest <= 0,
+                        note=f"at most {MAX_GRID_POINTS} values of φ* in [{start:g}, {stop:g}]")
 
 
 def phi_grid_deg(start: float = 10.0, stop: float = 170.0, step: float = 1.0) -> np.ndarray:
@@ -68,14 +90,10 @@ def phi_grid_deg(start: float = 10.0, stop: float = 170.0, step: float = 1.0) ->
     """
     start = check_scalar("phi_grid_deg: start", start, 0.0, 180.0, lo_open=True, hi_open=True)
     stop = check_scalar("phi_grid_deg: stop", stop, 0.0, 180.0, lo_open=True, hi_open=True)
-    step = check_scalar("phi_grid_deg: step", step, 0.0, 180.0, lo_open=True)
     if start > stop:
         raise ValueError(f"phi_grid_deg: start={start:g} must be <= stop={stop:g}")
-    n = math.floor((stop - start) / step + 1e-9) + 1
-    if n > MAX_GRID_POINTS:
-        raise ValueError(f"phi_grid_deg: step={step:g} gives {n} values of φ* in "
-                         f"[{start:g}, {stop:g}]; at most {MAX_GRID_POINTS} are allowed "
-                         f"(step >= {(stop - start) / (MAX_GRID_POINTS - 1):.3g})")
+    step = check_grid_step("phi_grid_deg: step", step, start, stop)
+    n = min(math.floor((stop - start) / step + 1e-9) + 1, MAX_GRID_POINTS)
     return start + step * np.arange(n)
 
 
@@ -138,18 +156,58 @@ def _boundaries_rows(g: Link2Block, o4: np.ndarray, p: np.ndarray,
     return k21, k13, k34
 
 
+def bisection_steps(tol: float) -> int:
+    """Steps of the bisection of k13 (and of k34) to accuracy ``tol`` from the cap 1."""
+    return max(1, math.ceil(math.log2(1.0 / tol)))
+
+
+def sweep_evaluations(n_pairs: int, n_samples: int, tol: float) -> int:
+    """Evaluations of a sweep of ``n_pairs`` (p, φ*) pairs (see the module docstring)."""
+    return n_pairs * n_samples * bisection_steps(tol)
+
+
+def sweep_seconds(n_pairs: int, n_samples: int, tol: float) -> float:
+    """Estimated wall time of such a sweep on one core [s]."""
+    return sweep_evaluations(n_pairs, n_samples, tol) * SECONDS_PER_EVALUATION
+
+
+def sweep_bytes(n_pairs: int, n_samples: int) -> int:
+    """Estimated memory of such a sweep beyond the interpreter's [bytes]: the results and one
+    block of the correction blocks' arrays (about 300 bytes per sample)."""
+    return 24 * n_pairs + 300 * max(_CHUNK, n_samples)
+
+
+def check_sweep(n_p: int, n_phi: int, n_samples: int, tol: float) -> None:
+    """Raise ``ValueError`` unless a sweep of ``n_p`` x ``n_phi`` pairs is within
+    ``MAX_SWEEP_PAIRS`` and ``MAX_SWEEP_EVALUATIONS``."""
+    pairs = check_int(f"pairs ({n_p} p x {n_phi} φ*)", n_p * n_phi, 1, MAX_SWEEP_PAIRS,
+                      note="24 bytes of results each")
+    check_int(f"evaluations ({pairs} pairs x {n_samples} samples x {bisection_steps(tol)} "
+              f"bisection steps for tol={tol:g})", sweep_evaluations(pairs, n_samples, tol), 1,
+              MAX_SWEEP_EVALUATIONS,
+              note=f"about {format_duration(sweep_seconds(pairs, n_samples, tol))} at "
+                   f"{SECONDS_PER_EVALUATION * 1e9:.0f} ns each; the bound is about "
+                   f"{format_duration(MAX_SWEEP_EVALUATIONS * SECONDS_PER_EVALUATION)}")
+
+
 def boundary_sweep(p_values: np.ndarray, phi_star_deg: np.ndarray,
-                   n_samples: int = REGION_SAMPLES,
-                   tol: float = DEFAULT_TOL) -> dict[str, np.ndarray]:
+                   n_samples: int = REGION_SAMPLES, tol: float = DEFAULT_TOL,
+                   progress: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
     """Return k21, k13, k34 as (P, F) arrays for every p of ``p_values`` and φ* of the grid.
 
     The stage-2 geometry depends on φ* only and is computed once per block of φ*.
+    ``progress(n)`` is called with the number of pairs done after each block.
+
+    Raises:
+        ValueError: a bad value, more than ``MAX_SWEEP_PAIRS`` pairs or more than
+            ``MAX_SWEEP_EVALUATIONS`` evaluations.
     """
     p_arr = check_array("p", p_values, None, 0.0, lo_open=True).reshape(-1)
     phi = check_array("phi_star_deg", phi_star_deg, None, 0.0, 180.0, lo_open=True,
                       hi_open=True).reshape(-1)
     n = check_int("n_samples", n_samples, 3, MAX_SAMPLES)
     tol = check_scalar("tol", tol, 1e-12, 0.1)
+    check_sweep(p_arr.size, phi.size, n, tol)
     out = {key: np.empty((p_arr.size, phi.size)) for key in ("k21", "k13", "k34")}
     rows = max(1, _CHUNK // n)
     for start in range(0, phi.size, rows):
@@ -159,11 +217,14 @@ def boundary_sweep(p_values: np.ndarray, phi_star_deg: np.ndarray,
             ks = _boundaries_rows(g, o4, np.full(len(o4), p), tol)
             for key, k in zip(("k21", "k13", "k34"), ks, strict=True):
                 out[key][i, block] = k
+            if progress is not None:
+                progress(len(o4))
     return out
 
 
 def region_boundaries(p: float, phi_star_deg: np.ndarray, n_samples: int = REGION_SAMPLES,
-                      tol: float = DEFAULT_TOL) -> dict[str, np.ndarray]:
+                      tol: float = DEFAULT_TOL,
+                      progress: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
     """Return the boundaries k21 >= k13 >= k34 [Δl_1m, capped at 1] over ``phi_star_deg``.
 
     Args:
@@ -171,13 +232,14 @@ def region_boundaries(p: float, phi_star_deg: np.ndarray, n_samples: int = REGIO
         phi_star_deg: (F,) angles φ* [deg] in (0, 180).
         n_samples: samples of s in [0, 1] per maneuver (>= 3).
         tol: accuracy of k13, k34 in Δl_1m (bisection; the returned value satisfies the region).
+        progress: called with the number of φ* done (see ``boundary_sweep``).
 
     Returns:
         dict with "phi_star_deg", "k21", "k13", "k34", each (F,).
     """
     p = check_scalar("p", p, 0.0, lo_open=True)
     phi = np.atleast_1d(np.asarray(phi_star_deg, dtype=float))
-    sweep = boundary_sweep(np.array([p]), phi, n_samples, tol)
+    sweep = boundary_sweep(np.array([p]), phi, n_samples, tol, progress)
     return {"phi_star_deg": phi.copy(), **{key: v[0] for key, v in sweep.items()}}
 
 

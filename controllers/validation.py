@@ -13,14 +13,43 @@ from collections.abc import Sequence
 import numpy as np
 
 
+def format_number(x: float) -> str:
+    """A bound as text: integers in full below a million (``200000``), round large ones as
+    ``1e9``, other numbers with ``g`` and a short exponent (``1e-5``, ``0.005``)."""
+    if float(x).is_integer() and abs(x) < 1e16:
+        digits = str(int(x))
+        zeros = len(digits) - len(digits.rstrip("0"))
+        return f"{digits[:len(digits) - zeros]}e{zeros}" if zeros >= 6 else digits
+    mantissa, _, exponent = f"{x:g}".partition("e")
+    return f"{mantissa}e{int(exponent)}" if exponent else mantissa
+
+
 def format_range(lo: float | None, hi: float | None, lo_open: bool = False,
                  hi_open: bool = False) -> str:
-    """The interval as text, e.g. ``[0, 1)`` or ``(0, inf)``."""
+    """The interval as text, e.g. ``[0, 1)``, ``(0, inf)`` or ``[1, 1e9]``."""
     left = "(" if lo_open or lo is None else "["
     right = ")" if hi_open or hi is None else "]"
-    low = "-inf" if lo is None else f"{lo:g}"
-    high = "inf" if hi is None else f"{hi:g}"
+    low = "-inf" if lo is None else format_number(lo)
+    high = "inf" if hi is None else format_number(hi)
     return f"{left}{low}, {high}{right}"
+
+
+def format_duration(seconds: float) -> str:
+    """A wall-clock estimate as text: ``0.4 s``, ``12 s``, ``7 min``, ``3.1 h``, ``4.6 days``."""
+    s = float(seconds)
+    if s < 10:
+        return f"{s:.1f} s"
+    if s < 120:
+        return f"{s:.0f} s"
+    if s < 5400:
+        return f"{s / 60:.0f} min"
+    if s < 2 * 86400:
+        return f"{s / 3600:.1f} h"
+    return f"{s / 86400:.1f} days"
+
+
+def _note(note: str) -> str:
+    return f" ({note})" if note else ""
 
 
 def _outside(x: float, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> bool:
@@ -29,8 +58,10 @@ def _outside(x: float, lo: float | None, hi: float | None, lo_open: bool, hi_ope
 
 
 def check_scalar(name: str, value: object, lo: float | None = None, hi: float | None = None,
-                 *, lo_open: bool = False, hi_open: bool = False) -> float:
+                 *, lo_open: bool = False, hi_open: bool = False, note: str = "") -> float:
     """Return ``value`` as a float if it is finite and within the range, else raise.
+
+    ``note`` follows the range in the message, in parentheses (what the bound protects).
 
     Raises:
         ValueError: naming ``name``, the value and the allowed range.
@@ -46,20 +77,23 @@ def check_scalar(name: str, value: object, lo: float | None = None, hi: float | 
                          f"{format_range(lo, hi, lo_open, hi_open)}")
     if _outside(x, lo, hi, lo_open, hi_open):
         raise ValueError(f"{name}={x!r} is outside the allowed range "
-                         f"{format_range(lo, hi, lo_open, hi_open)}")
+                         f"{format_range(lo, hi, lo_open, hi_open)}{_note(note)}")
     return x
 
 
-def check_int(name: str, value: object, lo: int | None = None, hi: int | None = None) -> int:
+def check_int(name: str, value: object, lo: int | None = None, hi: int | None = None, *,
+              note: str = "") -> int:
     """Return ``value`` as an int if it is an integer within [lo, hi], else raise.
 
     Booleans and floats are rejected (``frame_skip=2.5`` and ``n_envs=True`` are mistakes).
+    ``note`` follows the range in the message, in parentheses (what the bound protects).
     """
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         raise ValueError(f"{name} must be an integer in {format_range(lo, hi)}, got {value!r}")
     x = int(value)
     if _outside(x, lo, hi, False, False):
-        raise ValueError(f"{name}={x} is outside the allowed range {format_range(lo, hi)}")
+        raise ValueError(f"{name}={x} is outside the allowed range {format_range(lo, hi)}"
+                         f"{_note(note)}")
     return x
 
 

@@ -94,15 +94,24 @@ def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
                                 message=controller.message)
         if controller.motion_impossible:
             return result
-        episode = rollout(env, controller, start=(obs, info), record_qpos=True,
-                          on_step=on_step)
+        times, slips = [], []  # what the result needs of each step's info, not the infos
+
+        def keep(env: gym.Env, obs: np.ndarray, action: np.ndarray | None, info: dict) -> None:
+            if action is not None:
+                times.append(info["time_s"])
+                slips.append(info["slip_m"])
+            if on_step is not None:
+                on_step(env, obs, action, info)
+
+        episode = rollout(env, controller, start=(obs, info), history=False, record_qpos=True,
+                          on_step=keep)
         result.wall_time_s = episode.wall_time_s
-        result.t_s = np.array([i["time_s"] for i in episode.infos])
+        result.t_s = np.array(times)
         rows = np.minimum(np.round(result.t_s / u.dt).astype(int) + 1, len(traj.tau) - 1)
         result.l_m, result.phi_rad = physics.chain_history(u.model, episode.qpos[1:])
         result.l_ref_m, result.phi_ref_rad = traj.l[rows], traj.phi[rows]
         result.stage = traj.stage[rows]
-        result.slip_m = np.array([i["slip_m"] for i in episode.infos])
+        result.slip_m = np.array(slips)
         result.success = episode.success
         return result
     finally:

@@ -15,6 +15,8 @@ matplotlib is imported inside the functions and drawn on the Agg canvas, without
 from __future__ import annotations
 
 import csv
+import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +30,15 @@ from controllers.corrector import (
     paper_task,
     plan,
 )
-from controllers.regions import REGION_SAMPLES, boundary_extrema, boundary_sweep, phi_grid_deg
+from controllers.regions import (
+    DEFAULT_TOL,
+    REGION_SAMPLES,
+    boundary_extrema,
+    boundary_sweep,
+    check_sweep,
+    phi_grid_deg,
+)
+from controllers.validation import check_scalar
 from crawler_env.io import atomic_open, atomic_path
 
 FIG9_P = (0.5, 1.0, 2.0)
@@ -42,24 +52,45 @@ REGION_COLORS = {STAGE_LINK2: "#cfe8cf", STAGE_LINK1: "#fde3a7", STAGE_LINK3: "#
 REGION_NAMES = {STAGE_LINK2: "2: link 2 corrected", STAGE_LINK1: "1: link 1 also corrected",
                 STAGE_LINK3: "3: link 3 also corrected", STAGE_SINGULAR: "4: singular position"}
 LINK_COLORS = ("#1f77b4", "#d62728", "#2ca02c")
+MIN_P_STEP = 0.001
+"""Smallest p step of Fig. 10 (1,801 values of p over [0.2, 2])."""
 
 
 # --- data --------------------------------------------------------------------------------------
 
-def fig9_data(phi_step_deg: float = 1.0, n_samples: int = REGION_SAMPLES) -> dict:
+def fig10_p_values(p_step: float = 0.1) -> np.ndarray:
+    """p = 0.2, 0.2 + p_step, ... <= 2 of Fig. 10; ``p_step`` in [``MIN_P_STEP``, 1.8]."""
+    check_scalar("p_step", p_step, MIN_P_STEP, 1.8,
+                 note=f"at most {math.floor(1.8 / MIN_P_STEP) + 1} values of p")
+    return np.round(np.arange(0.2, 2.0 + 1e-9, p_step), 10)
+
+
+def sweep_pairs(phi_step_deg: float = 1.0, p_step: float = 0.1) -> tuple[int, int]:
+    """(p, φ*) pairs of the Fig. 9 and the Fig. 10 sweeps, after checking that each is within
+    ``controllers.regions``' bounds at ``REGION_SAMPLES`` samples."""
+    n_phi = phi_grid_deg(step=phi_step_deg).size
+    n_p = fig10_p_values(p_step).size
+    for count in (len(FIG9_P), n_p):
+        check_sweep(count, n_phi, REGION_SAMPLES, DEFAULT_TOL)
+    return len(FIG9_P) * n_phi, n_p * n_phi
+
+
+def fig9_data(phi_step_deg: float = 1.0, n_samples: int = REGION_SAMPLES,
+              progress: Callable[[int], None] | None = None) -> dict:
     """Boundaries for p = 0.5, 1, 2 on the φ* grid: {"phi_star_deg", p: {k21, k13, k34}}."""
     phi = phi_grid_deg(step=phi_step_deg)
-    sweep = boundary_sweep(np.array(FIG9_P), phi, n_samples)
+    sweep = boundary_sweep(np.array(FIG9_P), phi, n_samples, progress=progress)
     return {"phi_star_deg": phi,
             **{p: {key: sweep[key][i] for key in BOUNDARIES} for i, p in enumerate(FIG9_P)}}
 
 
 def fig10_data(p_step: float = 0.1, phi_step_deg: float = 1.0,
-               n_samples: int = REGION_SAMPLES) -> dict[str, np.ndarray]:
+               n_samples: int = REGION_SAMPLES,
+               progress: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
     """MAX, MIN (Δl_1m and largest-limit normalisation) and Δφ*_min over p in [0.2, 2]."""
-    p = np.round(np.arange(0.2, 2.0 + 1e-9, p_step), 10)
+    p = fig10_p_values(p_step)
     phi = phi_grid_deg(step=phi_step_deg)
-    sweep = boundary_sweep(p, phi, n_samples)
+    sweep = boundary_sweep(p, phi, n_samples, progress=progress)
     scale = np.maximum(1.0, 1.0 / p)
     out: dict[str, np.ndarray] = {"p": p}
     for key in BOUNDARIES:
@@ -243,11 +274,15 @@ def plot_fig12(data: dict[float, ReferenceTrajectory], path: Path) -> Path:
 
 
 def write_all(out_dir: str | Path, *, phi_step_deg: float = 1.0, p_step: float = 0.1,
-              n_samples: int = REGION_SAMPLES) -> list[Path]:
-    """Write fig9..fig12 PNG and CSV files into ``out_dir`` (which must exist)."""
+              n_samples: int = REGION_SAMPLES,
+              progress: Callable[[int], None] | None = None) -> list[Path]:
+    """Write fig9..fig12 PNG and CSV files into ``out_dir`` (which must exist).
+
+    ``progress(n)`` is called with the (p, φ*) pairs done, ``sum(sweep_pairs(...))`` in all.
+    """
     out = Path(out_dir)
-    f9 = fig9_data(phi_step_deg, n_samples)
-    f10 = fig10_data(p_step, phi_step_deg, n_samples)
+    f9 = fig9_data(phi_step_deg, n_samples, progress)
+    f10 = fig10_data(p_step, phi_step_deg, n_samples, progress)
     f11 = fig11_data()
     return [plot_fig9(f9, out / "fig9_regions.png"), write_fig9_csv(f9, out / "fig9_regions.csv"),
             plot_fig10(f10, out / "fig10_extrema.png"),

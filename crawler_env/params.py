@@ -42,9 +42,10 @@ class RobotParams:
         pad_stiffness_n_per_m, pad_damping_ns_per_m: Compliance of the pad drive that presses a
             pad onto the floor; equal pads share the weight equally.
         support_radius_m: Radius of the (spherical) support pads.
-        timestep_s: Physics time step.
+        timestep_s: Physics time step, in [1e-5, 0.01] s (at 1e-5 s a simulated second is
+            100,000 steps, 0.7-2.4 s of wall time; the env bounds an episode's steps too).
         impratio: Ratio of frictional to normal constraint impedance (elliptic cone).
-        noslip_iterations: Iterations of MuJoCo's no-slip post-solver (0 = off).
+        noslip_iterations: Iterations of MuJoCo's no-slip post-solver (0 = off), in [0, 100].
         solver: MuJoCo's constraint solver, one of ``SOLVERS`` ("PGS" by default;
             ``scripts/solver_choice.py`` measures the three).
         warmstart: Start the solver from the previous step's accelerations.

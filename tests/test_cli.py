@@ -39,15 +39,15 @@ def test_model_summary(capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["demo", "--phi-star", "200"], "phi_star_deg"),
-    (["demo", "--dl1", "nan"], "dl1m"),
-    (["demo", "--p", "-1"], "p=-1"),
+    (["demo", "--phi-star", "200"], "--phi-star=200"),
+    (["demo", "--dl1", "nan"], "--dl1=nan"),
+    (["demo", "--p", "-1"], "--p=-1"),
     (["demo", "--time", "0"], "--time"),
     (["model", "--dl1", "0.3"], "--dl1 and --p go together"),
     (["evaluate", "--controller", "analytic", "--episodes", "2"], "--episodes"),
     (["evaluate", "--controller", "analytic", "--model", "x.zip"], "--model applies"),
     (["envelope", "--workers", "0"], "--workers"),
-    (["train", "--total-timesteps", "0"], "total_timesteps"),
+    (["train", "--total-timesteps", "0"], "--total-timesteps=0"),
     (["demo", "--law", "cubic"], "invalid choice"),
     (["no-such-command"], "invalid choice"),
 ])

@@ -55,20 +55,20 @@ def test_corrector_text(capsys):
 
 
 @pytest.mark.parametrize(("argv", "word"), [
-    (["corrector", "--phi-star", "nan", "--dl1", "0.1", "--p", "1"], "phi_star_deg=nan"),
+    (["corrector", "--phi-star", "nan", "--dl1", "0.1", "--p", "1"], "--phi-star=nan"),
     (["corrector", "--phi-star", "180", "--dl1", "0.1", "--p", "1"], "(0, 180)"),
-    (["corrector", "--phi-star", "30", "--dl1", "-0.1", "--p", "1"], "dl1m=-0.1"),
+    (["corrector", "--phi-star", "30", "--dl1", "-0.1", "--p", "1"], "--dl1=-0.1"),
     (["corrector", "--phi-star", "30", "--dl1", "0.1", "--p", "0"], "p=0.0"),
     (["corrector", "--phi-star", "30", "--dl1", "0.1", "--p", "inf"], "p=inf"),
     (["corrector", "--phi-star", "30", "--dl1", "0.1", "--p", "1", "--samples", "2"],
-     "n_samples=2"),
+     "--samples=2"),
     (["regions", "--p", "-1"], "p=-1.0"),
     (["regions", "--p", "1", "--step", "0"], "--step=0.0"),
     (["regions", "--p", "1", "--step", "nan"], "--step=nan"),
     (["regions", "--p", "1", "--phi-star-min", "100", "--phi-star-max", "50"],
      "--phi-star-min=100"),
-    (["regions", "--p", "1", "--phi-star-max", "180"], "stop=180"),
-    (["regions", "--p", "1", "--samples", "1"], "n_samples=1"),
+    (["regions", "--p", "1", "--phi-star-max", "180"], "--phi-star-max=180"),
+    (["regions", "--p", "1", "--samples", "1"], "--samples=1"),
 ])
 def test_bad_input_is_one_line_exit_2(capsys, argv, word):
     assert main(argv) == 2

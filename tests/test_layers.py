@@ -26,7 +26,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("controllers", ("controllers.registry", "controllers.analytic", "controllers.rl_policy",
                      "controllers.gait_controller")),
     ("rollouts, training, analysis, recording", (
-        "crawler_env.rollout", "crawler_env.maneuver", "crawler_env.evaluation",
+        "crawler_env.budget", "crawler_env.rollout", "crawler_env.maneuver",
+        "crawler_env.evaluation",
         "crawler_env.envelope", "crawler_env.train", "crawler_env.vec_env",
         "crawler_env.recording", "crawler_env.benchmarks", "crawler_env.soak",
         "crawler_env.paper_figures", "crawler_env.batch", "crawler_env.tune",

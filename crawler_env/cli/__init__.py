@@ -4,6 +4,9 @@ Each subcommand module defines ``add_parser(subparsers)`` and sets ``func`` on i
 Heavy imports (MuJoCo, matplotlib, torch, rerun) happen inside ``func`` so that
 ``crawler --help`` stays fast.  Errors in user input surface as ``ValueError`` (or
 ``FileNotFoundError``/``PermissionError`` for paths) and are printed as one line with exit code 2.
+Every numeric option is bounded (``crawler_env.budget.add_bounded``): its range is in its help
+and a value outside it is refused before any work. Ctrl-C prints one line, what was kept and
+where, and exits with code 130.
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+from crawler_env.budget import add_bounded, check_bounds
 
 # Order is the order shown by ``crawler --help``.
 _SUBCOMMANDS: tuple[str, ...] = (
@@ -31,6 +36,8 @@ _SUBCOMMANDS: tuple[str, ...] = (
 )
 
 USAGE_ERROR = 2
+INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
+MAX_SEED = 2**32 - 1  # numpy's and Gymnasium's seeds
 ANGLE_LAW_NAMES = ("linear", "quintic")  # the keys of controllers.angle_laws.ANGLE_LAWS
 
 
@@ -59,27 +66,34 @@ def add_controller_arguments(p: argparse.ArgumentParser, *, default: str | None 
 
 def add_task_arguments(p: argparse.ArgumentParser, *, settle_help: str) -> None:
     """The flags of one paper maneuver: --phi-star, --dl1, --p, --time, --settle, --law."""
-    p.add_argument("--phi-star", type=float, default=30.0, metavar="DEG",
-                   help="φ*, the angle between links 1 and 2 at the start, in (0, 180) deg "
-                        "(default 30)")
-    p.add_argument("--dl1", type=float, default=0.25, metavar="X",
-                   help="Δl_1m = Δl_3m as a fraction of l^0, in [0, 0.9] (default 0.25)")
-    p.add_argument("--p", type=float, default=1.0,
-                   help="p = Δl_1m / Δl_2m, > 0 (eq. 47; default 1)")
-    p.add_argument("--time", type=float, default=8.0, metavar="T",
-                   help="maneuver time T in simulated seconds, in (0, 3600] (default 8)")
-    p.add_argument("--settle", type=float, default=2.0, metavar="S", help=settle_help)
+    from crawler_env.envs.reconfigure import MAX_TIME_S
+
+    add_bounded(p, "--phi-star", type=float, lo=0.0, hi=180.0, lo_open=True, hi_open=True,
+                default=30.0, metavar="DEG",
+                help="φ*, the angle between links 1 and 2 at the start, deg (default 30)")
+    add_bounded(p, "--dl1", type=float, lo=0.0, hi=0.9, default=0.25, metavar="X",
+                help="Δl_1m = Δl_3m as a fraction of l^0 (default 0.25)")
+    add_bounded(p, "--p", type=float, lo=0.0, hi=P_MAX, lo_open=True, default=1.0,
+                help="p = Δl_1m / Δl_2m (eq. 47; default 1)")
+    add_bounded(p, "--time", type=float, lo=0.0, hi=MAX_TIME_S, lo_open=True, default=8.0,
+                metavar="T", help="maneuver time T in simulated seconds (default 8)")
+    add_bounded(p, "--settle", type=float, lo=0.0, hi=MAX_TIME_S, default=2.0, metavar="S",
+                help=settle_help)
     p.add_argument("--law", choices=ANGLE_LAW_NAMES, default="linear",
                    help="angle law of links 1 and 3 (analytic controller): the paper's linear "
                         "law (eq. 46) or a rest-to-rest quintic (default linear)")
 
 
-def check_task_times(args: argparse.Namespace) -> None:
-    """--time in (0, 3600] and --settle in [0, 3600] simulated seconds."""
-    from controllers.validation import check_scalar
+P_MAX = 1e6
+"""Largest p of the paper's experiment on the command line (``ReconfigurationTask``'s cap)."""
+DL1_MAX = 1e3
+"""Largest Δl_1m of ``crawler corrector`` and ``crawler model`` (``RobotParams``' cap)."""
 
-    check_scalar("--time", args.time, 0.0, 3600.0, lo_open=True)
-    check_scalar("--settle", args.settle, 0.0, 3600.0)
+
+def add_seed_argument(p: argparse.ArgumentParser, what: str) -> None:
+    """``--seed N`` in [0, 2^32 - 1]."""
+    add_bounded(p, "--seed", type=int, lo=0, hi=MAX_SEED, default=0,
+                help=f"seed of {what} (default 0)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -103,13 +117,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        check_bounds(args)
         return int(args.func(args) or 0)
     except (ValueError, OSError) as exc:  # bad values, missing or unwritable paths
         print(f"crawler {args.command}: error: {exc}", file=sys.stderr)
         return USAGE_ERROR
-    except KeyboardInterrupt:
-        print(f"crawler {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # its text, if any, says what was kept and where
+        note = f"; {exc}" if str(exc) else ""
+        print(f"crawler {args.command}: interrupted{note}", file=sys.stderr)
+        return INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

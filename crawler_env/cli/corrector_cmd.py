@@ -5,25 +5,31 @@ from __future__ import annotations
 import argparse
 import json
 
+from crawler_env.budget import add_bounded
 from crawler_env.cli import ANGLE_LAW_NAMES as LAWS
+from crawler_env.cli import DL1_MAX, P_MAX
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from controllers.corrector import MAX_SAMPLES
+
     p = subparsers.add_parser(
         "corrector", help="plan l*(t), φ*(t) for one task of the paper's experiment",
         description="Run the three-stage length corrector (section 5) on the maneuver of the "
                     "paper's section 8: O1 = (0, 0), φ^0n = (φ* − 180°, 0, 0), "
                     "φ^0k = (0, 0, φ* − 180°), l_i^0 = 1, symmetric limits Δl_1m = Δl_3m, "
                     "Δl_2m = Δl_1m / p. Prints the stages visited and the length ranges.")
-    p.add_argument("--phi-star", type=float, required=True, metavar="DEG",
-                   help="angle φ* between links 1 and 2 at the start, degrees in (0, 180)")
-    p.add_argument("--dl1", type=float, required=True, metavar="X",
-                   help="limit Δl_1m = Δl_3m of the side links (elongation = shortening), "
-                        ">= 0, in units of l^0")
-    p.add_argument("--p", type=float, required=True, metavar="P",
-                   help="ratio p = Δl_1m / Δl_2m (eq. 47), > 0")
-    p.add_argument("--samples", type=int, default=1000, metavar="N",
-                   help="samples of t/T in [0, 1], >= 3 (default: 1000)")
+    add_bounded(p, "--phi-star", type=float, lo=0.0, hi=180.0, lo_open=True, hi_open=True,
+                required=True, metavar="DEG",
+                help="angle φ* between links 1 and 2 at the start, degrees")
+    add_bounded(p, "--dl1", type=float, lo=0.0, hi=DL1_MAX, required=True, metavar="X",
+                help="limit Δl_1m = Δl_3m of the side links (elongation = shortening), in "
+                     "units of l^0")
+    add_bounded(p, "--p", type=float, lo=0.0, hi=P_MAX, lo_open=True, required=True,
+                metavar="P", help="ratio p = Δl_1m / Δl_2m (eq. 47)")
+    add_bounded(p, "--samples", type=int, lo=3, hi=MAX_SAMPLES, default=1000, metavar="N",
+                help="samples of t/T in [0, 1], in {range}: about 300 bytes each while the plan "
+                     "is formed (default: 1000)")
     p.add_argument("--law", choices=LAWS, default="linear",
                    help="time profile of the side-link angles: linear (the paper's, constant "
                         "speed) or quintic (zero speed and acceleration at both ends); "

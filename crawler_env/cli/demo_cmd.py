@@ -21,7 +21,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "a PNG of simulated l_i(t), φ_i(t) over the analytic references and a Rerun recording "
             "of the episode (view it with `crawler playback`). Exit code 0 when the "
             "maneuver succeeds, 1 when it fails or the corrector declares it impossible."))
-    add_task_arguments(p, settle_help="simulated seconds held at the target after T, >= 0 "
+    add_task_arguments(p, settle_help="simulated seconds held at the target after T "
                                       "(default 2)")
     p.add_argument("--out", type=Path, default=Path("out/demo"), metavar="DIR",
                    help="folder for demo.png, demo.json and demo.rrd, created if missing "
@@ -35,13 +35,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from crawler_env.cli import check_task_times
     from crawler_env.envs.reconfigure import ReconfigurationTask
     from crawler_env.io import atomic_open
     from crawler_env.maneuver import plot_maneuver, run_maneuver
 
     task = ReconfigurationTask.from_paper(args.phi_star, args.dl1, args.p)
-    check_task_times(args)
     args.out.mkdir(parents=True, exist_ok=True)
     recording, wrap_env = _recorder(args.out / "demo.rrd", args.no_record)
     result = run_maneuver(task, maneuver_time_s=args.time, settle_time_s=args.settle,

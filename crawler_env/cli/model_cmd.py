@@ -5,16 +5,20 @@ from __future__ import annotations
 import argparse
 import json
 
+from crawler_env.budget import add_bounded
+from crawler_env.cli import DL1_MAX, P_MAX
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "model", help="build the MJCF model and print its summary",
         description="Compile the crawler scene with the default robot parameters (or the "
                     "paper's limits for --dl1/--p) and print sizes, elements and parameters.")
-    p.add_argument("--dl1", type=float, default=None,
-                   help="paper's Δl_1m as a fraction of l^0 (sets symmetric limits; needs --p)")
-    p.add_argument("--p", type=float, default=None,
-                   help="paper's p = Δl_1m/Δl_2m, > 0 (eq. 47; needs --dl1)")
+    add_bounded(p, "--dl1", type=float, lo=0.0, hi=DL1_MAX, default=None,
+                help="paper's Δl_1m as a fraction of l^0, in {range} (sets symmetric limits; "
+                     "needs --p)")
+    add_bounded(p, "--p", type=float, lo=0.0, hi=P_MAX, lo_open=True, default=None,
+                help="paper's p = Δl_1m/Δl_2m, in {range} (eq. 47; needs --dl1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from crawler_env.cli import add_controller_arguments, add_task_arguments
+from crawler_env.cli import add_controller_arguments, add_seed_argument, add_task_arguments
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -20,8 +20,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "always runs the full T + settle. View the file with `crawler playback FILE`. Exit "
             "code 0 when the episode ends in success, 1 otherwise."))
     add_controller_arguments(p, default="analytic")
-    add_task_arguments(p, settle_help="simulated seconds after T, in [0, 3600] (default 2)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the env reset (default 0)")
+    add_task_arguments(p, settle_help="simulated seconds after T (default 2)")
+    add_seed_argument(p, "the env reset")
     p.add_argument("--out", type=Path, default=Path("out/record.rrd"), metavar="FILE",
                    help="the .rrd file to write; its folder is created if missing "
                         "(default out/record.rrd)")
@@ -31,14 +31,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from controllers.registry import load_controller
     from crawler_env import ENV_ID, make
-    from crawler_env.cli import check_task_times
     from crawler_env.envs.reconfigure import ReconfigurationTask
     from crawler_env.rollout import rollout
 
     if args.out.suffix != ".rrd":
         raise ValueError(f"--out {str(args.out)!r} must be a .rrd file")
     task = ReconfigurationTask.from_paper(args.phi_star, args.dl1, args.p)
-    check_task_times(args)
     try:
         from crawler_env.recording import RerunRecorder
     except ImportError as exc:

@@ -43,7 +43,15 @@ MAX_FRAME_SKIP = 1000
 MAX_RENDER_SIZE = 4096
 """Largest render width or height [pixels] (a 4096² frame is 64 MB of framebuffer)."""
 MAX_GEOM = 100_000
-"""Largest ``max_geom`` of the renderer's scene."""
+"""Largest ``max_geom`` of the renderer's scene (about 20 MB of ``mjvGeom``)."""
+MAX_EPISODE_STEPS = 1_000_000
+"""Most control steps of one episode (episode time / (frame_skip · timestep_s)): about 5 min at
+3,500 steps/s; a rollout that keeps its history holds about 3 KB per step, the analytic
+controller's plan about 1.5 KB. The longest episode at the defaults, 7,200 s at 20 ms, is
+360,000 steps."""
+MAX_EPISODE_PHYSICS_STEPS = 36_000_000
+"""Most physics steps of one episode (episode time / timestep_s): about 15 min of MuJoCo at
+42,000 steps/s (7,200 s at a 0.2 ms time step)."""
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 
@@ -75,6 +83,10 @@ class CrawlerEnv(MujocoEnv):
         reset_noise_scale: σ of the uniform noise on the drives' initial velocities (l^0/s for
             the slides, rad/s for the hinges); 0 keeps the exact reset.
         max_qvel: |qvel| above which the simulation counts as diverged.
+
+        The task's episode time is bounded through its steps: at most ``MAX_EPISODE_STEPS``
+        control steps and ``MAX_EPISODE_PHYSICS_STEPS`` physics steps.
+
         render_mode, width, height, camera_id, camera_name, default_camera_config, max_geom,
         visual_options: As in Gymnasium's MuJoCo v5 environments.
     """
@@ -111,6 +123,7 @@ class CrawlerEnv(MujocoEnv):
         self.xml_file = str(builder.resolve_scene(consts.SCENE_XML if xml_file is None
                                                   else xml_file))
         check_int("frame_skip", frame_skip, 1, MAX_FRAME_SKIP)
+        self._check_episode_steps(frame_skip)
         self.action_mode = check_choice("action_mode", action_mode, ACTION_MODES)
         self.delta_rate_slide_rel_per_s = check_scalar(
             "delta_rate_slide_rel_per_s", delta_rate_slide_rel_per_s, 0.0, 100.0, lo_open=True)
@@ -184,6 +197,26 @@ class CrawlerEnv(MujocoEnv):
     def time_limit_steps(cls, **kwargs: Any) -> int | None:
         """The ``max_episode_steps`` of the task for these constructor arguments."""
         return None
+
+    def _episode_seconds(self) -> float | None:
+        """Simulated seconds of one episode (None: no fixed length); set before the base's
+        ``__init__``."""
+        return None
+
+    def _check_episode_steps(self, frame_skip: int) -> None:
+        """Refuse an episode of more than ``MAX_EPISODE_STEPS`` control steps or
+        ``MAX_EPISODE_PHYSICS_STEPS`` physics steps."""
+        seconds = self._episode_seconds()
+        if seconds is None:
+            return
+        timestep = self.params.timestep_s
+        dt = frame_skip * timestep
+        check_int(f"episode steps ({seconds:g} s / dt={dt:g} s)",
+                  math.ceil(seconds / dt - 1e-9), 1, MAX_EPISODE_STEPS,
+                  note="a shorter episode or a larger frame_skip")
+        check_int(f"episode physics steps ({seconds:g} s / timestep_s={timestep:g} s)",
+                  math.ceil(seconds / timestep - 1e-9), 1, MAX_EPISODE_PHYSICS_STEPS,
+                  note="a shorter episode or a larger timestep_s")
 
     # --- simulation set-up ----------------------------------------------------------------------
 

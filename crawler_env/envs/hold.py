@@ -54,7 +54,8 @@ class CrawlerHoldEnv(CrawlerEnv, utils.EzPickle):
 
     ## Arguments
     ``hold_time_s`` (5, in (0, 3600]), ``w_pose`` (1), ``w_slip`` (100), ``w_effort`` (1), and
-    every argument of the robot base (see ``CrawlerReconfigure``'s table).
+    every argument of the robot base (see ``CrawlerReconfigure``'s table, with its bounds on
+    the steps of an episode).
 
     ## Version history
     - v0: initial release.
@@ -73,6 +74,9 @@ class CrawlerHoldEnv(CrawlerEnv, utils.EzPickle):
         self._w = tuple(check_scalar(name, w, 0.0, 1e6) for name, w in (
             ("w_pose", w_pose), ("w_slip", w_slip), ("w_effort", w_effort)))
         CrawlerEnv.__init__(self, **kwargs)
+
+    def _episode_seconds(self) -> float:
+        return self.hold_time_s
 
     @classmethod
     def time_limit_steps(cls, **kwargs: Any) -> int:

@@ -237,6 +237,9 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
     | camera_id, camera_name, default_camera_config | None | camera 0 follows the robot |
     | max_geom, visual_options | 1000, None | the renderer's scene size (up to 100,000) and flags |
 
+    An episode (T + settle) has at most 1,000,000 control steps and 36,000,000 physics steps
+    (``base.MAX_EPISODE_STEPS``, ``base.MAX_EPISODE_PHYSICS_STEPS``).
+
     ## Version history
     - v1: truncation by the spec's ``TimeLimit`` (``max_episode_steps``), not by the env;
       delta actions and the RL baseline's reward weights (``w_near`` 0.1, ``near_scale``
@@ -303,6 +306,9 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
         self.near_scale = check_scalar("near_scale", near_scale, 0.0, 100.0, lo_open=True)
         self.task: ReconfigurationTask | None = None
         CrawlerEnv.__init__(self, **kwargs)
+
+    def _episode_seconds(self) -> float:
+        return self.episode_time_s
 
     @classmethod
     def time_limit_steps(cls, **kwargs: Any) -> int:
