@@ -9,19 +9,33 @@ the free supports, which the fixed ones must resist) and records the largest sli
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
+import multiprocessing as mp
+import signal
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from controllers.validation import check_scalar
-from crawler_env.envs.reconfigure import ReconfigurationTask
+from controllers.validation import check_int, check_scalar, format_duration
+from crawler_env.budget import MAX_WORKERS
+from crawler_env.envs.reconfigure import MAX_TIME_S, ReconfigurationTask
 from crawler_env.io import atomic_open, atomic_path
+from crawler_env.maneuver import BYTES_PER_SIM_S, SIM_S_PER_S
 from crawler_env.params import RobotParams
 
 SLIP_LIMIT_REL = 0.005  # the demo's target: 0.5 % of l^0
+SETTLE_S = 1.0  # simulated after each maneuver
+MAX_POINTS = 10_000
+"""Most runs of one sweep (the product of the three lists, f_min <= f_max)."""
+RUN_OVERHEAD_S = 0.15
+"""Wall time of one run beyond its simulation (env and model, the corrector's plan)."""
+MAX_SIMULATED_S = 200_000.0
+"""Most simulated seconds of one sweep, Σ (T + 1 s) over its runs: about 1 h on one core."""
+WORKER_BYTES = 100e6
+"""Resident memory of one worker process (Python, MuJoCo, the env and its controller), plus
+``maneuver.BYTES_PER_SIM_S`` for each simulated second of its run."""
+MAX_F = 10.0  # RobotParams' bound on f_max
 
 
 @dataclass(frozen=True)
@@ -35,42 +49,103 @@ class EnvelopePoint:
     success: bool
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep; ``points`` are the runs that finished (the first of the grid)."""
+
+    def __init__(self, points: list[EnvelopePoint], total: int) -> None:
+        super().__init__(f"{len(points)} of {total} runs done")
+        self.points, self.total = points, total
+
+
 def _run_point(args: tuple[float, float, float, tuple[float, float, float]]) -> EnvelopePoint:
     from crawler_env.maneuver import run_maneuver
 
     t, f_max, f_min, (phi_star, dl1m, p) = args
     params = RobotParams(f_max=f_max, f_min=f_min)
     result = run_maneuver(ReconfigurationTask.from_paper(phi_star, dl1m, p), maneuver_time_s=t,
-                          settle_time_s=1.0, env_kwargs={"robot_params": params})
+                          settle_time_s=SETTLE_S, env_kwargs={"robot_params": params})
     s = result.summary()
     return EnvelopePoint(t, f_max, f_min, s["max_slip_fixed_rel"], bool(s["success"]))
+
+
+def sweep_grid(times_s: Sequence[float], f_maxs: Sequence[float], f_mins: Sequence[float],
+               task: tuple[float, float, float] = (30.0, 0.25, 1.0)) -> list[tuple]:
+    """The runs of a sweep: every (T, f_max, f_min) with f_min <= f_max, checked.
+
+    T in (0, 3600] s, f_max in (0, 10], f_min in [0, 10]; at most ``MAX_POINTS`` runs and
+    ``MAX_SIMULATED_S`` simulated seconds.
+    """
+    for name, values, lo_open, hi in (("times_s", times_s, True, MAX_TIME_S),
+                                      ("f_maxs", f_maxs, True, MAX_F),
+                                      ("f_mins", f_mins, False, MAX_F)):
+        if len(values) == 0:
+            raise ValueError(f"{name} must not be empty")
+        check_int(f"len({name})", len(values), 1, MAX_POINTS)
+        for v in values:
+            check_scalar(name, v, 0.0, hi, lo_open=lo_open)
+    grid = [(t, fx, fn, task) for t, fx, fn in itertools.product(times_s, f_maxs, f_mins)
+            if fn <= fx]
+    check_int("runs (T x f_max x f_min values with f_min <= f_max)", len(grid), 0, MAX_POINTS)
+    simulated = sum(t + SETTLE_S for t, *_ in grid)
+    check_scalar("simulated seconds (Σ T + 1 s over the runs)", simulated, 0.0,
+                 MAX_SIMULATED_S, note=f"about {format_duration(simulated / SIM_S_PER_S)} on "
+                 "one core")
+    return grid
+
+
+def sweep_seconds(grid: Sequence[tuple], workers: int) -> float:
+    """Estimated wall time of ``grid`` with ``workers`` processes [s]."""
+    simulated = sum(t + SETTLE_S for t, *_ in grid)
+    one_core = simulated / SIM_S_PER_S + RUN_OVERHEAD_S * len(grid)
+    return one_core / max(1, min(workers, len(grid)))
+
+
+def sweep_bytes(grid: Sequence[tuple], workers: int) -> float:
+    """Estimated memory of the workers running ``grid`` [bytes]."""
+    longest = max((t + SETTLE_S for t, *_ in grid), default=0.0)
+    return max(1, min(workers, len(grid))) * (WORKER_BYTES + longest * BYTES_PER_SIM_S)
 
 
 def sweep(times_s: Sequence[float], f_maxs: Sequence[float], f_mins: Sequence[float],
           task: tuple[float, float, float] = (30.0, 0.25, 1.0), workers: int = 1,
           progress: bool = True) -> list[EnvelopePoint]:
-    """Run every (T, f_max, f_min) with f_min <= f_max; other points are skipped."""
-    for name, values, lo in (("times_s", times_s, 0.0), ("f_maxs", f_maxs, 0.0),
-                             ("f_mins", f_mins, None)):
-        if len(values) == 0:
-            raise ValueError(f"{name} must not be empty")
-        for v in values:
-            check_scalar(name, v, 0.0 if lo is None else lo, None, lo_open=lo is not None)
-    grid = [(t, fx, fn, task) for t, fx, fn in itertools.product(times_s, f_maxs, f_mins)
-            if fn <= fx]
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            results = pool.map(_run_point, grid)
-            return list(_progress(results, len(grid), progress))
-    return list(_progress(map(_run_point, grid), len(grid), progress))
+    """Run every (T, f_max, f_min) with f_min <= f_max; other points are skipped.
+
+    ``workers`` (in [1, ``MAX_WORKERS``]) processes run the points; they ignore Ctrl-C, and
+    the caller's Ctrl-C terminates them at once and raises ``SweepInterrupted`` with the
+    points that finished.
+    """
+    grid = sweep_grid(times_s, f_maxs, f_mins, task)
+    workers = check_int("workers", workers, 1, MAX_WORKERS)
+    done: list[EnvelopePoint] = []
+    try:
+        if workers > 1 and len(grid) > 1:
+            pool = mp.get_context().Pool(min(workers, len(grid)), initializer=_ignore_sigint)
+            try:
+                for point in _progress(pool.imap(_run_point, grid), len(grid), progress):
+                    done.append(point)
+            finally:
+                pool.terminate()  # nothing is left to wait for, or Ctrl-C: stop at once
+                pool.join()
+        else:
+            for point in _progress(map(_run_point, grid), len(grid), progress):
+                done.append(point)
+    except KeyboardInterrupt:
+        raise SweepInterrupted(done, len(grid)) from None
+    return done
 
 
-def _progress(it, total: int, enabled: bool):
-    if not enabled:
-        return it
-    from tqdm import tqdm
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which terminates them (no tracebacks from each)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
-    return tqdm(it, total=total, desc="fixation envelope", unit="run")
+
+def _progress(it: Iterable[EnvelopePoint], total: int, enabled: bool) -> Iterator[EnvelopePoint]:
+    from crawler_env.budget import progress
+
+    with progress(it, total=total, desc="fixation envelope", unit="run",
+                  enabled=enabled) as bar:
+        yield from bar
 
 
 def write_csv(points: Sequence[EnvelopePoint], path: str | Path) -> Path:

@@ -15,6 +15,13 @@ from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.io import atomic_path
 from crawler_env.rollout import StepHook, rollout
 
+SIM_S_PER_S = 60.0
+"""Simulated seconds per wall second of ``run_maneuver`` on one core (`crawler bench` row 5a;
+about half that with a ``RerunRecorder``)."""
+BYTES_PER_SIM_S = 100e3
+"""Memory a run holds per simulated second: the controller's plan and the run's history
+(measured: 0.73 GB for 7,200 s)."""
+
 
 @dataclass
 class ManeuverResult:

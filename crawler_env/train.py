@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import json
+import math
 import os
 import re
 import time
@@ -21,106 +23,210 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.validation import check_choice, check_int, check_scalar, format_duration
+from crawler_env.budget import CORES, add_bounded, format_megabytes
+
 # Seeds of the training environments are ``seed * 1000 + rank``; the held-out evaluation set
 # (crawler_env.evaluation) draws its tasks from its own generator, EVAL_SEED.
 TRAIN_SEED_STRIDE = 1000
 
+# What a run costs on this project's 2-core VM (the up-front estimate, ``estimate``).
+STEPS_PER_SECOND = {"ppo": 2500.0, "sac": 150.0}  # TrainArgs defaults otherwise
+EVAL_EPISODE_S = 0.5  # one validation episode of the policy, up to 500 steps
+EPISODE_STEPS = 500  # the registered TimeLimit of the training env (10 s at 20 ms)
+PROCESS_BYTES = 300e6  # a process with torch, SB3 and MuJoCo imported
+ENV_BYTES = 6e6  # one environment (model, data, renderer-free)
+ROLLOUT_BYTES_PER_STEP = 2 * 196  # PPO's rollout buffer (float32) and its flattened copy
+REPLAY_BYTES = 640e6  # SAC's replay buffer of 1e6 transitions (float64 observations)
+CHECKPOINT_BYTES_PER_PARAM = 12  # weights and Adam's two moments, float32
+MAX_ROLLOUT = 2**20
+"""Most samples of a PPO rollout, n_steps x n_envs (about 400 MB of buffer)."""
+MAX_CHECKPOINTS = 10_000
+MAX_CHECKPOINT_DISK = 20e9
+"""Most bytes of checkpoints one run may write (estimated from the network's size)."""
+MAX_LAYER = 1024
+MAX_LAYERS = 8
+MAX_SEED = (2**32 - 1) // TRAIN_SEED_STRIDE - 256  # seed * 1000 + rank stays below 2**32
 
-def _arg(default, help: str, **kw):
-    return field(default=default, metadata={"help": help, **kw})
+
+def _arg(default, help: str, *, lo: float | None = None, hi: float | None = None,
+         lo_open: bool = False, **kw):
+    """A field with its help and, for numbers, its allowed range (checked and shown)."""
+    bounds = {} if lo is None and hi is None else {"bounds": (lo, hi, lo_open)}
+    return field(default=default, metadata={"help": help, **bounds, **kw})
 
 
 @dataclass
 class TrainArgs:
-    """Hyper-parameters and run settings (every field is a ``--flag``)."""
+    """Hyper-parameters and run settings (every field is a ``--flag``, with its range).
+
+    The bounds keep one run within a 24 GB, 2-core machine: memory grows with ``n_envs``
+    (6 MB each), ``n_processes`` (300 MB each), the rollout ``n_steps`` x ``n_envs`` (<= 2^20,
+    400 MB) and the network (<= 8 layers of <= 1024); time with ``total_timesteps`` (<= 1e9,
+    4.6 days at 2,500 steps/s); disk with the checkpoints (<= 10,000 and 20 GB). Evaluation may
+    cost at most as many steps as training (``eval_freq`` >= 500 x ``n_eval_episodes``).
+    ``estimate`` says what a run will take.
+    """
 
     algo: str = _arg("ppo", "algorithm: ppo or sac", choices=("ppo", "sac"))
-    total_timesteps: int = _arg(10_000_000, "environment steps to train for, in total")
+    total_timesteps: int = _arg(10_000_000, "environment steps to train for, in total",
+                                lo=1, hi=1_000_000_000)
     n_envs: int = _arg(16, "parallel environments (more than the cores amortises the learner's "
-                          "per-step work and the pipes)")
+                          "per-step work and the pipes), about 6 MB each", lo=1, hi=256)
     n_processes: int = _arg(0, "processes stepping the environments, each its share in "
                                "sequence, the learner's one of them (ShardedVecEnv); 0 = one "
-                               "per CPU core (at most n_envs); 1 = all in the learner's process")
-    seed: int = _arg(1, "seed of the model and of the training environments")
+                               "per CPU core (at most n_envs); 1 = all in the learner's "
+                               "process; about 300 MB each", lo=0, hi=16)
+    seed: int = _arg(1, "seed of the model and of the training environments (seed * 1000 + "
+                        "rank)", lo=0, hi=MAX_SEED)
     run_dir: str = _arg("runs/ppo", "output folder (created; an existing run is refused "
                                     "unless --resume or --overwrite)")
     resume: str | None = _arg(None, "checkpoint .zip to continue from (with its vecnormalize .pkl)")
     overwrite: bool = _arg(False, "allow writing into an existing run folder")
-    n_steps: int = _arg(256, "PPO: steps per environment per rollout")
-    batch_size: int = _arg(512, "minibatch size")
-    n_epochs: int = _arg(5, "PPO: epochs per rollout")
-    learning_rate: float = _arg(3e-4, "Adam learning rate (the initial one with --anneal-lr)")
+    n_steps: int = _arg(256, "PPO: steps per environment per rollout (n_steps x n_envs <= "
+                             f"{MAX_ROLLOUT})", lo=1, hi=65536)
+    batch_size: int = _arg(512, "minibatch size", lo=2, hi=65536)
+    n_epochs: int = _arg(5, "PPO: epochs per rollout", lo=1, hi=100)
+    learning_rate: float = _arg(3e-4, "Adam learning rate (the initial one with --anneal-lr)",
+                                lo=0.0, hi=1.0, lo_open=True)
     anneal_lr: bool = _arg(True, "decay the learning rate linearly to 0 over total_timesteps, "
                                  "as CleanRL's PPO (a resumed run takes --learning-rate constant)")
-    gamma: float = _arg(0.99, "discount factor")
-    gae_lambda: float = _arg(0.95, "PPO: GAE lambda")
-    clip_range: float = _arg(0.2, "PPO: clip range")
-    ent_coef: float = _arg(0.0, "PPO: entropy coefficient")
-    net_arch: tuple[int, ...] = _arg((128, 128), "hidden layer sizes of policy and value nets")
+    gamma: float = _arg(0.99, "discount factor", lo=0.0, hi=1.0, lo_open=True)
+    gae_lambda: float = _arg(0.95, "PPO: GAE lambda", lo=0.0, hi=1.0, lo_open=True)
+    clip_range: float = _arg(0.2, "PPO: clip range", lo=0.0, hi=1.0, lo_open=True)
+    ent_coef: float = _arg(0.0, "PPO: entropy coefficient", lo=0.0, hi=1.0)
+    net_arch: tuple[int, ...] = _arg((128, 128), "hidden layer sizes of policy and value nets, "
+                                                 f"1 to {MAX_LAYERS} layers", lo=1, hi=MAX_LAYER)
     log_std_init: float = _arg(-1.0, "initial log std of the Gaussian policy: small, because "
-                                     "white-noise setpoints at 50 Hz make the fixed supports slip")
+                                     "white-noise setpoints at 50 Hz make the fixed supports "
+                                     "slip", lo=-20.0, hi=2.0)
     use_sde: bool = _arg(False, "PPO: state-dependent exploration (gSDE), smooth in time")
     action_mode: str = _arg("delta", "env action mode: delta (rate-limited setpoints, smooth) "
                                      "or absolute", choices=("delta", "absolute"))
-    w_near: float = _arg(0.1, "env reward: weight of the near-target tolerance term per step")
+    w_near: float = _arg(0.1, "env reward: weight of the near-target tolerance term per step",
+                         lo=0.0, hi=1e6)
     near_scale: float = _arg(0.05, "env reward: width of the near-target tolerance term "
-                                   "(E at which it falls to 1/e; smaller asks for precision)")
+                                   "(E at which it falls to 1/e; smaller asks for precision)",
+                             lo=0.0, hi=100.0, lo_open=True)
     w_success: float = _arg(100.0, "env reward: bonus on success (above what hovering near the "
-                                   "target could collect)")
-    eval_freq: int = _arg(200_000, "environment steps between evaluations (0 = none)")
-    n_eval_episodes: int = _arg(20, "episodes per evaluation (validation tasks)")
-    checkpoint_freq: int = _arg(200_000, "environment steps between checkpoints (0 = none)")
+                                   "target could collect)", lo=0.0, hi=1e6)
+    eval_freq: int = _arg(200_000, "environment steps between evaluations (0 = none; else at "
+                                   f"least {EPISODE_STEPS} x n_eval_episodes)", lo=0,
+                          hi=1_000_000_000)
+    n_eval_episodes: int = _arg(20, "episodes per evaluation (validation tasks)", lo=1, hi=1000)
+    checkpoint_freq: int = _arg(200_000, "environment steps between checkpoints (0 = none; at "
+                                         f"most {MAX_CHECKPOINTS} and "
+                                         f"{MAX_CHECKPOINT_DISK / 1e9:.0f} GB of them)",
+                                lo=0, hi=1_000_000_000)
     progress_bar: bool = _arg(True, "show a progress bar")
-    torch_threads: int = _arg(1, "torch CPU threads in the learner (workers use 1 each)")
+    torch_threads: int = _arg(1, "torch CPU threads in the learner (workers use 1 each)",
+                              lo=1, hi=CORES)
 
     def __post_init__(self) -> None:
-        positive = ("total_timesteps", "n_envs", "n_steps", "batch_size", "n_epochs",
-                    "n_eval_episodes", "torch_threads")
-        for name in positive:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        if isinstance(self.n_processes, bool) or not isinstance(self.n_processes, int) \
-                or not 0 <= self.n_processes <= self.n_envs:
-            raise ValueError(f"n_processes must be an integer in [0, n_envs={self.n_envs}], "
-                             f"got {self.n_processes!r}")
-        for name in ("eval_freq", "checkpoint_freq"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
-        if self.algo not in ("ppo", "sac"):
-            raise ValueError(f"algo must be 'ppo' or 'sac', got {self.algo!r}")
-        for name, lo, hi in (("learning_rate", 0.0, 1.0), ("gamma", 0.0, 1.0),
-                             ("gae_lambda", 0.0, 1.0), ("clip_range", 0.0, 1.0)):
-            value = getattr(self, name)
-            if not (lo < value <= hi) or not np.isfinite(value):
-                raise ValueError(f"{name}={value!r} is outside the allowed range ({lo}, {hi}]")
-        if not (self.near_scale > 0 and np.isfinite(self.near_scale)):
-            raise ValueError(f"near_scale must be > 0, got {self.near_scale!r}")
-        if self.ent_coef < 0 or not np.isfinite(self.ent_coef):
-            raise ValueError(f"ent_coef must be >= 0, got {self.ent_coef!r}")
-        if not self.net_arch or any(int(h) < 1 for h in self.net_arch):
-            raise ValueError(f"net_arch must be positive layer sizes, got {self.net_arch!r}")
+        for f in dataclasses.fields(self):
+            if "bounds" in f.metadata and f.name != "net_arch":
+                lo, hi, lo_open = f.metadata["bounds"]
+                if f.type in ("int", int):
+                    check_int(f.name, getattr(self, f.name), lo, hi)
+                else:
+                    check_scalar(f.name, getattr(self, f.name), lo, hi, lo_open=lo_open)
+        check_choice("algo", self.algo, ("ppo", "sac"))
+        check_choice("action_mode", self.action_mode, ("delta", "absolute"))
+        check_int("n_processes", self.n_processes, 0, min(self.n_envs, 16),
+                  note=f"at most n_envs={self.n_envs}")
+        if not isinstance(self.net_arch, tuple | list):
+            raise ValueError(f"net_arch must be a sequence of layer sizes, got {self.net_arch!r}")
+        check_int("len(net_arch)", len(self.net_arch), 1, MAX_LAYERS,
+                  note="hidden layers of policy and value nets")
+        for i, size in enumerate(self.net_arch):
+            check_int(f"net_arch[{i}]", size, 1, MAX_LAYER)
+        if self.algo == "ppo":
+            check_int("n_steps x n_envs", self.n_steps * self.n_envs, 2, MAX_ROLLOUT,
+                      note=f"the rollout buffer, about {ROLLOUT_BYTES_PER_STEP} bytes a sample")
+        if self.eval_freq:
+            check_int("eval_freq", self.eval_freq, EPISODE_STEPS * self.n_eval_episodes,
+                      1_000_000_000, note=f"0 = none; n_eval_episodes={self.n_eval_episodes} "
+                      f"episodes of up to {EPISODE_STEPS} steps may cost at most what they "
+                      "follow")
+        if self.checkpoint_freq:
+            count = check_int("checkpoints (total_timesteps / checkpoint_freq)",
+                              self.total_timesteps // self.checkpoint_freq, 0, MAX_CHECKPOINTS)
+            disk = self.checkpoints_bytes
+            check_scalar("checkpoint disk [bytes]", disk, 0.0, MAX_CHECKPOINT_DISK,
+                         note=f"{count} checkpoints of {format_megabytes(disk / max(1, count))}")
         if self.resume is not None and not Path(self.resume).is_file():
             raise FileNotFoundError(f"--resume checkpoint {self.resume!r} does not exist")
-
 
     @property
     def processes(self) -> int:
         """The processes that step the environments: n_processes, or one per core."""
         return self.n_processes or min(self.n_envs, os.cpu_count() or 1)
 
+    @property
+    def parameters(self) -> int:
+        """Parameters of the policy and value networks (38 observations, 5 actions)."""
+        sizes = [38, *self.net_arch]
+        hidden = sum((a + 1) * b for a, b in itertools.pairwise(sizes))
+        return 2 * hidden + (self.net_arch[-1] + 1) * 5 + (self.net_arch[-1] + 1) + 5
+
+    @property
+    def checkpoints_bytes(self) -> float:
+        """Estimated disk of the run's checkpoints [bytes]."""
+        if not self.checkpoint_freq:
+            return 0.0
+        each = CHECKPOINT_BYTES_PER_PARAM * self.parameters + 20e3  # + VecNormalize, zip
+        return each * (self.total_timesteps // self.checkpoint_freq)
+
+
+def estimate(args: TrainArgs) -> dict[str, float]:
+    """What the run will take: ``train_s`` and ``eval_s`` [s], ``memory_bytes`` (all
+    processes), ``checkpoints`` and ``disk_bytes``, from the rates measured on 2 cores."""
+    steps = args.total_timesteps
+    evaluations = steps // args.eval_freq if args.eval_freq else 0
+    envs_per_process = math.ceil(args.n_envs / args.processes)
+    memory = (args.processes * (PROCESS_BYTES + envs_per_process * ENV_BYTES)
+              + 16 * args.parameters
+              + (ROLLOUT_BYTES_PER_STEP * args.n_steps * args.n_envs if args.algo == "ppo"
+                 else REPLAY_BYTES))
+    return {"train_s": steps / STEPS_PER_SECOND[args.algo],
+            "eval_s": evaluations * args.n_eval_episodes * EVAL_EPISODE_S,
+            "evaluations": evaluations, "memory_bytes": memory,
+            "checkpoints": steps // args.checkpoint_freq if args.checkpoint_freq else 0,
+            "disk_bytes": args.checkpoints_bytes}
+
+
+def describe_estimate(args: TrainArgs) -> str:
+    """The up-front line of ``crawler train``."""
+    e = estimate(args)
+    text = (f"{args.total_timesteps:,} steps of {args.algo.upper()} in {args.n_envs} envs "
+            f"({args.processes} processes): about {format_duration(e['train_s'])} at "
+            f"~{STEPS_PER_SECOND[args.algo]:,.0f} steps/s (2 cores, default network)")
+    if e["evaluations"]:
+        text += (f" + {format_duration(e['eval_s'])} for {e['evaluations']:,} evaluations of "
+                 f"{args.n_eval_episodes} episodes")
+    text += f"; memory about {format_megabytes(e['memory_bytes'])}"
+    if e["checkpoints"]:
+        text += (f"; {e['checkpoints']:,} checkpoints, about {format_megabytes(e['disk_bytes'])} "
+                 f"in {Path(args.run_dir) / 'checkpoints'}")
+    return text + "; Ctrl-C stops and keeps the checkpoints"
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add one ``--flag`` per ``TrainArgs`` field to ``parser``."""
+    """Add one ``--flag`` per ``TrainArgs`` field to ``parser``, with its range."""
     for f in dataclasses.fields(TrainArgs):
         flag = "--" + f.name.replace("_", "-")
         meta = dict(f.metadata)
         helptext = f"{meta.pop('help')} (default {f.default})"
+        bounds = meta.pop("bounds", None)
         if f.type in ("bool", bool):
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default,
                                 help=helptext)
-        elif f.name == "net_arch":
-            parser.add_argument(flag, type=int, nargs="+", default=f.default, help=helptext)
+        elif bounds is not None:
+            lo, hi, lo_open = bounds
+            kind = int if f.type in ("int", "tuple[int, ...]") else float
+            nargs = {"nargs": "+"} if f.name == "net_arch" else {}
+            add_bounded(parser, flag, type=kind, lo=lo, hi=hi, lo_open=lo_open,
+                        default=f.default, help=helptext, **nargs, **meta)
         else:
             kind = {"int": int, "float": float}.get(str(f.type), str)
             parser.add_argument(flag, type=kind, default=f.default, help=helptext, **meta)
@@ -148,11 +254,31 @@ def make_env_fn(rank: int, seed: int, env_kwargs: dict | None = None):
     return _init
 
 
+class TrainingInterrupted(KeyboardInterrupt):
+    """Ctrl-C during ``train``: the run folder has no ``model.zip`` of this run; its complete
+    checkpoints stay (``checkpoint``, the latest, or None)."""
+
+    def __init__(self, num_timesteps: int, checkpoint: Path | None) -> None:
+        where = (f"the last complete checkpoint is {checkpoint} (continue with --resume "
+                 f"{checkpoint})" if checkpoint is not None else "no checkpoint was written yet")
+        super().__init__(f"stopped at {num_timesteps:,} steps; model.zip not written; {where}")
+        self.num_timesteps, self.checkpoint = num_timesteps, checkpoint
+
+
 def train(args: TrainArgs) -> dict:
-    """Train, save the run folder, and return a summary (steps, wall time, throughput)."""
+    """Train, save the run folder, and return a summary (steps, wall time, throughput).
+
+    Ctrl-C stops within a second: the environment workers are terminated, no ``model.zip``,
+    ``vecnormalize.pkl`` or learning curve is written, and ``TrainingInterrupted`` names the
+    last complete checkpoint.
+    """
     import torch
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+    from stable_baselines3.common.callbacks import (
+        CallbackList,
+        EvalCallback,
+        ProgressBarCallback,
+    )
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     import crawler_env
@@ -167,67 +293,87 @@ def train(args: TrainArgs) -> dict:
         raise ValueError(f"run folder {str(run_dir)!r} is not empty; pass --overwrite, "
                          "--resume CHECKPOINT or another --run-dir")
     (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+    sharded: ShardedVecEnv | None = None
+    bar: ProgressBarCallback | None = None
+    model = None
+    try:
+        # --- environments: training (normalised obs and reward) and validation ---------------
+        env_kwargs = {"action_mode": args.action_mode, "w_near": args.w_near,
+                      "near_scale": args.near_scale, "w_success": args.w_success}
+        fns = [make_env_fn(rank, args.seed, env_kwargs) for rank in range(args.n_envs)]
+        sharded = ShardedVecEnv(fns, args.processes)
+        venv = VecMonitor(sharded, info_keywords=("is_success",))
+        eval_env = VecMonitor(DummyVecEnv([make_env_fn(0, VALIDATION_SEED, env_kwargs)]))
 
-    # --- environments: training (normalised obs and reward) and validation -------------------
-    env_kwargs = {"action_mode": args.action_mode, "w_near": args.w_near,
-                  "near_scale": args.near_scale, "w_success": args.w_success}
-    fns = [make_env_fn(rank, args.seed, env_kwargs) for rank in range(args.n_envs)]
-    venv = ShardedVecEnv(fns, args.processes)
-    venv = VecMonitor(venv, info_keywords=("is_success",))
-    eval_env = VecMonitor(DummyVecEnv([make_env_fn(0, VALIDATION_SEED, env_kwargs)]))
-
-    algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
-    if args.resume:
-        stats = vecnormalize_beside(Path(args.resume))
-        venv = VecNormalize.load(str(stats), venv)
-        venv.training = True
-        # The resumed run takes --learning-rate (a constant schedule), e.g. to fine-tune lower.
-        lr = args.learning_rate
-        model = algo_cls.load(args.resume, env=venv, device="cpu",
-                              custom_objects={"learning_rate": lr, "lr_schedule": lambda _: lr})
-    else:
-        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0,
-                            gamma=args.gamma)
-        lr0 = args.learning_rate
-        # SB3 calls the schedule with the remaining progress, 1 at the start and 0 at the end.
-        schedule = (lambda remaining: lr0 * remaining) if args.anneal_lr else lr0
-        common = dict(learning_rate=schedule, gamma=args.gamma, seed=args.seed,
-                      batch_size=args.batch_size, device="cpu", verbose=0,
-                      policy_kwargs=dict(net_arch=list(args.net_arch),
-                                         log_std_init=args.log_std_init))
-        if args.algo == "ppo":
-            model = PPO("MlpPolicy", venv, n_steps=args.n_steps, n_epochs=args.n_epochs,
-                        gae_lambda=args.gae_lambda, clip_range=args.clip_range,
-                        ent_coef=args.ent_coef, use_sde=args.use_sde, **common)
+        algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
+        if args.resume:
+            stats = vecnormalize_beside(Path(args.resume))
+            venv = VecNormalize.load(str(stats), venv)
+            venv.training = True
+            # The resumed run takes --learning-rate (a constant schedule), e.g. to fine-tune.
+            lr = args.learning_rate
+            model = algo_cls.load(args.resume, env=venv, device="cpu",
+                                  custom_objects={"learning_rate": lr,
+                                                  "lr_schedule": lambda _: lr})
         else:
-            model = SAC("MlpPolicy", venv, **common)
-    eval_env = VecNormalize(eval_env, training=False, norm_reward=False, clip_obs=10.0)
+            venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0,
+                                gamma=args.gamma)
+            lr0 = args.learning_rate
+            # SB3 calls the schedule with the remaining progress, 1 at the start, 0 at the end.
+            schedule = (lambda remaining: lr0 * remaining) if args.anneal_lr else lr0
+            common = dict(learning_rate=schedule, gamma=args.gamma, seed=args.seed,
+                          batch_size=args.batch_size, device="cpu", verbose=0,
+                          policy_kwargs=dict(net_arch=list(args.net_arch),
+                                             log_std_init=args.log_std_init))
+            if args.algo == "ppo":
+                model = PPO("MlpPolicy", venv, n_steps=args.n_steps, n_epochs=args.n_epochs,
+                            gae_lambda=args.gae_lambda, clip_range=args.clip_range,
+                            ent_coef=args.ent_coef, use_sde=args.use_sde, **common)
+            else:
+                model = SAC("MlpPolicy", venv, **common)
+        eval_env = VecNormalize(eval_env, training=False, norm_reward=False, clip_obs=10.0)
 
-    with atomic_open(run_dir / "config.json") as fh:
-        json.dump({**dataclasses.asdict(args), "env_id": crawler_env.ENV_ID,
-                   "env_kwargs": env_kwargs,
-                   "observation_size": int(venv.observation_space.shape[0]),
-                   "action_size": int(venv.action_space.shape[0])}, fh, indent=2)
+        with atomic_open(run_dir / "config.json") as fh:
+            json.dump({**dataclasses.asdict(args), "env_id": crawler_env.ENV_ID,
+                       "env_kwargs": env_kwargs,
+                       "observation_size": int(venv.observation_space.shape[0]),
+                       "action_size": int(venv.action_space.shape[0])}, fh, indent=2)
 
-    # --- callbacks: evaluation on validation tasks, atomic checkpoints ------------------------
-    callbacks = []
-    per_env = lambda steps: max(1, steps // args.n_envs)  # noqa: E731 - SB3 counts calls
-    if args.eval_freq:
-        callbacks.append(EvalCallback(eval_env, n_eval_episodes=args.n_eval_episodes,
-                                      eval_freq=per_env(args.eval_freq),
-                                      log_path=str(run_dir), best_model_save_path=None,
-                                      deterministic=True, verbose=0))
-    if args.checkpoint_freq:
-        callbacks.append(atomic_checkpoint(per_env(args.checkpoint_freq), run_dir / "checkpoints",
-                                           name_prefix=f"{args.algo}_crawler"))
+        # --- callbacks: evaluation on validation tasks, atomic checkpoints, progress ---------
+        callbacks = []
+        per_env = lambda steps: max(1, steps // args.n_envs)  # noqa: E731 - SB3 counts calls
+        if args.eval_freq:
+            # EvalCallback rewrites its .npz in place; it writes a hidden one, published whole.
+            callbacks.append(EvalCallback(eval_env, n_eval_episodes=args.n_eval_episodes,
+                                          eval_freq=per_env(args.eval_freq),
+                                          log_path=str(run_dir / _EVAL_DIR),
+                                          best_model_save_path=None, deterministic=True,
+                                          verbose=0,
+                                          callback_after_eval=_publish_evaluations(run_dir)))
+        if args.checkpoint_freq:
+            callbacks.append(atomic_checkpoint(per_env(args.checkpoint_freq),
+                                               run_dir / "checkpoints",
+                                               name_prefix=f"{args.algo}_crawler"))
+        if args.progress_bar:
+            bar = ProgressBarCallback()
+            callbacks.append(bar)
 
-    # --- training -------------------------------------------------------------------------------
-    remaining = max(0, args.total_timesteps - model.num_timesteps)
-    start_steps = model.num_timesteps
-    start = time.perf_counter()
-    model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
-                reset_num_timesteps=not args.resume, progress_bar=args.progress_bar)
-    wall = time.perf_counter() - start
+        # --- training ---------------------------------------------------------------------------
+        remaining = max(0, args.total_timesteps - model.num_timesteps)
+        start_steps = model.num_timesteps
+        start = time.perf_counter()
+        model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
+                    reset_num_timesteps=not args.resume)
+        wall = time.perf_counter() - start
+    except KeyboardInterrupt:
+        if bar is not None and getattr(bar, "pbar", None) is not None:
+            bar.pbar.close()
+        if sharded is not None:
+            sharded.terminate()
+        _remove_hidden_evaluations(run_dir)
+        steps = 0 if model is None else int(model.num_timesteps)
+        raise TrainingInterrupted(steps, latest_checkpoint(run_dir)) from None
+    _remove_hidden_evaluations(run_dir)
 
     # --- outputs ----------------------------------------------------------------------------------
     save_model(model, venv, run_dir)
@@ -242,6 +388,29 @@ def train(args: TrainArgs) -> dict:
     with atomic_open(run_dir / "train_summary.json") as fh:
         json.dump(summary, fh, indent=2)
     return summary
+
+
+_EVAL_DIR = ".evaluations"  # where EvalCallback writes, beside the published evaluations.npz
+
+
+def _publish_evaluations(run_dir: Path):
+    """A callback moving EvalCallback's fresh ``evaluations.npz`` onto the run folder's."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Publish(BaseCallback):
+        def _on_step(self) -> bool:
+            fresh = run_dir / _EVAL_DIR / "evaluations.npz"
+            if fresh.is_file():
+                os.replace(fresh, run_dir / "evaluations.npz")
+            return True
+
+    return Publish()
+
+
+def _remove_hidden_evaluations(run_dir: Path) -> None:
+    import shutil
+
+    shutil.rmtree(run_dir / _EVAL_DIR, ignore_errors=True)
 
 
 def save_model(model, venv, run_dir: Path) -> None:
@@ -295,8 +464,9 @@ def write_learning_curve(run_dir: Path) -> int:
 def atomic_checkpoint(save_freq: int, save_path: Path, name_prefix: str):
     """A callback saving model and VecNormalize every ``save_freq`` calls, each atomically.
 
-    Statistics first, then the model: a checkpoint ``.zip`` is never seen without its ``.pkl``.
-    (SB3's CheckpointCallback writes in place, so a kill mid-save can corrupt the newest one.)
+    Statistics first, then the model: a checkpoint ``.zip`` is never seen without its ``.pkl``,
+    and an exception (Ctrl-C) between the two removes the ``.pkl``. (SB3's CheckpointCallback
+    writes in place, so a kill mid-save can corrupt the newest one.)
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -307,10 +477,16 @@ def atomic_checkpoint(save_freq: int, save_path: Path, name_prefix: str):
             if self.n_calls % save_freq == 0:
                 n = self.num_timesteps
                 stats = save_path / f"{name_prefix}_vecnormalize_{n}_steps.pkl"
-                with atomic_path(stats) as tmp:
-                    self.model.get_vec_normalize_env().save(str(tmp))
-                with atomic_path(save_path / f"{name_prefix}_{n}_steps.zip") as tmp:
-                    self.model.save(str(tmp))
+                zip_path = save_path / f"{name_prefix}_{n}_steps.zip"
+                try:
+                    with atomic_path(stats) as tmp:
+                        self.model.get_vec_normalize_env().save(str(tmp))
+                    with atomic_path(zip_path) as tmp:
+                        self.model.save(str(tmp))
+                except BaseException:  # Ctrl-C between the two: no statistics without a model
+                    if not zip_path.exists():
+                        stats.unlink(missing_ok=True)
+                    raise
             return True
 
     return AtomicCheckpoint()

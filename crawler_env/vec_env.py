@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import itertools
 import multiprocessing as mp
+import signal
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -33,6 +34,8 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvIndices,
     VecEnvStepReturn,
 )
+
+from controllers.validation import check_int
 
 
 class _Shard(DummyVecEnv):
@@ -52,7 +55,13 @@ class _Shard(DummyVecEnv):
                 list(self.buf_infos))
 
 
+MAX_PROCESSES = 16
+"""Most processes of a ``ShardedVecEnv``: each holds about 300 MB (torch, SB3, MuJoCo)."""
+
+
 def _worker(remote, parent_remote, env_fns: CloudpickleWrapper) -> None:
+    # Ctrl-C reaches every process of a terminal's group: the parent decides (``terminate``).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent_remote.close()
     venv = _Shard(env_fns.var)
     try:
@@ -82,8 +91,8 @@ class ShardedVecEnv(VecEnv):
 
     Args:
         env_fns: Thunks creating the environments, as for ``SubprocVecEnv``.
-        n_processes: 1 <= n_processes <= len(env_fns); one per core is the point (1 is a
-            ``DummyVecEnv``).
+        n_processes: In [1, min(len(env_fns), ``MAX_PROCESSES``)]; one per core is the point
+            (1 is a ``DummyVecEnv``). The workers ignore Ctrl-C; ``terminate`` stops them.
         start_method: ``multiprocessing`` start method of the workers (default ``forkserver``
             where available, as ``SubprocVecEnv``).
     """
@@ -91,10 +100,8 @@ class ShardedVecEnv(VecEnv):
     def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], n_processes: int,
                  start_method: str | None = None) -> None:
         n = len(env_fns)
-        if (isinstance(n_processes, bool) or not isinstance(n_processes, int)
-                or not 1 <= n_processes <= n):
-            raise ValueError(f"n_processes must be an integer in [1, {n}] (the number of envs), "
-                             f"got {n_processes!r}")
+        check_int("n_processes", n_processes, 1, min(n, MAX_PROCESSES),
+                  note=f"at most the {n} envs and {MAX_PROCESSES}")
         if start_method is None:
             start_method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
         ctx = mp.get_context(start_method)
@@ -141,6 +148,20 @@ class ShardedVecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         return np.concatenate([obs for obs, _ in results])
+
+    def terminate(self) -> None:
+        """Stop the workers at once (after Ctrl-C: a step may be half sent or received)."""
+        for process in self.processes:
+            process.terminate()
+        for process in self.processes:
+            process.join(timeout=1.0)
+            if process.is_alive():
+                process.kill()
+                process.join()
+        for remote in self.remotes:
+            remote.close()
+        self.local.close()
+        self.closed = True
 
     def close(self) -> None:
         if self.closed:

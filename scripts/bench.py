@@ -5,7 +5,7 @@ A thin entry point for ``crawler bench`` (see ``crawler bench --help``).
 
 import sys
 
-from crawler_env.cli import main
+from crawler_env.cli import console
 
 if __name__ == "__main__":
-    sys.exit(main(["bench", *sys.argv[1:]]))
+    console(["bench", *sys.argv[1:]])

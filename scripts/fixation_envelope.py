@@ -4,7 +4,7 @@
 
 import sys
 
-from crawler_env.cli import main
+from crawler_env.cli import console
 
 if __name__ == "__main__":
-    sys.exit(main(["envelope", *sys.argv[1:]]))
+    console(["envelope", *sys.argv[1:]])

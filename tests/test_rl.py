@@ -147,7 +147,8 @@ def test_bad_training_arguments_raise():
     for kwargs, match in [({"total_timesteps": 0}, "total_timesteps"),
                           ({"gamma": 1.5}, "gamma"), ({"algo": "dqn"}, "algo"),
                           ({"net_arch": ()}, "net_arch"),
-                          ({"n_envs": 4, "n_processes": 5}, r"n_processes .* \[0, n_envs=4\]"),
+                          ({"n_envs": 4, "n_processes": 5},
+                           r"n_processes=5 .* \[0, 4\] \(at most n_envs=4\)"),
                           ({"near_scale": 0.0}, "near_scale"),
                           ({"resume": "/nonexistent.zip"}, "does not exist")]:
         with pytest.raises((ValueError, FileNotFoundError), match=match):

@@ -73,5 +73,5 @@ def test_attributes_and_methods_reach_the_right_envs():
 
 @pytest.mark.parametrize("n_processes", [0, 5, 1.5, True])
 def test_bad_process_count_is_refused(n_processes):
-    with pytest.raises(ValueError, match=r"n_processes must be an integer in \[1, 4\]"):
+    with pytest.raises(ValueError, match=r"n_processes.*\[1, 4\]"):
         ShardedVecEnv(_fns(4), n_processes)

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from crawler_env.budget import add_bounded, check_bounds
 
@@ -128,5 +130,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return INTERRUPTED
 
 
+def exit_with(code: int) -> NoReturn:
+    """End the process with ``code``. After Ctrl-C the files are closed and the workers
+    stopped, so the interpreter's teardown (0.6 s with torch loaded) is skipped."""
+    if code == INTERRUPTED:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
+def console(argv: Sequence[str] | None = None) -> NoReturn:
+    """The ``crawler`` executable: ``main`` and ``exit_with`` its code."""
+    exit_with(main(argv))
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console()

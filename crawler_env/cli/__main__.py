@@ -1,7 +1,5 @@
 """``python -m crawler_env.cli``."""
 
-import sys
+from crawler_env.cli import console
 
-from crawler_env.cli import main
-
-sys.exit(main())
+console()

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from crawler_env.cli import add_task_arguments
 
+LONG_S = 60.0  # episodes of more simulated seconds print an estimate and a progress bar
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -19,8 +21,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "link control block (PD + feed-forward, eq. 41). Prints target vs final angles, final "
             "lengths, support slip, tracking errors and the corrector's stage sequence, and writes "
             "a PNG of simulated l_i(t), φ_i(t) over the analytic references and a Rerun recording "
-            "of the episode (view it with `crawler playback`). Exit code 0 when the "
-            "maneuver succeeds, 1 when it fails or the corrector declares it impossible."))
+            "of the episode (view it with `crawler playback`). An episode of more than "
+            f"{LONG_S:g} simulated seconds prints an estimate of its time and memory first "
+            "and shows a progress bar (the longest, 3600 + 3600 s, took 1 min and 0.7 GB "
+            "here, 3 min and 1.1 GB with the recording); Ctrl-C stops it within a second, writes "
+            "neither demo.json nor demo.png and keeps the recording of the steps so far. Exit "
+            "code 0 when the maneuver succeeds, 1 when it fails or the corrector declares it "
+            "impossible, 130 when interrupted."))
     add_task_arguments(p, settle_help="simulated seconds held at the target after T "
                                       "(default 2)")
     p.add_argument("--out", type=Path, default=Path("out/demo"), metavar="DIR",
@@ -35,15 +42,33 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import math
+
+    from controllers.validation import format_duration
+    from crawler_env.budget import announce, format_megabytes, progress
     from crawler_env.envs.reconfigure import ReconfigurationTask
     from crawler_env.io import atomic_open
-    from crawler_env.maneuver import plot_maneuver, run_maneuver
+    from crawler_env.maneuver import BYTES_PER_SIM_S, SIM_S_PER_S, plot_maneuver, run_maneuver
 
     task = ReconfigurationTask.from_paper(args.phi_star, args.dl1, args.p)
     args.out.mkdir(parents=True, exist_ok=True)
     recording, wrap_env = _recorder(args.out / "demo.rrd", args.no_record)
-    result = run_maneuver(task, maneuver_time_s=args.time, settle_time_s=args.settle,
-                          law=args.law, wrap_env=wrap_env)
+    seconds = args.time + args.settle
+    long = seconds > LONG_S
+    if long:
+        rate = SIM_S_PER_S if recording is None else SIM_S_PER_S / 2
+        announce("crawler demo", f"{seconds:g} s simulated: about {format_duration(seconds / rate)}"
+                 f" and {format_megabytes(seconds * BYTES_PER_SIM_S)} of memory; Ctrl-C stops")
+    steps = math.ceil(seconds / 0.02 - 1e-9)  # the env's default control step
+    try:
+        with progress(total=steps, desc="demo", unit="step", enabled=long) as bar:
+            result = run_maneuver(task, maneuver_time_s=args.time, settle_time_s=args.settle,
+                                  law=args.law, wrap_env=wrap_env,
+                                  on_step=lambda *_: bar.update())
+    except KeyboardInterrupt:
+        kept = (f"; the recording of the steps so far is {recording}" if recording is not None
+                else "")
+        raise KeyboardInterrupt(f"demo.json and demo.png not written{kept}") from None
     summary = result.summary()
     outputs = {} if recording is None else {"recording": str(recording)}
     if not result.motion_impossible and not args.no_plot:
