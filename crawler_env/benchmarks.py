@@ -21,6 +21,7 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import gymnasium as gym
 import mujoco
@@ -28,6 +29,7 @@ import numpy as np
 
 from controllers.corrector import paper_task, plan
 from controllers.regions import boundary_sweep, phi_grid_deg
+from controllers.validation import check_int
 from crawler_env import ENV_ID, make
 from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.io import atomic_open
@@ -87,11 +89,15 @@ class BenchConfig:
     """Sizes of one benchmark run.
 
     Attributes:
-        repeats: Timed rounds per section (values are medians over them), >= 1.
-        steps: Control steps per timed block of sections 1-3 and 5, >= 10 (the env blocks are
-            capped at one episode: 500 steps for the demo, 1,000 for Swimmer-v5).
-        training_steps: n of the training row (runs n and 2n PPO steps); 0 skips the row.
+        repeats: Timed rounds per section (values are medians over them), in [1, 100].
+        steps: Control steps per timed block of sections 1-3 and 5, in [10, 10000] (the env
+            blocks are capped at one episode: 500 steps for the demo, 1,000 for Swimmer-v5;
+            the vector-env blocks are not, about 2.6 ms per step and round).
+        training_steps: n of the training row (runs n and 2n PPO steps), in [0, 1e6] (3e6
+            steps are 20 min); 0 skips the row.
         quick: The ``--quick`` preset (recorded in the report).
+
+    ``seconds`` estimates the run's wall time (the full run at the most: about 70 min).
     """
 
     repeats: int = 7
@@ -99,11 +105,19 @@ class BenchConfig:
     training_steps: int = 16384
     quick: bool = False
 
+    BOUNDS: ClassVar[dict[str, tuple[int, int]]] = {
+        "repeats": (1, 100), "steps": (10, 10_000), "training_steps": (0, 1_000_000)}
+
     def __post_init__(self) -> None:
-        for name, low in (("repeats", 1), ("steps", 10), ("training_steps", 0)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        for name, (low, high) in self.BOUNDS.items():
+            check_int(name, getattr(self, name), low, high)
+
+    @property
+    def seconds(self) -> float:
+        """Estimated wall time of the run on 2 cores [s] (fixed set-up, rounds, training)."""
+        rounds = (self.repeats + 1) * (0.8 + 2.6e-3 * self.steps)
+        training = 3 * self.training_steps / 2500.0 + 10.0 if self.training_steps else 0.0
+        return 15.0 + rounds + training
 
     @classmethod
     def preset(cls, quick: bool = False, **overrides: int | None) -> BenchConfig:

@@ -26,7 +26,8 @@ REGIONS: tuple[int, ...] = (2, 1, 3, 4)
 
 
 MAX_PER_REGION = 2500
-"""Largest ``n_per_region`` of ``held_out_tasks`` (10,000 episodes: about 2 h on one core)."""
+"""Largest ``n_per_region`` of ``held_out_tasks``: 10,000 episodes, drawn in about 25 s, run in
+about 17 min with the analytic controller and 75 min with the RL policy on one core."""
 
 
 def held_out_tasks(n_per_region: int = 25, seed: int = EVAL_SEED) -> list[ReconfigurationTask]:

@@ -43,6 +43,7 @@ except ImportError as exc:  # rerun-sdk is the optional extra "rerun"
     raise ImportError("crawler_env.recording needs rerun-sdk 0.41: "
                       "pip install 'telescopic-crawler[rerun]'") from exc
 
+from controllers.validation import check_int
 from crawler_env import consts, physics
 from crawler_env.envs.reconfigure import CrawlerReconfigureEnv
 from crawler_env.physics import SupportMode
@@ -51,6 +52,7 @@ APPLICATION_ID = "crawler"
 TIMELINE = "sim_time"  # simulated time [s] since the recorder's first reset
 FRAME_TIMELINE = "frame"  # frame index: 0 = reset, k = after step k
 REWARD_TERMS: tuple[str, ...] = ("progress", "near", "limit", "slip", "effort", "success")
+MAX_FLUSH_EVERY = 10_000  # steps buffered at the most before a chunk is sent (about 4 MB)
 
 # Entity paths.
 WORLD = "world"
@@ -112,7 +114,8 @@ class RerunRecorder(gym.Wrapper):
         recording_id: Rerun recording id (default: a random UUID). The viewer merges files
             that share one, so keep it unique unless you mean to merge.
         recording_name: Name shown in the viewer (default: the file's stem).
-        flush_every: Steps per chunk; data reach the partial file at least this often.
+        flush_every: Steps per chunk, in [1, ``MAX_FLUSH_EVERY``]; data reach the partial
+            file at least this often, and at most this many steps are buffered (~0.4 kB each).
     """
 
     def __init__(self, env: gym.Env, path: str | os.PathLike[str], *,
@@ -122,8 +125,7 @@ class RerunRecorder(gym.Wrapper):
         if not isinstance(env.unwrapped, CrawlerReconfigureEnv):
             raise ValueError(f"RerunRecorder needs a CrawlerReconfigure env, got "
                              f"{type(env.unwrapped).__name__}")
-        if isinstance(flush_every, bool) or not isinstance(flush_every, int) or flush_every < 1:
-            raise ValueError(f"flush_every must be an integer >= 1, got {flush_every!r}")
+        check_int("flush_every", flush_every, 1, MAX_FLUSH_EVERY)
         model = env.unwrapped.model
         self._element_geoms = {  # ids by name, once (the model object lives as long as the env)
             ELEMENT_4: np.array([model.geom(n).id for n in consts.ELEMENT_4_GEOMS]),

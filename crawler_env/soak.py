@@ -8,7 +8,11 @@ import time
 
 import numpy as np
 
+from controllers.validation import check_int
 from crawler_env import ENV_ID, make
+
+MAX_STEPS = 10_000_000
+"""Most steps of one soak: about 50 min at 3,500 steps/s (memory stays flat)."""
 
 
 def rss_bytes() -> int:
@@ -26,10 +30,11 @@ def soak(steps: int, seed: int = 0, warmup_steps: int = 2_000, progress: bool = 
     """Run ``steps`` random-action env steps (resetting at episode ends) after a warm-up.
 
     Memory is read after the warm-up (caches, allocator pools filled) and at the end; growth is
-    reported relative to the warm-up reading.
+    reported relative to the warm-up reading. ``steps`` in [1, ``MAX_STEPS``], ``warmup_steps``
+    in [0, 1e6].
     """
-    if steps < 1 or warmup_steps < 0:
-        raise ValueError(f"steps must be >= 1 and warmup_steps >= 0, got {steps}, {warmup_steps}")
+    check_int("steps", steps, 1, MAX_STEPS)
+    check_int("warmup_steps", warmup_steps, 0, 1_000_000)
     env = make(ENV_ID, disable_env_checker=True)
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)

@@ -10,13 +10,14 @@ Usage: python scripts/reward_scales.py [--episodes N] [--env-kwargs JSON]
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import numpy as np
 
 import crawler_env
 from controllers.registry import load_controller
+from crawler_env.budget import add_bounded, parse_args
+from crawler_env.cli import OneLineParser
 from crawler_env.rollout import rollout
 
 
@@ -54,11 +55,13 @@ def scales(policy: str, episodes: int, env_kwargs: dict) -> dict[str, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=10, help="episodes per policy")
+    parser = OneLineParser(description=__doc__.splitlines()[0])
+    add_bounded(parser, "--episodes", type=int, lo=1, hi=1000, default=10,
+                help="episodes per policy, in {range}: about 1 s each for the four policies "
+                     "together (default 10)")
     parser.add_argument("--env-kwargs", type=json.loads, default={},
                         help="env arguments as JSON, e.g. '{\"w_slip\": 30}'")
-    args = parser.parse_args()
+    args = parse_args(parser)
     policies = ("random-absolute", "random-delta", "analytic", "rl")
     rows = {p: scales(p, args.episodes, args.env_kwargs) for p in policies}
     terms = list(rows[policies[0]])

@@ -11,7 +11,6 @@ Usage: python scripts/select_checkpoint.py RUN_DIR [--from-steps N] [--every K] 
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -19,9 +18,17 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from controllers.rl_policy import load_policy
-from crawler_env.evaluation import evaluate, success_rate_in, summarize, validation_tasks
+from crawler_env.budget import MAX_WORKERS, add_bounded, announce, parse_args
+from crawler_env.cli import OneLineParser
+from crawler_env.evaluation import (
+    MAX_PER_REGION,
+    evaluate,
+    success_rate_in,
+    summarize,
+    validation_tasks,
+)
 from crawler_env.io import atomic_open
-from crawler_env.train import checkpoints
+from crawler_env.train import EVAL_EPISODE_S, checkpoints
 
 
 def score(steps: int, path: Path, per_region: int) -> dict:
@@ -38,21 +45,29 @@ def score(steps: int, path: Path, per_region: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = OneLineParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("run_dir", type=Path, help="run folder written by crawler train")
-    parser.add_argument("--from-steps", type=int, default=0, help="skip earlier checkpoints")
-    parser.add_argument("--every", type=int, default=1, help="evaluate every k-th checkpoint")
-    parser.add_argument("--per-region", type=int, default=10, help="validation tasks per region")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                        help="checkpoints evaluated in parallel (default: the CPU cores)")
-    args = parser.parse_args(argv)
-    if args.every < 1 or args.per_region < 1 or args.workers < 1:
-        parser.error("--every, --per-region and --workers must be >= 1")
+    add_bounded(parser, "--from-steps", type=int, lo=0, hi=1_000_000_000, default=0,
+                help="skip earlier checkpoints (default 0)")
+    add_bounded(parser, "--every", type=int, lo=1, hi=10_000, default=1,
+                help="evaluate every k-th checkpoint (default 1)")
+    add_bounded(parser, "--per-region", type=int, lo=1, hi=MAX_PER_REGION, default=10,
+                help="validation tasks per region (default 10)")
+    add_bounded(parser, "--workers", type=int, lo=1, hi=MAX_WORKERS // 2,
+                default=min(os.cpu_count() or 1, MAX_WORKERS // 2),
+                help="checkpoints evaluated in parallel, about 400 MB each (default: the CPU "
+                     "cores)")
+    args = parse_args(parser, argv)
     found = sorted([c for c in checkpoints(args.run_dir)
                     if c[0] >= args.from_steps][::-1][::args.every])
     if not found:
         parser.error(f"no checkpoints from {args.from_steps} steps in {args.run_dir}/checkpoints")
-    with ProcessPoolExecutor(max_workers=min(args.workers, len(found))) as pool:
+    workers = min(args.workers, len(found))
+    seconds = len(found) * 4 * args.per_region * EVAL_EPISODE_S / workers
+    announce("select_checkpoint", f"{len(found)} checkpoints x {4 * args.per_region} episodes: "
+             f"about {seconds / 60:.0f} min with {workers} worker(s), "
+             f"{workers * 0.4:.1f} GB of memory")
+    with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = [pool.submit(score, steps, path, args.per_region) for steps, path in found]
         rows = sorted((f.result() for f in futures), key=lambda r: r["steps"])
     for r in rows:

@@ -16,13 +16,14 @@ models/README.md quotes its output. Usage: python scripts/solver_choice.py [--ro
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import numpy as np
 
 from crawler_env import RobotParams
 from crawler_env.benchmarks import DEMO_TASK
+from crawler_env.budget import add_bounded, parse_args
+from crawler_env.cli import OneLineParser
 from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.holding import free_slide_m, hold_creep_m
 from crawler_env.maneuver import run_maneuver
@@ -65,13 +66,11 @@ def measure(rounds: int) -> dict[str, dict[str, float]]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--rounds", type=int, default=5,
-                        help="interleaved timing rounds, >= 1 (default 5)")
+    parser = OneLineParser(description=__doc__.split("\n\n")[0])
+    add_bounded(parser, "--rounds", type=int, lo=1, hi=100, default=5,
+                help="interleaved timing rounds, in {range}: about 1.5 s each (default 5)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    args = parser.parse_args()
-    if args.rounds < 1:
-        parser.error(f"--rounds must be >= 1, got {args.rounds}")
+    args = parse_args(parser)
     out = measure(args.rounds)
     if args.json:
         print(json.dumps(out, indent=2))

@@ -62,7 +62,8 @@ def test_quick_run_writes_every_row_machine_and_command(bench_main, tmp_path, ca
 def test_bad_options_are_one_line_errors_with_exit_2(bench_main, argv, tmp_path, capsys):
     assert bench_main(["bench", *argv, "--out", str(tmp_path / "B.md")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"crawler bench: error: {argv[0]} must be") and err.count("\n") == 1
+    assert err.startswith(f"crawler bench: error: {argv[0]}={argv[1]} is outside the allowed "
+                          "range") and err.count("\n") == 1
     assert not (tmp_path / "B.md").exists()
 
 

@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from crawler_env.budget import add_bounded
+
 if TYPE_CHECKING:
     from crawler_env.benchmarks import BenchConfig
 
@@ -27,25 +29,29 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "workers; the corrector (one 1,000-sample plan, the Fig. 9 set); the `crawler demo` "
             "closed loop; PPO training throughput (when crawler_env.train exists). Prints a "
             "table of medians and ratios with PASS/MISS against the issue's targets, and writes "
-            "it with the machine and the command to --out. Progress goes to stderr. Exit code "
-            "0 whatever the targets; 2 for bad options."))
+            "it with the machine and the command to --out. Progress goes to stderr, after an "
+            "estimate of the run's time (the largest sizes take about 70 min). Exit code 0 "
+            "whatever the targets; 2 for bad options."))
     p.add_argument("--quick", action="store_true",
                    help=f"small sizes for a check in under a minute ({quick.repeats} rounds, "
                         f"{quick.steps} steps, training skipped, the corrector's own quick "
                         "timings); the options below override them")
-    p.add_argument("--repeats", type=int, default=None, metavar="N",
-                   help="timed rounds per section, >= 1: values are medians over the rounds, "
-                        f"ratios medians of the per-round ratios (default {full.repeats}, "
-                        f"{quick.repeats} with --quick)")
-    p.add_argument("--steps", type=int, default=None, metavar="N",
-                   help="control steps per timed block of the physics, env and vector-env "
-                        "rows, >= 10; env blocks are capped at one episode (500 steps for the "
-                        f"demo, 1,000 for Swimmer-v5) (default {full.steps}, {quick.steps} with "
-                        "--quick)")
-    p.add_argument("--training-steps", type=int, default=None, metavar="N",
-                   help="PPO env steps n of the training row, which runs n and 2n steps; 0 "
-                        f"skips it, >= 0 (default {full.training_steps}, "
-                        f"{quick.training_steps} with --quick)")
+    bounds = BenchConfig.BOUNDS
+    add_bounded(p, "--repeats", type=int, lo=bounds["repeats"][0], hi=bounds["repeats"][1],
+                default=None, metavar="N",
+                help="timed rounds per section, in {range}: values are medians over the rounds, "
+                     f"ratios medians of the per-round ratios (default {full.repeats}, "
+                     f"{quick.repeats} with --quick)")
+    add_bounded(p, "--steps", type=int, lo=bounds["steps"][0], hi=bounds["steps"][1],
+                default=None, metavar="N",
+                help="control steps per timed block of the physics, env and vector-env rows, in "
+                     "{range}; env blocks are capped at one episode (500 steps for the demo, "
+                     f"1,000 for Swimmer-v5) (default {full.steps}, {quick.steps} with --quick)")
+    add_bounded(p, "--training-steps", type=int, lo=bounds["training_steps"][0],
+                hi=bounds["training_steps"][1], default=None, metavar="N",
+                help="PPO env steps n of the training row, which runs n and 2n steps; 0 skips "
+                     f"it, in {{range}} (default {full.training_steps}, {quick.training_steps} "
+                     "with --quick)")
     p.add_argument("--out", type=Path, default=Path("BENCHMARKS.md"), metavar="FILE",
                    help="markdown report, written atomically; its folder must exist "
                         "(default BENCHMARKS.md in the current directory)")
@@ -62,21 +68,20 @@ def command_line(cfg: BenchConfig, out: Path) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the suite, print the table, write the report."""
+    from controllers.validation import format_duration
     from crawler_env import benchmarks
+    from crawler_env.budget import announce
 
-    try:
-        cfg = benchmarks.BenchConfig.preset(
-            args.quick, repeats=args.repeats, steps=args.steps,
-            training_steps=args.training_steps)
-    except ValueError as exc:  # "repeats must be ..." -> "--repeats must be ..."
-        field, _, rest = str(exc).partition(" ")
-        raise ValueError(f"--{field.replace('_', '-')} {rest}") from None
+    cfg = benchmarks.BenchConfig.preset(args.quick, repeats=args.repeats, steps=args.steps,
+                                        training_steps=args.training_steps)
     out = Path(args.out)
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():  # fail before minutes of measuring, not after
         raise FileNotFoundError(f"output directory {str(parent)!r} does not exist")
     if out.is_dir():
         raise IsADirectoryError(f"--out {str(out)!r} is a directory, expected a file")
+    announce("crawler bench", f"{cfg.repeats} rounds of {cfg.steps} steps, training "
+             f"{cfg.training_steps} steps: about {format_duration(cfg.seconds)}")
     report = benchmarks.run_benchmarks(cfg, progress=lambda msg: print(msg, file=sys.stderr))
     print(benchmarks.format_table(report.rows))
     benchmarks.write_markdown(report, out, command_line(cfg, out))

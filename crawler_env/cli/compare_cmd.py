@@ -25,8 +25,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "analytic,rl)")
     p.add_argument("--model", type=Path, default=None, metavar="PATH",
                    help="RL run folder or model .zip (default: the shipped policy)")
-    p.add_argument("--episodes", type=int, default=100, metavar="N",
-                   help="held-out episodes per controller, split over the 4 regions (default 100)")
+    from crawler_env.cli.evaluate_cmd import add_episodes_argument
+
+    add_episodes_argument(p)
     p.add_argument("--grid", choices=("paper", "small"), default="paper",
                    help="success-map grid: 9 φ* x 8 Δl_1m (paper) or 3 x 2 (small, for smoke "
                         "tests)")
@@ -48,12 +49,11 @@ def _names(text: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from controllers.registry import CONTROLLERS, load_controller
-    from crawler_env.cli.evaluate_cmd import check_episodes, format_table
+    from crawler_env.cli.evaluate_cmd import announce_episodes, format_table
     from crawler_env.envs.reconfigure import ReconfigurationTask
     from crawler_env.evaluation import evaluate, held_out_tasks, summarize
     from crawler_env.io import atomic_open
 
-    check_episodes(args.episodes)
     factories = {}
     for name in args.controllers:
         spec = load_controller(name, args.model if CONTROLLERS[name].takes_model else None)
@@ -62,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     phis, dls = (PHI_GRID_DEG, DL1M_GRID) if args.grid == "paper" else ((30, 90, 150), (0.1, 0.6))
     grid_tasks = [ReconfigurationTask.from_paper(phi, dl, 1.0) for dl in dls for phi in phis]
     held_out = held_out_tasks(n_per_region=args.episodes // 4)
+    announce_episodes("crawler compare", list(factories), len(held_out) + len(grid_tasks))
     summaries, maps = {}, {}
     for name, (factory, env_kwargs) in factories.items():
         summaries[name] = summarize(evaluate(factory, held_out, env_kwargs=env_kwargs,

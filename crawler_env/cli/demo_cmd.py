@@ -57,8 +57,10 @@ def run(args: argparse.Namespace) -> int:
     long = seconds > LONG_S
     if long:
         rate = SIM_S_PER_S if recording is None else SIM_S_PER_S / 2
+        process = 0.1e9 if recording is None else 0.2e9  # Python, MuJoCo (and rerun-sdk)
         announce("crawler demo", f"{seconds:g} s simulated: about {format_duration(seconds / rate)}"
-                 f" and {format_megabytes(seconds * BYTES_PER_SIM_S)} of memory; Ctrl-C stops")
+                 f" and {format_megabytes(process + seconds * BYTES_PER_SIM_S)} of memory; "
+                 "Ctrl-C stops")
     steps = math.ceil(seconds / 0.02 - 1e-9)  # the env's default control step
     try:
         with progress(total=steps, desc="demo", unit="step", enabled=long) as bar:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from crawler_env.budget import add_bounded
 from crawler_env.cli import add_controller_arguments
 
 
@@ -16,20 +17,33 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     "report success rate, final angle error, final length error, max slip of "
                     "the fixed supports, energy and episode time, overall and per region.")
     add_controller_arguments(p, required=True)
-    p.add_argument("--episodes", type=int, default=100, metavar="N",
-                   help="held-out episodes, split evenly over the 4 regions, in [4, 10000] "
-                        "(default 100)")
+    add_episodes_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
-def check_episodes(episodes: int) -> None:
-    """--episodes is split over the four corrector regions: at least one each."""
+def add_episodes_argument(p: argparse.ArgumentParser) -> None:
+    """``--episodes N``: held-out episodes, split over the four corrector regions."""
     from crawler_env.evaluation import MAX_PER_REGION
 
-    if not 4 <= episodes <= 4 * MAX_PER_REGION:
-        raise ValueError(f"--episodes={episodes} is outside the allowed range "
-                         f"[4, {4 * MAX_PER_REGION}] (one task per region at least)")
+    add_bounded(p, "--episodes", type=int, lo=4, hi=4 * MAX_PER_REGION, default=100,
+                metavar="N",
+                help="held-out episodes, split evenly over the 4 regions (one each at least), "
+                     "in {range}: 10000 take about 20 min with the analytic controller, 75 min "
+                     "with the RL policy (default 100)")
+
+
+def announce_episodes(command: str, controllers: list[str], episodes: int) -> None:
+    """Print how long ``episodes`` per controller will take (measured per-episode times)."""
+    from controllers.registry import CONTROLLERS
+    from controllers.validation import format_duration
+    from crawler_env.budget import announce, format_megabytes
+
+    seconds = sum(CONTROLLERS[name].episode_s for name in controllers) * episodes
+    memory = max(CONTROLLERS[name].memory_bytes for name in controllers)
+    if seconds > 10.0:
+        announce(command, f"{episodes} episodes x {len(controllers)} controller(s): about "
+                 f"{format_duration(seconds)} and {format_megabytes(memory)} of memory")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,9 +51,10 @@ def run(args: argparse.Namespace) -> int:
     from crawler_env.evaluation import evaluate as run_eval
     from crawler_env.evaluation import held_out_tasks, summarize
 
-    check_episodes(args.episodes)
     spec = load_controller(args.controller, args.model)
     tasks = held_out_tasks(n_per_region=args.episodes // 4)
+    if not args.json:
+        announce_episodes("crawler evaluate", [args.controller], len(tasks))
     summary = summarize(run_eval(spec.make, tasks, env_kwargs=spec.env_kwargs,
                                  progress=not args.json))
     summary = {"controller": args.controller, **summary}

@@ -7,6 +7,8 @@ from pathlib import Path
 
 from crawler_env.cli import add_controller_arguments, add_seed_argument, add_task_arguments
 
+LONG_S = 60.0  # episodes of more simulated seconds print an estimate and a progress bar
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -17,8 +19,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "supports coloured by friction mode, their traces, the corrector's reference as a "
             "ghost), l_i and φ_i against their references, the corrector stage, the reward "
             "terms and the events (stage changes, motion impossible, success). The episode "
-            "always runs the full T + settle. View the file with `crawler playback FILE`. Exit "
-            "code 0 when the episode ends in success, 1 otherwise."))
+            "always runs the full T + settle; one of more than 60 simulated seconds prints an "
+            "estimate first and shows a progress bar. Ctrl-C stops it within a second and "
+            "keeps the steps so far in FILE. View the file with `crawler playback FILE`. Exit "
+            "code 0 when the episode ends in success, 1 otherwise, 130 when interrupted."))
     add_controller_arguments(p, default="analytic")
     add_task_arguments(p, settle_help="simulated seconds after T (default 2)")
     add_seed_argument(p, "the env reset")
@@ -30,7 +34,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from controllers.registry import load_controller
+    from controllers.validation import format_duration
     from crawler_env import ENV_ID, make
+    from crawler_env.budget import announce, progress
+    from crawler_env.maneuver import SIM_S_PER_S
     from crawler_env.envs.reconfigure import ReconfigurationTask
     from crawler_env.rollout import rollout
 
@@ -46,9 +53,19 @@ def run(args: argparse.Namespace) -> int:
                terminate_on_success=False, **spec.env_kwargs)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     rec = RerunRecorder(env, args.out, recording_name=f"crawler record ({args.controller})")
+    seconds = args.time + args.settle
+    long = seconds > LONG_S
+    if long:
+        announce("crawler record", f"{seconds:g} s simulated: about "
+                 f"{format_duration(seconds / (SIM_S_PER_S / 2))}; Ctrl-C stops")
     try:
-        controller = spec.make(rec)
-        episode = rollout(rec, controller, seed=args.seed, options={"task": task})
+        with progress(total=env.spec.max_episode_steps, desc="record", unit="step",
+                      enabled=long) as bar:
+            controller = spec.make(rec)
+            episode = rollout(rec, controller, seed=args.seed, options={"task": task},
+                              history=False, on_step=lambda *_: bar.update())
+    except KeyboardInterrupt:  # the recorder still finishes its file, below
+        raise KeyboardInterrupt(f"the steps so far are in {rec.path}") from None
     finally:
         rec.close()
     if getattr(controller, "motion_impossible", False):
