@@ -37,8 +37,8 @@ def run(args: argparse.Namespace) -> int:
     from controllers.validation import format_duration
     from crawler_env import ENV_ID, make
     from crawler_env.budget import announce, progress
-    from crawler_env.maneuver import SIM_S_PER_S
     from crawler_env.envs.reconfigure import ReconfigurationTask
+    from crawler_env.maneuver import SIM_S_PER_S
     from crawler_env.rollout import rollout
 
     if args.out.suffix != ".rrd":
