@@ -24,7 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from controllers.validation import check_choice, check_int, check_scalar, format_duration
+from crawler_env import ENV_ID
 from crawler_env.budget import CORES, add_bounded, format_megabytes
+from crawler_env.envs import ENVS
 
 # Seeds of the training environments are ``seed * 1000 + rank``; the held-out evaluation set
 # (crawler_env.evaluation) draws its tasks from its own generator, EVAL_SEED.
@@ -33,7 +35,7 @@ TRAIN_SEED_STRIDE = 1000
 # What a run costs on this project's 2-core VM (the up-front estimate, ``estimate``).
 STEPS_PER_SECOND = {"ppo": 2500.0, "sac": 150.0}  # TrainArgs defaults otherwise
 EVAL_EPISODE_S = 0.5  # one validation episode of the policy, up to 500 steps
-EPISODE_STEPS = 500  # the registered TimeLimit of the training env (10 s at 20 ms)
+EPISODE_STEPS = ENVS[ENV_ID][1]  # the registered TimeLimit of the training env (500 steps)
 PROCESS_BYTES = 300e6  # a process with torch, SB3 and MuJoCo imported
 ENV_BYTES = 6e6  # one environment (model, data, renderer-free)
 ROLLOUT_BYTES_PER_STEP = 2 * 196  # PPO's rollout buffer (float32) and its flattened copy

@@ -61,8 +61,9 @@ def run(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     phis, dls = (PHI_GRID_DEG, DL1M_GRID) if args.grid == "paper" else ((30, 90, 150), (0.1, 0.6))
     grid_tasks = [ReconfigurationTask.from_paper(phi, dl, 1.0) for dl in dls for phi in phis]
+    announce_episodes("crawler compare", list(factories),
+                      4 * (args.episodes // 4) + len(grid_tasks))
     held_out = held_out_tasks(n_per_region=args.episodes // 4)
-    announce_episodes("crawler compare", list(factories), len(held_out) + len(grid_tasks))
     summaries, maps = {}, {}
     for name, (factory, env_kwargs) in factories.items():
         summaries[name] = summarize(evaluate(factory, held_out, env_kwargs=env_kwargs,

@@ -52,9 +52,8 @@ def run(args: argparse.Namespace) -> int:
     from crawler_env.evaluation import held_out_tasks, summarize
 
     spec = load_controller(args.controller, args.model)
+    announce_episodes("crawler evaluate", [args.controller], 4 * (args.episodes // 4))
     tasks = held_out_tasks(n_per_region=args.episodes // 4)
-    if not args.json:
-        announce_episodes("crawler evaluate", [args.controller], len(tasks))
     summary = summarize(run_eval(spec.make, tasks, env_kwargs=spec.env_kwargs,
                                  progress=not args.json))
     summary = {"controller": args.controller, **summary}

@@ -60,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
         REGION_SAMPLES,
         boundary_sweep,
         check_grid_step,
+        check_sweep,
         phi_grid_deg,
         sweep_bytes,
         sweep_seconds,
@@ -73,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     check_grid_step("--step", args.step, args.phi_star_min, args.phi_star_max)
     phi = phi_grid_deg(args.phi_star_min, args.phi_star_max, args.step)
     samples = REGION_SAMPLES if args.samples is None else args.samples
+    check_sweep(1, phi.size, samples, args.tol)  # before the estimate: refuse, not announce
     seconds = sweep_seconds(phi.size, samples, args.tol)
     long = seconds > LONG_S
     if long:
