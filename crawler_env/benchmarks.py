@@ -92,12 +92,12 @@ class BenchConfig:
         repeats: Timed rounds per section (values are medians over them), in [1, 100].
         steps: Control steps per timed block of sections 1-3 and 5, in [10, 10000] (the env
             blocks are capped at one episode: 500 steps for the demo, 1,000 for Swimmer-v5;
-            the vector-env blocks are not, about 2.6 ms per step and round).
+            the vector-env blocks are not, about 2 ms per step and round).
         training_steps: n of the training row (runs n and 2n PPO steps), in [0, 1e6] (3e6
             steps are 20 min); 0 skips the row.
         quick: The ``--quick`` preset (recorded in the report).
 
-    ``seconds`` estimates the run's wall time (the full run at the most: about 70 min).
+    ``seconds`` estimates the run's wall time (the largest sizes: about 55 min).
     """
 
     repeats: int = 7
@@ -115,9 +115,10 @@ class BenchConfig:
     @property
     def seconds(self) -> float:
         """Estimated wall time of the run on 2 cores [s] (fixed set-up, rounds, training)."""
-        rounds = (self.repeats + 1) * (0.8 + 2.6e-3 * self.steps)
-        training = 3 * self.training_steps / 2500.0 + 10.0 if self.training_steps else 0.0
-        return 15.0 + rounds + training
+        # measured: 11 s for 3 rounds of 1,000 steps, 14 s for 7 of 500, without training
+        rounds = (self.repeats + 1) * (0.8 + 2e-3 * self.steps)
+        training = 3 * self.training_steps / TARGET_TRAINING + 10.0 if self.training_steps else 0.0
+        return 5.0 + rounds + training
 
     @classmethod
     def preset(cls, quick: bool = False, **overrides: int | None) -> BenchConfig:

@@ -33,10 +33,12 @@ from crawler_env.envs import ENVS
 TRAIN_SEED_STRIDE = 1000
 
 # What a run costs on this project's 2-core VM (the up-front estimate, ``estimate``).
-STEPS_PER_SECOND = {"ppo": 2500.0, "sac": 150.0}  # TrainArgs defaults otherwise
+PPO_STEPS_PER_SECOND = 2500.0  # the TrainArgs defaults (`crawler bench` row 6a)
+SAC_STEPS_PER_SECOND_PER_ENV = 75.0  # one gradient step per vector step: 1,170/s with 16 envs
 EVAL_EPISODE_S = 0.5  # one validation episode of the policy, up to 500 steps
 EPISODE_STEPS = ENVS[ENV_ID][1]  # the registered TimeLimit of the training env (500 steps)
-PROCESS_BYTES = 300e6  # a process with torch, SB3 and MuJoCo imported
+LEARNER_BYTES = 400e6  # the learner's process: torch, SB3, MuJoCo, the model and its shard
+WORKER_BYTES = 380e6  # a worker process (300 MB) and the forkserver's share (80 MB)
 ENV_BYTES = 6e6  # one environment (model, data, renderer-free)
 ROLLOUT_BYTES_PER_STEP = 2 * 196  # PPO's rollout buffer (float32) and its flattened copy
 REPLAY_BYTES = 640e6  # SAC's replay buffer of 1e6 transitions (float64 observations)
@@ -180,17 +182,25 @@ class TrainArgs:
         return each * (self.total_timesteps // self.checkpoint_freq)
 
 
+def steps_per_second(args: TrainArgs) -> float:
+    """Training throughput measured on 2 cores with the default network."""
+    if args.algo == "ppo":
+        return PPO_STEPS_PER_SECOND
+    return min(PPO_STEPS_PER_SECOND, SAC_STEPS_PER_SECOND_PER_ENV * args.n_envs)
+
+
 def estimate(args: TrainArgs) -> dict[str, float]:
     """What the run will take: ``train_s`` and ``eval_s`` [s], ``memory_bytes`` (all
     processes), ``checkpoints`` and ``disk_bytes``, from the rates measured on 2 cores."""
     steps = args.total_timesteps
     evaluations = steps // args.eval_freq if args.eval_freq else 0
     envs_per_process = math.ceil(args.n_envs / args.processes)
-    memory = (args.processes * (PROCESS_BYTES + envs_per_process * ENV_BYTES)
+    memory = (LEARNER_BYTES + (args.processes - 1) * WORKER_BYTES
+              + args.processes * envs_per_process * ENV_BYTES
               + 16 * args.parameters
               + (ROLLOUT_BYTES_PER_STEP * args.n_steps * args.n_envs if args.algo == "ppo"
                  else REPLAY_BYTES))
-    return {"train_s": steps / STEPS_PER_SECOND[args.algo],
+    return {"train_s": steps / steps_per_second(args),
             "eval_s": evaluations * args.n_eval_episodes * EVAL_EPISODE_S,
             "evaluations": evaluations, "memory_bytes": memory,
             "checkpoints": steps // args.checkpoint_freq if args.checkpoint_freq else 0,
@@ -202,7 +212,7 @@ def describe_estimate(args: TrainArgs) -> str:
     e = estimate(args)
     text = (f"{args.total_timesteps:,} steps of {args.algo.upper()} in {args.n_envs} envs "
             f"({args.processes} processes): about {format_duration(e['train_s'])} at "
-            f"~{STEPS_PER_SECOND[args.algo]:,.0f} steps/s (2 cores, default network)")
+            f"~{steps_per_second(args):,.0f} steps/s (2 cores, default network)")
     if e["evaluations"]:
         text += (f" + {format_duration(e['eval_s'])} for {e['evaluations']:,} evaluations of "
                  f"{args.n_eval_episodes} episodes")
