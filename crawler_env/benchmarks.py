@@ -506,7 +506,10 @@ def measure_training_throughput(total_timesteps: int) -> float | None:
             with contextlib.chdir(folder):
                 args = dataclasses.replace(module.TrainArgs(), total_timesteps=n)
                 start = time.perf_counter()
-                result = module.train(args)
+                try:
+                    result = module.train(args)
+                except KeyboardInterrupt:  # its checkpoints go with the temporary folder
+                    raise KeyboardInterrupt("during the training row") from None
                 runs.append(_steps_and_wall(result, n, time.perf_counter() - start))
     (n1, t1), (n2, t2) = runs
     if n2 > n1 and t2 > t1:

@@ -82,7 +82,12 @@ def run(args: argparse.Namespace) -> int:
         raise IsADirectoryError(f"--out {str(out)!r} is a directory, expected a file")
     announce("crawler bench", f"{cfg.repeats} rounds of {cfg.steps} steps, training "
              f"{cfg.training_steps} steps: about {format_duration(cfg.seconds)}")
-    report = benchmarks.run_benchmarks(cfg, progress=lambda msg: print(msg, file=sys.stderr))
+    try:
+        report = benchmarks.run_benchmarks(cfg,
+                                           progress=lambda msg: print(msg, file=sys.stderr))
+    except KeyboardInterrupt as exc:
+        where = f" {exc}" if str(exc) else ""
+        raise KeyboardInterrupt(f"stopped{where}; {out} not written") from None
     print(benchmarks.format_table(report.rows))
     benchmarks.write_markdown(report, out, command_line(cfg, out))
     print(f"crawler bench: wrote {out} ({report.wall_s:.0f} s)")
