@@ -13,6 +13,7 @@ DL1M_GRID = (0.05, 0.1, 0.15, 0.2, 0.3, 0.45, 0.6, 0.9)
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.registry import controller_names
+    from crawler_env.cli.evaluate_cmd import add_episodes_argument
 
     p = subparsers.add_parser(
         "compare", help="compare controllers (analytic, RL, ...) on the same tasks",
@@ -25,8 +26,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "analytic,rl)")
     p.add_argument("--model", type=Path, default=None, metavar="PATH",
                    help="RL run folder or model .zip (default: the shipped policy)")
-    from crawler_env.cli.evaluate_cmd import add_episodes_argument
-
     add_episodes_argument(p)
     p.add_argument("--grid", choices=("paper", "small"), default="paper",
                    help="success-map grid: 9 φ* x 8 Δl_1m (paper) or 3 x 2 (small, for smoke "
