@@ -113,10 +113,12 @@ def parse_address(address: str) -> tuple[str, int]:
 
 def add_backend_arguments(parser: argparse.ArgumentParser, *, default_workers: int = 1) -> None:
     """Add ``--workers N``, ``--ray`` and ``--ray-address ADDRESS`` to ``parser``."""
-    parser.add_argument(
-        "--workers", type=int, default=None, metavar="N",
-        help=f"parallel workers, in [1, {MAX_WORKERS}]: N > 1 runs a process pool on this "
-             f"machine; with --ray the CPUs of the local Ray instance, with --ray-address the "
+    from crawler_env.budget import add_bounded
+
+    add_bounded(
+        parser, "--workers", type=int, lo=1, hi=MAX_WORKERS, default=None, metavar="N",
+        help="parallel workers, in {range}: N > 1 runs a process pool on this "
+             "machine; with --ray the CPUs of the local Ray instance, with --ray-address the "
              f"most tasks in flight at once (default {default_workers}; with --ray all cores; "
              f"with --ray-address {MAX_WORKERS})")
     group = parser.add_mutually_exclusive_group()

@@ -44,6 +44,7 @@ except ImportError as exc:  # rerun-sdk is the optional extra "rerun"
     raise ImportError("crawler_env.recording needs rerun-sdk 0.41: "
                       "pip install 'telescopic-crawler[rerun]'") from exc
 
+from controllers.validation import check_int
 from crawler_env import consts, physics
 from crawler_env.envs.base import CrawlerEnv
 from crawler_env.envs.reconfigure import CrawlerReconfigureEnv
@@ -55,6 +56,7 @@ FRAME_TIMELINE = "frame"  # frame index: 0 = reset, k = after step k
 Reference = Callable[[float], "tuple[np.ndarray, np.ndarray, np.ndarray, int, str] | None"]
 """``reference(t_s)``: (l* (3,), φ* (3,), O1* (2,) in the world, stage code, stage label) at
 time t_s of the episode, or None where there is none."""
+MAX_FLUSH_EVERY = 10_000  # steps buffered at the most before a chunk is sent (about 4 MB)
 
 # Entity paths.
 WORLD = "world"
@@ -120,8 +122,8 @@ class RerunRecorder(gym.Wrapper):
         recording_id: Rerun recording id (default: a random UUID). The viewer merges files
             that share one, so keep it unique unless you mean to merge.
         recording_name: Name shown in the viewer (default: the file's stem).
-        flush_every: Steps per chunk, in [1, 100000]; data reach the partial file at least
-            this often.
+        flush_every: Steps per chunk, in [1, ``MAX_FLUSH_EVERY``]; data reach the partial
+            file at least this often, and at most this many steps are buffered (~0.4 kB each).
         reference: The references to draw (``Reference``); None: the corrector's plan on
             ``CrawlerReconfigure``, nothing elsewhere.
         walls: Obstacles to draw, each an (n, 2) polygon of the floor [m] (static).
@@ -135,10 +137,7 @@ class RerunRecorder(gym.Wrapper):
         if not isinstance(env.unwrapped, CrawlerEnv):
             raise ValueError(f"RerunRecorder needs a crawler env, got "
                              f"{type(env.unwrapped).__name__}")
-        if (isinstance(flush_every, bool) or not isinstance(flush_every, int)
-                or not 1 <= flush_every <= 100_000):
-            raise ValueError(f"flush_every must be an integer in [1, 100000], got "
-                             f"{flush_every!r}")
+        check_int("flush_every", flush_every, 1, MAX_FLUSH_EVERY)
         self._reference = reference
         self._reward_terms = env.unwrapped.reward_terms
         self._walls = walls or []

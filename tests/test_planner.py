@@ -138,7 +138,7 @@ def test_plan_general_task_form(capsys):
 
 @pytest.mark.parametrize(("argv", "word"), [
     (["plan", "--phi-star", "30"], "--dl1 and --p"),
-    (["plan", "--phi-star", "nan", "--dl1", "0.2", "--p", "1"], "phi_star_deg"),
+    (["plan", "--phi-star", "nan", "--dl1", "0.2", "--p", "1"], "--phi-star=nan"),
     (["plan", "--phi-star", "30", "--dl1", "0.2", "--p", "1", "--hinge-range", "0"],
      "--hinge-range"),
     (["plan", "--phi-initial", "0,0,0", "--phi-target", "10,0,0", "--dl-max", "0,0,0",

@@ -10,6 +10,8 @@ from pathlib import Path
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.registry import controller_names
+    from crawler_env.batch import add_backend_arguments
+    from crawler_env.cli.evaluate_cmd import add_episodes_argument
 
     p = subparsers.add_parser(
         "compare", help="compare controllers (analytic, RL, ...) on the same tasks",
@@ -22,15 +24,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                                         "(default analytic,planner,rl)")
     p.add_argument("--model", type=Path, default=None, metavar="PATH",
                    help="RL run folder or model .zip (default: the shipped policy)")
-    p.add_argument("--episodes", type=int, default=100, metavar="N",
-                   help="held-out episodes per controller, split over the 4 regions (default 100)")
+    add_episodes_argument(p)
     p.add_argument("--grid", choices=("paper", "small"), default="paper",
                    help="success-map grid: 9 φ* x 8 Δl_1m (paper) or 3 x 2 (small, for smoke "
                         "tests)")
     p.add_argument("--out", type=Path, default=Path("out/compare"), metavar="DIR",
                    help="output folder, created if missing (default out/compare)")
-    from crawler_env.batch import add_backend_arguments
-
     add_backend_arguments(p)
     p.set_defaults(func=run)
 
@@ -49,14 +48,17 @@ def _names(text: str) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from controllers.registry import CONTROLLERS, load_controller
     from crawler_env.batch import backend_from_args
-    from crawler_env.cli.evaluate_cmd import check_episodes, format_table
-    from crawler_env.evaluation import compare
+    from crawler_env.cli.evaluate_cmd import announce_episodes, format_table
+    from crawler_env.evaluation import DL1M_GRID, PHI_GRID_DEG, SMALL_GRID, compare
     from crawler_env.io import atomic_open
 
-    check_episodes(args.episodes)
     backend = backend_from_args(args)
     for name in args.controllers:  # a missing model fails before any work
         load_controller(name, args.model if CONTROLLERS[name].takes_model else None)
+    grid_cells = len(PHI_GRID_DEG) * len(DL1M_GRID) if args.grid == "paper" else \
+        len(SMALL_GRID[0]) * len(SMALL_GRID[1])
+    announce_episodes("crawler compare", args.controllers,
+                      4 * (args.episodes // 4) + grid_cells, backend.workers)
     args.out.mkdir(parents=True, exist_ok=True)
     result = compare(args.controllers, model=args.model, episodes=args.episodes,
                      grid=args.grid, backend=backend)

@@ -11,7 +11,8 @@ MAX_CYCLES = 1000
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from controllers.gaits import GAITS
+    from controllers.gaits import GAITS, SETTLE_RANGE_S, STAGE_TIME_RANGE_S
+    from crawler_env.budget import add_bounded
 
     gaits = [g for g in GAITS if g != "goto"]
     p = subparsers.add_parser(
@@ -27,14 +28,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             f"recording. Gaits: {', '.join(gaits)}."))
     p.add_argument("--gait", choices=gaits, default=None, help="the gait to run")
     p.add_argument("--list", action="store_true", help="name the gaits and exit")
-    p.add_argument("--cycles", type=int, default=4, metavar="N",
-                   help=f"cycles (2 stages each), in [1, {MAX_CYCLES}] (default 4)")
-    p.add_argument("--stage-time", type=float, default=1.3, metavar="S",
-                   help="duration T of each stage's motion [s], in [0.05, 600] (default 1.3; "
-                        "turns take at least |Δψ| / 0.3 rad/s)")
-    p.add_argument("--settle", type=float, default=0.2, metavar="S",
-                   help="time held at each stage's target before the pads switch [s], in "
-                        "[0, 60] (default 0.2)")
+    add_bounded(p, "--cycles", type=int, lo=1, hi=MAX_CYCLES, default=4, metavar="N",
+                help="cycles (2 stages each), in {range} (default 4)")
+    add_bounded(p, "--stage-time", type=float, lo=STAGE_TIME_RANGE_S[0],
+                hi=STAGE_TIME_RANGE_S[1], default=1.3, metavar="S",
+                help="duration T of each stage's motion [s], in {range} (default 1.3; turns "
+                     "take at least |Δψ| / 0.3 rad/s)")
+    add_bounded(p, "--settle", type=float, lo=SETTLE_RANGE_S[0], hi=SETTLE_RANGE_S[1],
+                default=0.2, metavar="S",
+                help="time held at each stage's target before the pads switch [s], in "
+                     "{range} (default 0.2)")
     p.add_argument("--out", type=Path, default=Path("out/crawl"), metavar="DIR",
                    help="folder for <gait>.png, <gait>.json and <gait>.rrd (default out/crawl)")
     p.add_argument("--no-record", action="store_true", help="do not write the .rrd file")
@@ -50,8 +53,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.gaits import GAITS, SETTLE_RANGE_S, STAGE_TIME_RANGE_S
-    from controllers.validation import check_int, check_scalar
+    from controllers.gaits import GAITS
     from crawler_env.crawl import plot_paths, run_gait
     from crawler_env.io import atomic_open
     from crawler_env.video import FrameGrabber
@@ -63,9 +65,6 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.gait is None:
         raise ValueError("--gait NAME is required (crawler crawl --list names the gaits)")
-    check_int("--cycles", args.cycles, 1, MAX_CYCLES)
-    check_scalar("--stage-time", args.stage_time, *STAGE_TIME_RANGE_S)
-    check_scalar("--settle", args.settle, *SETTLE_RANGE_S)
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / f"{args.gait}.rrd")
     grab = FrameGrabber() if args.gif else None

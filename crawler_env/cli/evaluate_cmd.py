@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from crawler_env.budget import add_bounded
 from crawler_env.cli import add_controller_arguments
 
 
@@ -19,20 +20,36 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
     add_controller_arguments(p, required=True)
     add_backend_arguments(p)
-    p.add_argument("--episodes", type=int, default=100, metavar="N",
-                   help="held-out episodes, split evenly over the 4 regions, in [4, 10000] "
-                        "(default 100)")
+    add_episodes_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
-def check_episodes(episodes: int) -> None:
-    """--episodes is split over the four corrector regions: at least one each."""
+def add_episodes_argument(p: argparse.ArgumentParser) -> None:
+    """``--episodes N``: held-out episodes, split over the four corrector regions."""
     from crawler_env.evaluation import MAX_PER_REGION
 
-    if not 4 <= episodes <= 4 * MAX_PER_REGION:
-        raise ValueError(f"--episodes={episodes} is outside the allowed range "
-                         f"[4, {4 * MAX_PER_REGION}] (one task per region at least)")
+    add_bounded(p, "--episodes", type=int, lo=4, hi=4 * MAX_PER_REGION, default=100,
+                metavar="N",
+                help="held-out episodes, split evenly over the 4 regions (one each at least), "
+                     "in {range}: 10000 take about 20 min with the analytic controller, 75 min "
+                     "with the RL policy (default 100)")
+
+
+def announce_episodes(command: str, controllers: list[str], episodes: int,
+                      workers: int | None = 1) -> None:
+    """Print how long ``episodes`` per controller will take on ``workers`` (measured
+    per-episode times on one core)."""
+    from controllers.registry import CONTROLLERS
+    from controllers.validation import format_duration
+    from crawler_env.budget import announce, format_megabytes
+
+    seconds = sum(CONTROLLERS[name].episode_s for name in controllers) * episodes
+    seconds /= max(1, workers or 1)
+    memory = max(CONTROLLERS[name].memory_bytes for name in controllers)
+    if seconds > 10.0:
+        announce(command, f"{episodes} episodes x {len(controllers)} controller(s): about "
+                 f"{format_duration(seconds)} and {format_megabytes(memory)} of memory")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,9 +57,10 @@ def run(args: argparse.Namespace) -> int:
     from crawler_env.batch import backend_from_args
     from crawler_env.evaluation import evaluate_controller, held_out_tasks, summarize
 
-    check_episodes(args.episodes)
     backend = backend_from_args(args)
     load_controller(args.controller, args.model)  # a missing model fails before any work
+    announce_episodes("crawler evaluate", [args.controller], 4 * (args.episodes // 4),
+                      backend.workers)
     tasks = held_out_tasks(n_per_region=args.episodes // 4)
     summary = summarize(evaluate_controller(args.controller, tasks, model=args.model,
                                             backend=backend,

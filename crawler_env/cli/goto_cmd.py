@@ -8,6 +8,9 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from controllers.gaits import STAGE_TIME_RANGE_S
+    from crawler_env.budget import add_bounded
+
     p = subparsers.add_parser(
         "goto", help="crawl to a goal pose (x, y, heading) on the plane",
         description=(
@@ -18,17 +21,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "declares impossible goes back to the gait block, which offers a smaller one. The "
             "pose is the midpoint of O1 and O4 and the direction from O1 to O4. Reached: "
             "within 1 % of BL and 1°. Exit code 0 when reached, 1 when not."))
-    p.add_argument("--x", type=float, required=True, metavar="M", help="goal x [m]")
-    p.add_argument("--y", type=float, required=True, metavar="M", help="goal y [m]")
-    p.add_argument("--heading", type=float, default=0.0, metavar="DEG",
-                   help="goal heading [deg], in [-360, 360] (default 0); the goal must lie "
+    add_bounded(p, "--x", type=float, lo=-10.0, hi=10.0, required=True, metavar="M",
+                help="goal x [m], in {range}")
+    add_bounded(p, "--y", type=float, lo=-10.0, hi=10.0, required=True, metavar="M",
+                help="goal y [m], in {range}")
+    add_bounded(p, "--heading", type=float, lo=-360.0, hi=360.0, default=0.0, metavar="DEG",
+                help="goal heading [deg], in {range} (default 0); the goal must lie "
                         "within 3 BL (1.8 m) of the start, and one the robot cannot reach "
                         "within --max-time (whole strokes, turns at 0.3 rad/s) is refused "
                         "before the run")
-    p.add_argument("--max-time", type=float, default=180.0, metavar="S",
-                   help="simulated time allowed [s], in (0, 3600] (default 180)")
-    p.add_argument("--stage-time", type=float, default=1.3, metavar="S",
-                   help="duration of an inchworm stage [s], in [0.05, 600] (default 1.3)")
+    add_bounded(p, "--max-time", type=float, lo=0.0, hi=3600.0, lo_open=True, default=180.0,
+                metavar="S", help="simulated time allowed [s], in {range} (default 180)")
+    add_bounded(p, "--stage-time", type=float, lo=STAGE_TIME_RANGE_S[0],
+                hi=STAGE_TIME_RANGE_S[1], default=1.3, metavar="S",
+                help="duration of an inchworm stage [s], in {range} (default 1.3)")
     p.add_argument("--out", type=Path, default=Path("out/goto"), metavar="DIR",
                    help="folder for goto.png, goto.json, goto.rrd (default out/goto)")
     p.add_argument("--no-record", action="store_true", help="do not write the .rrd file")
@@ -42,17 +48,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.gaits import STAGE_TIME_RANGE_S
-    from controllers.validation import check_scalar
     from crawler_env.cli.crawl_cmd import _record_path
     from crawler_env.crawl import goto_summary, plot_paths, run_gait
     from crawler_env.io import atomic_open
     from crawler_env.video import FrameGrabber
 
-    goal = (check_scalar("--x", args.x, -10.0, 10.0), check_scalar("--y", args.y, -10.0, 10.0),
-            check_scalar("--heading", args.heading, -360.0, 360.0))
-    check_scalar("--max-time", args.max_time, 0.0, 3600.0, lo_open=True)
-    check_scalar("--stage-time", args.stage_time, *STAGE_TIME_RANGE_S)
+    goal = (args.x, args.y, args.heading)
     check_goal_in_time(goal, args.max_time, args.stage_time)
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / "goto.rrd")

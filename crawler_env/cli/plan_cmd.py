@@ -20,6 +20,7 @@ def _three(text: str) -> list[float]:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.planner import MAX_CANDIDATES
+    from crawler_env.budget import add_bounded
 
     p = subparsers.add_parser(
         "plan", help="plan a configuration change: the paper's laws, or the laws, waypoints "
@@ -34,12 +35,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "within ±(range − 1°). Give the paper's task (--phi-star, --dl1, --p) or a general "
             "one (--phi-initial, --phi-target, --dl-max, --dl-min). Exit code 0 with a plan, "
             "1 without one (the reason and the bound's verdict are printed), 2 for bad input."))
-    p.add_argument("--phi-star", type=float, default=None, metavar="DEG",
-                   help="the paper's task: φ* in (0, 180) degrees")
-    p.add_argument("--dl1", type=float, default=None, metavar="X",
-                   help="the paper's task: Δl_1m = Δl_3m / l^0, in [0, 0.9]")
-    p.add_argument("--p", type=float, default=None,
-                   help="the paper's task: p = Δl_1m / Δl_2m, in (0, 1e6]")
+    add_bounded(p, "--phi-star", type=float, lo=0.0, hi=180.0, lo_open=True, hi_open=True,
+                default=None, metavar="DEG", help="the paper's task: φ* in {range} degrees")
+    add_bounded(p, "--dl1", type=float, lo=0.0, hi=0.9, default=None, metavar="X",
+                help="the paper's task: Δl_1m = Δl_3m / l^0, in {range}")
+    add_bounded(p, "--p", type=float, lo=0.0, hi=1e6, lo_open=True, default=None,
+                help="the paper's task: p = Δl_1m / Δl_2m, in {range}")
     p.add_argument("--phi-initial", type=_three, default=None, metavar="A,B,C",
                    help="a general task: φ^0n of links 1, 2, 3 [deg] (a negative first value "
                         "needs the = form: --phi-initial=-150,0,0)")
@@ -49,12 +50,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="a general task: Δl_i,max / l^0, each in [0, 2]")
     p.add_argument("--dl-min", type=_three, default=None, metavar="A,B,C",
                    help="a general task: Δl_i,min / l^0, each in [0, 0.9]")
-    p.add_argument("--hinge-range", type=float, default=None, metavar="DEG",
-                   help="range of the rotary drives' relative angles, in (0, 180) degrees "
-                        "(default: the robot's, 174.75)")
-    p.add_argument("--max-candidates", type=int, default=MAX_CANDIDATES, metavar="N",
-                   help=f"budget: candidate plans verified densely, in [1, 10000] (default "
-                        f"{MAX_CANDIDATES}); the grid and the search count one each")
+    add_bounded(p, "--hinge-range", type=float, lo=0.0, hi=180.0, lo_open=True, hi_open=True,
+                default=None, metavar="DEG",
+                help="range of the rotary drives' relative angles, in {range} degrees "
+                     "(default: the robot's, 174.75)")
+    add_bounded(p, "--max-candidates", type=int, lo=1, hi=10_000, default=MAX_CANDIDATES,
+                metavar="N", help="budget: candidate plans verified densely, in {range} "
+                                  f"(default {MAX_CANDIDATES}); the grid and the search count "
+                                  "one each")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: feasible, reachable, method, laws, "
                         "stage_sequence, max_hinge_deg, l_min, l_max, candidates_checked, "
@@ -89,13 +92,11 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from controllers.planner import plan_configuration_change
-    from controllers.validation import check_scalar
     from crawler_env.params import RobotParams
 
     task = task_from_args(args)
-    hinge = (RobotParams().hinge_range_rad if args.hinge_range is None else math.radians(
-        check_scalar("--hinge-range", args.hinge_range, 0.0, 180.0, lo_open=True,
-                     hi_open=True)))
+    hinge = (RobotParams().hinge_range_rad if args.hinge_range is None
+             else math.radians(args.hinge_range))
     plan = plan_configuration_change(task.corrector_task(np.ones(3)), hinge,
                                      max_candidates=args.max_candidates)
     info = plan.summary()

@@ -8,6 +8,7 @@ from pathlib import Path
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from crawler_env.batch import add_backend_arguments
+    from crawler_env.budget import add_bounded
 
     p = subparsers.add_parser(
         "plan-maps", help="maps of the planner's answer beside Fig. 9 (p = 0.5, 1, 2)",
@@ -18,10 +19,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "unreachable (the kinematic bound). Writes plan_maps.png and plan_maps.csv."))
     p.add_argument("--out", type=Path, default=Path("out/plan_maps"), metavar="DIR",
                    help="output folder, created if missing (default out/plan_maps)")
-    p.add_argument("--phi-step", type=float, default=4.0, metavar="DEG",
-                   help="φ* step over [10, 170] degrees, in [0.5, 80] (default 4)")
-    p.add_argument("--dl-step", type=float, default=0.02, metavar="X",
-                   help="Δl_1m step over (0, 0.9], in [0.005, 0.45] (default 0.02)")
+    add_bounded(p, "--phi-step", type=float, lo=0.5, hi=80.0, default=4.0, metavar="DEG",
+                help="φ* step over [10, 170] degrees, in {range} (default 4)")
+    add_bounded(p, "--dl-step", type=float, lo=0.005, hi=0.45, default=0.02, metavar="X",
+                help="Δl_1m step over (0, 0.9], in {range} (default 0.02)")
     add_backend_arguments(p)
     p.set_defaults(func=run)
 
@@ -29,12 +30,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import collections
 
-    from controllers.validation import check_scalar
     from crawler_env import planner_maps
     from crawler_env.batch import backend_from_args, run_batch
 
-    check_scalar("--phi-step", args.phi_step, 0.5, 80.0)
-    check_scalar("--dl-step", args.dl_step, 0.005, 0.45)
     backend = backend_from_args(args)
     items = planner_maps.grid(args.phi_step, args.dl_step)
     print(f"crawler plan-maps: {len(items)} tasks (about {len(items) * 0.01:.0f} s on one "

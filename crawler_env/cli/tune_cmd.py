@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 # The TrainArgs fields that tune passes through, common to every trial.
-COMMON_FIELDS = ("algo", "total_timesteps", "n_envs", "n_processes", "n_steps", "batch_size",
+COMMON_FIELDS = ("algo", "env", "total_timesteps", "n_envs", "n_processes", "n_steps", "batch_size",
                  "n_epochs", "eval_freq", "n_eval_episodes", "checkpoint_freq")
 
 
@@ -25,10 +25,8 @@ def _list_of(kind, what: str):
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    import dataclasses
-
     from crawler_env.batch import add_backend_arguments
-    from crawler_env.train import TrainArgs
+    from crawler_env.train import TrainArgs, add_arguments
 
     p = subparsers.add_parser(
         "tune", help="train the RL baseline over several seeds and learning rates",
@@ -43,15 +41,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--learning-rates", type=_list_of(float, "numbers"), default=None,
                    metavar="LIST", help="learning rates, comma-separated (default: train's "
                                         f"{TrainArgs.learning_rate:g})")
-    fields = {f.name: f for f in dataclasses.fields(TrainArgs)}
-    defaults = {"n_processes": 1}  # the trials run side by side: one process each
-    for name in COMMON_FIELDS:
-        f = fields[name]
-        default = defaults.get(name, f.default)
-        kind = {"int": int, "float": float}.get(str(f.type), str)
-        extra = {"choices": f.metadata["choices"]} if "choices" in f.metadata else {}
-        p.add_argument("--" + name.replace("_", "-"), type=kind, default=default,
-                       help=f"{f.metadata['help']} (default {default})", **extra)
+    # the trials run side by side: one process each
+    add_arguments(p, COMMON_FIELDS, defaults={"n_processes": 1})
     p.add_argument("--run-dir", type=Path, default=Path("runs/tune"), metavar="DIR",
                    help="tune folder: one run folder per trial, trials.json, trials.md "
                         "(default runs/tune)")
