@@ -306,6 +306,14 @@ def env_kwargs_of(args: TrainArgs) -> dict:
     return kwargs
 
 
+def robot_params_of(env_kwargs: dict) -> dict:
+    """The plant's ``RobotParams`` a run trains on, as a JSON object (its config.json)."""
+    from crawler_env.params import RobotParams
+
+    params = env_kwargs.get("robot_params") or RobotParams()
+    return json.loads(json.dumps(dataclasses.asdict(params)))
+
+
 class TrainingInterrupted(KeyboardInterrupt):
     """Ctrl-C during ``train``: the run folder has no ``model.zip`` of this run; its complete
     checkpoints stay (``checkpoint``, the latest, or None)."""
@@ -388,6 +396,7 @@ def train(args: TrainArgs) -> dict:
         with atomic_open(run_dir / "config.json") as fh:
             json.dump({**dataclasses.asdict(args), "env_id": args.env,
                        "env_kwargs": env_kwargs,
+                       "robot_params": robot_params_of(env_kwargs),
                        "observation_size": int(venv.observation_space.shape[0]),
                        "action_size": int(venv.action_space.shape[0])}, fh, indent=2)
 

@@ -22,7 +22,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("model and physics", (
         "crawler_env.consts", "crawler_env.params", "crawler_env.builder", "crawler_env.physics",
         "crawler_env.holding", "crawler_env.io")),
-    ("tasks and environments", ("crawler_env", "crawler_env.envs")),
+    ("tasks and environments", ("crawler_env", "crawler_env.envs", "crawler_env.wrappers")),
     ("controllers", ("controllers.registry", "controllers.analytic", "controllers.rl_policy",
                      "controllers.gait_controller")),
     ("rollouts, training, analysis, recording", (

@@ -216,7 +216,10 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
 
     def _reset_info(self) -> dict[str, Any]:
         x, y, h = self._pose
+        distance, heading_error = self._errors(self._pose)
         return {"x_m": x, "y_m": y, "heading_deg": math.degrees(h), "time_s": 0.0,
+                "distance_to_goal_bl": distance, "heading_error_deg": math.degrees(heading_error),
+                "energy_j": 0.0, "switches": 0,
                 "is_success": False, "sim_unstable": False, "max_slip_fixed_m": 0.0,
                 "goal": None if self.goal is None else
                 (self.goal[0], self.goal[1], math.degrees(self.goal[2]))}

@@ -1,0 +1,158 @@
+"""CrawlerLocomotion-v0 and CrawlerGoal-v0: the agent switches the supports' friction."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common import env_checker as sb3_env_checker
+
+from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, make
+from crawler_env.envs.locomotion import FRICTION_THRESHOLD
+from crawler_env.physics import SupportMode
+from crawler_env.wrappers import HybridAction
+
+IDS = (LOCOMOTION_ENV_ID, GOAL_ENV_ID)
+BL_M = 0.6
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_and_sb3_check_env_pass_without_warnings(env_id):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+        sb3_env_checker.check_env(gym.make(env_id).unwrapped, warn=True)
+    remarks = [str(w.message) for w in caught if "infinity" not in str(w.message)]
+    assert not remarks, remarks
+
+
+def _fixed(env) -> list[bool]:
+    return [m is SupportMode.FIXED for m in env.unwrapped.support_modes]
+
+
+def test_friction_commands_fix_the_supports_above_the_threshold():
+    env = make(LOCOMOTION_ENV_ID)
+    obs, _ = env.reset(seed=0)
+    s = env.unwrapped.observation_structure
+    assert _fixed(env) == [True] * 4 and obs[s["support_modes"]].tolist() == [1.0] * 4
+    zero = np.zeros(5, np.float32)
+    friction = np.float32([0.3, -0.2, FRICTION_THRESHOLD, 1.0])
+    obs, *_, info = env.step(np.concatenate((zero, friction)))
+    assert _fixed(env) == [True, False, False, True]  # 0 is not above the threshold
+    assert obs[s["support_modes"]].tolist() == [1.0, 0.0, 0.0, 1.0]
+    assert info["switches"] == 2
+    u = env.unwrapped
+    mu = u.model.geom_friction[u.idx.support_geoms, 0]
+    np.testing.assert_array_equal(mu, [u.params.f_max, u.params.f_min, u.params.f_min,
+                                       u.params.f_max])
+    assert obs[s["slip"]][1] == obs[s["slip"]][2] == 0.0  # free supports: no slip observed
+    obs, *_, info = env.step(np.concatenate((zero, friction)))
+    assert info["switches"] == 2  # the same commands switch nothing
+
+
+def test_goal_is_observed_in_the_robots_frame():
+    env = make(GOAL_ENV_ID)
+    obs, info = env.reset(seed=0, options={"goal": (0.0, BL_M, 90.0)})
+    g = obs[env.unwrapped.observation_structure["goal"]]
+    np.testing.assert_allclose(g, [0.0, 1.0, 0.0, 1.0], atol=1e-9)  # heading 0: frames agree
+    assert info["distance_to_goal_bl"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("options, words", [
+    ({"goal": (10.0, 0.0, 0.0)}, "within 3 BL"),
+    ({"goal": (0.1, math.nan, 0.0)}, "finite"),
+    ({"goal": (0.1, 0.0, 720.0)}, "goal heading_deg"),
+    ({"target": 1}, "unknown reset option"),
+])
+def test_bad_goals_and_options_are_named(options, words):
+    env = make(GOAL_ENV_ID)
+    with pytest.raises(ValueError, match=words):
+        env.reset(seed=0, options=options)
+
+
+def test_forward_task_takes_no_goal():
+    with pytest.raises(ValueError, match="task='goal'"):
+        make(LOCOMOTION_ENV_ID).reset(seed=0, options={"goal": (0.1, 0.0, 0.0)})
+
+
+@pytest.mark.parametrize("action, words", [
+    (np.full(9, np.nan, np.float32), "finite"),
+    (np.zeros(5, np.float32), "shape"),
+])
+def test_bad_actions_never_reach_the_simulation(action, words):
+    env = make(LOCOMOTION_ENV_ID)
+    env.reset(seed=0)
+    qpos = env.unwrapped.data.qpos.copy()
+    with pytest.raises(ValueError, match=words):
+        env.step(action)
+    np.testing.assert_array_equal(env.unwrapped.data.qpos, qpos)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_seeded_rollouts_are_bitwise_identical(env_id):
+    def run() -> tuple[np.ndarray, list[float]]:
+        env = make(env_id)
+        env.action_space.seed(5)
+        obs, _ = env.reset(seed=3)
+        trace, rewards = [obs], []
+        for _ in range(150):
+            obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+            trace.append(obs)
+            rewards.append(reward)
+            if terminated or truncated:
+                break
+        return np.array(trace), rewards
+
+    (a, ra), (b, rb) = run(), run()
+    assert a.tobytes() == b.tobytes() and ra == rb
+
+
+def test_goal_draws_follow_the_documented_distribution():
+    env = make(GOAL_ENV_ID)
+    r = []
+    for seed in range(200):
+        env.reset(seed=seed)
+        gx, gy, _ = env.unwrapped.goal
+        r.append(math.hypot(gx, gy) / BL_M)
+    assert 0.25 <= min(r) and max(r) <= 3.0 and np.mean(r) == pytest.approx(1.625, abs=0.15)
+
+
+# --- the hybrid action --------------------------------------------------------------------------
+
+def test_hybrid_action_drives_the_same_simulation_as_the_box():
+    box = make(LOCOMOTION_ENV_ID)
+    hybrid = HybridAction(make(LOCOMOTION_ENV_ID))
+    assert isinstance(hybrid.action_space, gym.spaces.Dict)
+    assert hybrid.action_space["supports"].n == 4
+    a, _ = box.reset(seed=1)
+    b, _ = hybrid.reset(seed=1)
+    hybrid.action_space.seed(2)
+    for _ in range(40):
+        act = hybrid.action_space.sample()
+        friction = np.where(act["supports"] == 1, 1.0, -1.0).astype(np.float32)
+        a, *_ = box.step(np.concatenate((act["drives"], friction)))
+        b, *_ = hybrid.step(act)
+        assert a.tobytes() == b.tobytes()
+    assert _fixed(hybrid) == [bool(x) for x in act["supports"]]
+
+
+def test_hybrid_action_passes_check_env_and_refuses_bad_actions():
+    env = HybridAction(make(LOCOMOTION_ENV_ID))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    # a wrapper is what is checked here: the checker's remark that it is one is expected
+    expected = ("infinity", "different from the unwrapped")
+    assert not [w for w in caught if not any(e in str(w.message) for e in expected)]
+    env.reset(seed=0)
+    for bad, words in (({"drives": np.zeros(5)}, "keys"),
+                       ({"drives": np.zeros(4), "supports": np.zeros(4)}, "shape"),
+                       ({"drives": np.zeros(5), "supports": np.full(4, 2)}, "0 \\(free\\)")):
+        with pytest.raises(ValueError, match=words):
+            env.step(bad)
+    with pytest.raises(ValueError, match="CrawlerLocomotion"):
+        HybridAction(make("CrawlerReconfigure-v1"))
