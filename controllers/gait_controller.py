@@ -231,20 +231,30 @@ class GaitController:
         return l[j], phi[j], o1_j, self.stages[-1].name
 
 
-def spec(gait: str = "inchworm", **options: Any) -> ControllerSpec:
-    """The registry's entry: a gait of ``controllers.gaits`` by name on ``CrawlerLocomotion``."""
+GOTO_STAGE_TIME_S = 1.3
+"""The gait block's stage time (``crawler crawl`` and ``crawler goto`` defaults)."""
+GOTO_SETTLE_S = 0.2
+
+
+def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
+    """The registry's entry: a gait of ``controllers.gaits`` by name on the locomotion envs
+    (None: ``goto`` on a goal task, ``inchworm`` on the forward task), run until the episode
+    ends."""
     from controllers.gaits import GAITS
 
-    if gait not in GAITS:
+    if gait is not None and gait not in GAITS:
         raise ValueError(f"unknown gait {gait!r}; allowed: {sorted(GAITS)}")
 
     def make(env) -> GaitController:
-        p = env.unwrapped.params
+        u = env.unwrapped
+        p = u.params
+        name = gait or ("goto" if getattr(u, "task", "forward") == "goal" else "inchworm")
         settings = GaitSettings(l_min_m=p.l_min_m, l_max_m=p.l_max_m,
-                                **{k: v for k, v in options.items()
-                                   if k in ("stage_time_s", "settle_s")})
+                                stage_time_s=options.get("stage_time_s", GOTO_STAGE_TIME_S),
+                                settle_s=options.get("settle_s", GOTO_SETTLE_S),
+                                body_length_m=float(sum(p.l0_m)))
         cycles = options.get("cycles", 10_000)
-        return GaitController.for_env(env, lambda goal: GAITS[gait](settings, goal, cycles))
+        return GaitController.for_env(env, lambda goal: GAITS[name](settings, goal, cycles))
 
     return ControllerSpec(make=make, env_kwargs={"action_mode": "absolute"},
-                          envs=("CrawlerLocomotion-v0",))
+                          envs=("CrawlerLocomotion-v0", "CrawlerGoal-v0"))

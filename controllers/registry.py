@@ -38,6 +38,10 @@ class ControllerSpec:
     envs: tuple[str, ...] = ("CrawlerReconfigure-v1",)
 
 
+RECONFIGURE = "CrawlerReconfigure-v1"
+LOCOMOTION = ("CrawlerLocomotion-v0", "CrawlerGoal-v0")
+
+
 @dataclass(frozen=True)
 class Entry:
     """One line of the registry: where its ``spec`` function is and what it is."""
@@ -45,6 +49,7 @@ class Entry:
     target: str  # "module:function"
     description: str
     options: tuple[str, ...] = ()  # keyword options of the spec function ("model", "law")
+    envs: tuple[str, ...] = (RECONFIGURE,)  # the env ids it runs on
     episode_s: float = 0.5  # wall time of one held-out episode (the CLI's estimates)
     memory_bytes: float = 0.5e9  # resident memory of an evaluation with this controller
 
@@ -64,13 +69,19 @@ CONTROLLERS: dict[str, Entry] = {
                      "(and lengths) where the paper's laws call the motion impossible",
                      episode_s=0.12, memory_bytes=0.15e9),
     "rl": Entry("controllers.rl_policy:spec", "the trained RL policy (PPO or SAC)",
-                options=("model",), episode_s=0.45, memory_bytes=0.4e9),
+                options=("model", "env"), episode_s=0.45, memory_bytes=0.4e9,
+                envs=(RECONFIGURE, *LOCOMOTION)),
+    "gait": Entry("controllers.gait_controller:spec",
+                  "the gait block on the locomotion envs: inchworm forward, goto to a goal",
+                  options=("gait", "stage_time_s", "settle_s"), episode_s=0.6,
+                  memory_bytes=0.1e9, envs=LOCOMOTION),
 }
 
 
-def controller_names() -> list[str]:
-    """The registered names, in registry order (for ``--controller`` choices)."""
-    return list(CONTROLLERS)
+def controller_names(env: str | None = RECONFIGURE) -> list[str]:
+    """The registered names that run on ``env`` (None: all), in registry order (for
+    ``--controller`` choices)."""
+    return [n for n, e in CONTROLLERS.items() if env is None or env in e.envs]
 
 
 def load_controller(name: str, model: str | Path | None = None,
@@ -88,7 +99,7 @@ def load_controller(name: str, model: str | Path | None = None,
             whose optional dependencies are missing.
     """
     if name not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; allowed: {controller_names()}")
+        raise ValueError(f"unknown controller {name!r}; allowed: {controller_names(None)}")
     entry = CONTROLLERS[name]
     if model is not None and not entry.takes_model:
         takes = [n for n, e in CONTROLLERS.items() if e.takes_model]

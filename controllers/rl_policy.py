@@ -22,11 +22,20 @@ from crawler_env.envs import env_class
 
 SHIPPED_POLICY = "ppo_crawler"
 DEFAULT_ENV = "CrawlerReconfigure-v1"  # what a run without a config.json trained on
+SHIPPED_POLICIES = {
+    # env id: the folder under controllers/policies of the baseline trained on it
+    "CrawlerReconfigure-v1": SHIPPED_POLICY,
+    "CrawlerLocomotion-v0": "ppo_locomotion",
+    "CrawlerGoal-v0": "ppo_goal",
+}
 
 
-def shipped_policy_dir() -> Path:
-    """Folder of the trained baseline shipped with the package."""
-    return Path(str(resources.files("controllers") / "policies" / SHIPPED_POLICY))
+def shipped_policy_dir(env_id: str = DEFAULT_ENV) -> Path:
+    """Folder of the trained baseline shipped with the package for ``env_id``."""
+    if env_id not in SHIPPED_POLICIES:
+        raise ValueError(f"no policy is shipped for {env_id!r}; shipped: "
+                         f"{sorted(SHIPPED_POLICIES)} (train one with crawler train --env)")
+    return Path(str(resources.files("controllers") / "policies" / SHIPPED_POLICIES[env_id]))
 
 
 class RLPolicy:
@@ -59,14 +68,14 @@ class RLPolicy:
         return action, None
 
 
-def load_policy(path: str | Path | None = None) -> RLPolicy:
-    """Load a trained policy; ``None`` loads the one shipped with the package.
+def load_policy(path: str | Path | None = None, env_id: str = DEFAULT_ENV) -> RLPolicy:
+    """Load a trained policy; ``None`` loads the one shipped with the package for ``env_id``.
 
     Raises:
         FileNotFoundError: the model or its statistics are missing.
         ValueError: a corrupt file, or a model/statistics for other spaces.
     """
-    path = shipped_policy_dir() if path is None else Path(path)
+    path = shipped_policy_dir(env_id) if path is None else Path(path)
     model_path = path / "model.zip" if path.is_dir() else path
     if not model_path.is_file():
         raise FileNotFoundError(f"no policy model at {str(model_path)!r}")
@@ -152,9 +161,9 @@ def _run_config(folder: Path) -> tuple[str, dict]:
         raise ValueError(f"{str(config)!r} is not a valid run config: {exc}") from None
 
 
-def spec(model: str | Path | None = None) -> ControllerSpec:
-    """The registry's entry: a trained policy (the shipped one when ``model`` is None), with
-    the env settings it was trained with."""
-    policy = load_policy(model)
+def spec(model: str | Path | None = None, env: str = DEFAULT_ENV) -> ControllerSpec:
+    """The registry's entry: a trained policy (the one shipped for ``env`` when ``model`` is
+    None), with the env settings it was trained with."""
+    policy = load_policy(model, env)
     return ControllerSpec(make=lambda env: policy, env_kwargs=policy.env_kwargs,
                           envs=(policy.env_id,))

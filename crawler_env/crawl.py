@@ -297,3 +297,29 @@ def plot_paths(result: CrawlResult, path: str | Path, walls=None) -> Path:
 def pose_of(points: np.ndarray) -> tuple[float, float, float]:
     """The robot's pose from O1..O4 (``controllers.gait.body_pose``)."""
     return body_pose(points)
+
+
+GOTO_RANDOM_SEED = 2020
+GOTO_DISTANCE_BL = (0.25, 2.95)
+"""Range of the distance of ``random_goals`` (inside the goal env's 3 BL)."""
+
+
+def random_goals(n: int, seed: int = GOTO_RANDOM_SEED, body_length_m: float = 0.6
+                 ) -> list[tuple[float, float, float]]:
+    """``n`` seeded goals (x_m, y_m, heading_deg): distance uniform in ``GOTO_DISTANCE_BL``
+    BL, bearing and heading uniform."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        r = rng.uniform(*GOTO_DISTANCE_BL) * body_length_m
+        bearing = rng.uniform(-math.pi, math.pi)
+        out.append((float(r * math.cos(bearing)), float(r * math.sin(bearing)),
+                    float(rng.uniform(-180.0, 180.0))))
+    return out
+
+
+def goto_item(goal: tuple[float, float, float], stage_time_s: float = 1.3,
+              settle_s: float = 0.2, max_time_s: float = 180.0) -> dict:
+    """``crawler goto`` to one goal (a batch item): its JSON object."""
+    return goto_summary(run_gait("goto", stage_time_s=stage_time_s, settle_s=settle_s,
+                                 goal=goal, max_time_s=max_time_s))

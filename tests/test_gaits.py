@@ -18,7 +18,14 @@ from controllers.gait import PAPER_MODES, ChainState, Stage, SupportMode, limits
 from controllers.gait_controller import GaitController
 from controllers.gaits import GAITS, TURN_PER_CYCLE_RAD, Inchworm
 from crawler_env import LOCOMOTION_ENV_ID, cli, make
-from crawler_env.crawl import GOTO_TOL_BL, GOTO_TOL_DEG, gait_settings, goto_summary, run_gait
+from crawler_env.crawl import (
+    GOTO_TOL_BL,
+    GOTO_TOL_DEG,
+    gait_settings,
+    goto_item,
+    random_goals,
+    run_gait,
+)
 from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.params import RobotParams
 
@@ -148,21 +155,11 @@ def test_the_papers_stage_is_the_papers_corrector_exactly(phi_star, dl1m, p):
     np.testing.assert_allclose(abs_min, dl_min, atol=1e-15)
 
 
-def _goals(n: int, seed: int) -> list[tuple[float, float, float]]:
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(n):
-        r, bearing = rng.uniform(0.25, 2.95) * BL_M, rng.uniform(-math.pi, math.pi)
-        out.append((r * math.cos(bearing), r * math.sin(bearing), rng.uniform(-180, 180)))
-    return out
-
-
 @pytest.mark.slow
 def test_goto_reaches_20_seeded_goals_within_1_percent_of_bl_and_1_degree():
     missed = []
-    for goal in _goals(20, seed=2020):
-        s = goto_summary(run_gait("goto", stage_time_s=1.3, settle_s=0.2, goal=goal,
-                                  max_time_s=180.0))
+    for goal in random_goals(20, seed=2020):
+        s = goto_item(goal)
         ok = (s["reached"] and s["position_error_m"] <= GOTO_TOL_BL * BL_M
               and s["heading_error_deg"] <= GOTO_TOL_DEG)
         assert s["replans"] >= 1 and s["stages_run"] >= 2

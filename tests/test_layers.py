@@ -33,7 +33,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "crawler_env.paper_figures", "crawler_env.batch", "crawler_env.tune",
         "crawler_env.planner_maps", "crawler_env.bench_gait_block",
         "crawler_env.crawl", "crawler_env.robustness", "crawler_env.video",
-        "crawler_env.gait_sweep")),
+        "crawler_env.gait_sweep", "crawler_env.locomotion_eval")),
     ("command line", ("crawler_env.cli",)),
 )
 PURE = ("numpy", "math", "cmath", "enum", "itertools", "dataclasses", "typing", "collections",

@@ -28,7 +28,9 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "plan_maps_cmd",
     "crawl_cmd",
     "goto_cmd",
+    "goto_random_cmd",
     "gait_sweep_cmd",
+    "compare_gaits_cmd",
     "regions_cmd",
     "figures_cmd",
     "model_cmd",
@@ -59,10 +61,11 @@ class OneLineParser(argparse.ArgumentParser):
 def add_controller_arguments(p: argparse.ArgumentParser, *, default: str | None = None,
                              required: bool = False) -> None:
     """``--controller NAME`` (from ``controllers.registry``) and ``--model PATH``."""
-    from controllers.registry import CONTROLLERS
+    from controllers.registry import CONTROLLERS, controller_names
 
-    lines = "; ".join(f"{name}: {entry.description}" for name, entry in CONTROLLERS.items())
-    p.add_argument("--controller", choices=list(CONTROLLERS), default=default,
+    names = controller_names()
+    lines = "; ".join(f"{name}: {CONTROLLERS[name].description}" for name in names)
+    p.add_argument("--controller", choices=names, default=default,
                    required=required,
                    help=f"{lines}" + (f" (default {default})" if default else ""))
     takes = [name for name, entry in CONTROLLERS.items() if entry.takes_model]

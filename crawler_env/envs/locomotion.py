@@ -90,8 +90,9 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
 
     - forward (task "forward"): ``w_forward · v / BL``, v the pose's velocity along the initial
       heading [m/s];
-    - progress, heading (task "goal"): ``w_progress`` times the decrease this step of the
-      distance to the goal in BL, and ``w_heading`` times the decrease of |Δψ| [rad];
+    - progress, heading (task "goal"): ``w_progress`` times the rate at which the distance
+      to the goal falls [BL/s], and ``w_heading`` times the rate at which |Δψ| falls [rad/s]
+      (rates, as the forward term: a straight crawl earns the same on both tasks);
     - slip: ``−w_slip · Σ_fixed |ΔO_k| / l^0``, how far the fixed supports moved this step;
     - effort: ``−w_effort · Σ |F v| dt`` [J];
     - limit: ``−w_limit ·`` (actions beyond ±1 and the soft stroke-limit penetration);
@@ -122,7 +123,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     | goal | None | a fixed goal (x_m, y_m, heading_deg) for task "goal"; None draws one |
     | episode_time_s | 20 (goal: 60) | the episode's length (the ``TimeLimit``), in (0, 3600] |
     | goal_tol_bl, goal_tol_heading_deg | 0.03, 3 | success tolerances (task "goal") |
-    | w_forward, w_progress, w_heading | 10, 10, 1 | reward weights, each in [0, 1e6] |
+    | w_forward, w_progress, w_heading | 10, 10, 5 | reward weights, each in [0, 1e6] |
     | w_slip, w_effort, w_limit, w_success | 100, 1, 1, 100 | reward weights, each in [0, 1e6] |
     | (the robot base's) | | ``xml_file``, ``robot_params``, ``action_mode``, ... (as there) |
 
@@ -140,7 +141,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     def __init__(self, task: str = "forward", goal: tuple[float, float, float] | None = None,
                  episode_time_s: float = 20.0, goal_tol_bl: float = 0.03,
                  goal_tol_heading_deg: float = 3.0, w_forward: float = 10.0,
-                 w_progress: float = 10.0, w_heading: float = 1.0, w_slip: float = 100.0,
+                 w_progress: float = 10.0, w_heading: float = 5.0, w_slip: float = 100.0,
                  w_effort: float = 1.0, w_limit: float = 1.0, w_success: float = 100.0,
                  **kwargs: Any) -> None:
         utils.EzPickle.__init__(
@@ -262,8 +263,8 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
         excess = sum(abs(x) - 1.0 for x in act if x > 1.0 or x < -1.0)
         terms = (
             w_forward * forward / self._bl if self.goal is None else 0.0,
-            w_progress * (self._goal_error[0] - distance),
-            w_heading * (self._goal_error[1] - heading_error),
+            w_progress * (self._goal_error[0] - distance) / dt,
+            w_heading * (self._goal_error[1] - heading_error) / dt,
             -w_slip * m.fixed_step_slip / self._l0_mean,
             -w_effort * m.energy_step,
             -w_limit * (excess + beyond + m.overtravel),

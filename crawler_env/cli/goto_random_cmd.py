@@ -1,0 +1,88 @@
+"""``crawler goto-random``: the goal-seeking gait block on seeded random goals."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from crawler_env.batch import add_backend_arguments
+    from crawler_env.budget import add_bounded
+
+    p = subparsers.add_parser(
+        "goto-random", help="crawler goto on N seeded random goals: success rate and time",
+        description=(
+            "Run crawler goto (defaults: stage time 1.3 s, settle 0.2 s, 180 s allowed) to N "
+            "goals drawn with --seed: distance uniform in [0.25, 2.95] BL, bearing and "
+            "heading uniform. Reached: within 1 % of BL and 1°. Prints the success rate, "
+            "the mean simulated time and the largest slip of a fixed support; writes "
+            "goto_random.json (every goal's goto object) and goto_random.png (the goals, "
+            "reached or not). Exit code 0 when every goal is reached, 1 otherwise."))
+    add_bounded(p, "--goals", type=int, lo=1, hi=10_000, default=20, metavar="N",
+                help="goals, in {range} (default 20; about 1 s each on one core)")
+    add_bounded(p, "--seed", type=int, lo=0, hi=2**32 - 1, default=2020,
+                help="seed of the goals, in {range} (default 2020, the test's)")
+    p.add_argument("--out", type=Path, default=Path("out/goto_random"), metavar="DIR",
+                   help="output folder, created if missing (default out/goto_random)")
+    add_backend_arguments(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from crawler_env.batch import backend_from_args, run_batch
+    from crawler_env.crawl import GOTO_TOL_BL, GOTO_TOL_DEG, goto_item, random_goals
+    from crawler_env.io import atomic_open
+
+    backend = backend_from_args(args)
+    goals = random_goals(args.goals, args.seed)
+    args.out.mkdir(parents=True, exist_ok=True)
+    results = run_batch(goto_item, goals, backend=backend, progress="goals")
+    with atomic_open(args.out / "goto_random.json") as fh:
+        json.dump({"seed": args.seed, "goals": goals, "results": results}, fh, indent=1)
+    _plot(goals, results, args.out / "goto_random.png")
+    reached = [r for r in results if r["reached"]]
+    print(f"crawler goto-random: {len(reached)} of {len(goals)} goals reached "
+          f"({100 * len(reached) / len(goals):.0f} %) to {100 * GOTO_TOL_BL:g} % of BL and "
+          f"{GOTO_TOL_DEG:g}°")
+    if reached:
+        print(f"  mean simulated time {np.mean([r['sim_time_s'] for r in reached]):.1f} s, "
+              f"mean stages {np.mean([r['stages_run'] for r in reached]):.1f}, largest "
+              f"position error {1e3 * max(r['position_error_m'] for r in reached):.2f} mm, "
+              f"heading error {max(r['heading_error_deg'] for r in reached):.2f}°")
+    print(f"  largest slip of a fixed support "
+          f"{100 * max(r['max_slip_fixed_rel'] for r in results):.3f} % of l0")
+    print(f"crawler goto-random: wrote {args.out / 'goto_random.json'} and "
+          f"{args.out / 'goto_random.png'}")
+    return 0 if len(reached) == len(goals) else 1
+
+
+def _plot(goals, results, path: Path) -> None:
+    import math
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from crawler_env.io import atomic_path
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    for (x, y, h), r in zip(goals, results, strict=True):
+        color = "tab:green" if r["reached"] else "tab:red"
+        ax.arrow(x, y, 0.06 * math.cos(math.radians(h)), 0.06 * math.sin(math.radians(h)),
+                 width=0.006, color=color)
+    ax.plot([-0.3, 0.3], [0, 0], "k-", lw=3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    reached = sum(r["reached"] for r in results)
+    ax.set_title(f"crawler goto: {reached} of {len(goals)} goals reached (green)", fontsize=10)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
