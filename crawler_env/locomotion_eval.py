@@ -87,14 +87,17 @@ def run_job(job: LocomotionJob) -> LocomotionMetrics:
     return run_episode(env, controller, job)
 
 
-def run_episode(env, controller, job: LocomotionJob) -> LocomotionMetrics:
-    """One episode of ``controller`` on ``env`` (made for it) and its measures."""
+def run_episode(env, controller, job: LocomotionJob, on_step=None) -> LocomotionMetrics:
+    """One episode of ``controller`` on ``env`` (made for it) and its measures; ``on_step``
+    is called as ``rollout``'s hook too."""
     u = env.unwrapped
     modes: list[list[float]] = []
     structure = u.observation_structure["support_modes"]
 
     def record(env_, obs, action, info) -> None:
         modes.append(obs[structure].tolist())
+        if on_step is not None:
+            on_step(env_, obs, action, info)
 
     options = None if job.goal is None else {"goal": job.goal}
     if hasattr(controller, "reset"):
@@ -298,3 +301,35 @@ def plot_patterns(patterns: dict[str, dict], path):
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
+
+
+def record_forward(controller: str, rrd_path=None, gif_path=None, model: str | None = None,
+                   gif_seconds: float = 8.0) -> LocomotionMetrics:
+    """One forward episode of ``controller``, written to a Rerun recording (supports coloured
+    by mode, their traces) and/or an animated GIF of its first ``gif_seconds``
+    (``crawler_env.video``)."""
+    from controllers.registry import load_controller
+
+    options = {"env": LOCOMOTION_ENV_ID} if controller == "rl" else {}
+    spec = load_controller(controller, model, **options)
+    env = make(LOCOMOTION_ENV_ID, **spec.env_kwargs)
+    grab = None
+    try:
+        if rrd_path is not None:
+            from crawler_env.recording import RerunRecorder
+
+            env = RerunRecorder(env, rrd_path, recording_name=f"crawler {controller} forward")
+        ctrl = spec.make(env)
+        job = LocomotionJob(controller, LOCOMOTION_ENV_ID, None, FORWARD_SEEDS[0], model)
+        if gif_path is None:
+            return run_episode(env, ctrl, job)
+        from crawler_env.video import FrameGrabber
+
+        grab = FrameGrabber(until_s=gif_seconds)
+        metrics = run_episode(env, ctrl, job, on_step=grab)
+        grab.save(gif_path)
+        return metrics
+    finally:
+        if grab is not None:
+            grab.close()
+        env.close()

@@ -33,11 +33,13 @@ def chase_camera(model: mujoco.MjModel, distance_m: float = CHASE_DISTANCE_M,
 
 
 class FrameGrabber:
-    """A ``rollout`` step hook keeping one frame every ``speedup / fps`` of simulated time."""
+    """A ``rollout`` step hook keeping one frame every ``speedup / fps`` of simulated time
+    (until ``until_s`` of simulated time, when given)."""
 
     def __init__(self, fps: float = 12.0, speedup: float = 2.0, width: int = 400,
-                 height: int = 300) -> None:
+                 height: int = 300, until_s: float | None = None) -> None:
         self.fps, self.speedup = float(fps), float(speedup)
+        self.until_s = until_s
         self.width, self.height = int(width), int(height)
         self.frames: list[np.ndarray] = []
         self._next_s = 0.0
@@ -46,7 +48,8 @@ class FrameGrabber:
 
     def __call__(self, env, obs, action, info) -> None:
         u = env.unwrapped
-        if float(u.time_s) + 1e-9 < self._next_s:
+        t = float(u.time_s)
+        if t + 1e-9 < self._next_s or (self.until_s is not None and t > self.until_s + 1e-9):
             return
         if self._renderer is None:
             self._renderer = mujoco.Renderer(u.model, self.height, self.width)

@@ -156,3 +156,65 @@ def test_hybrid_action_passes_check_env_and_refuses_bad_actions():
             env.step(bad)
     with pytest.raises(ValueError, match="CrawlerLocomotion"):
         HybridAction(make("CrawlerReconfigure-v1"))
+
+
+# --- the gait block against the RL policy ---------------------------------------------------------
+
+def test_gait_block_forward_episode_measures_what_crawl_measures():
+    from crawler_env import locomotion_eval as le
+    from crawler_env.crawl import run_gait
+
+    gait = le.run_job(le.LocomotionJob("gait", LOCOMOTION_ENV_ID, None))
+    crawl = run_gait("inchworm", cycles=6, stage_time_s=1.3, settle_s=0.2).summary()
+    # one switch cycle of the inchworm's O1 is one gait cycle
+    assert gait.bl_per_switch_cycle == pytest.approx(crawl["body_lengths_per_cycle"], rel=0.1)
+    assert gait.speed_bl_per_s == pytest.approx(crawl["speed_body_lengths_per_s"], rel=0.05)
+    assert gait.max_slip_fixed_rel <= 0.005 and gait.time_s == pytest.approx(20.0)
+
+
+def test_shipped_forward_policy_crawls_at_least_as_fast_as_the_gait_block():
+    from crawler_env import locomotion_eval as le
+
+    rl = le.run_job(le.LocomotionJob("rl", LOCOMOTION_ENV_ID, None))
+    gait = le.run_job(le.LocomotionJob("gait", LOCOMOTION_ENV_ID, None))
+    assert rl.speed_bl_per_s >= gait.speed_bl_per_s > 0.15
+    assert rl.switch_cycles > 5 and rl.max_slip_fixed_rel <= 0.01
+
+
+def test_held_out_goals_are_seeded_and_in_range():
+    from crawler_env import locomotion_eval as le
+
+    a, b = le.held_out_goals(50), le.held_out_goals(50)
+    assert a == b and a != le.held_out_goals(50, seed=1)
+    r = [math.hypot(x, y) / BL_M for x, y, _ in a]
+    assert 0.25 <= min(r) and max(r) <= 3.0
+    grid = le.map_goals()
+    assert grid and all(0.25 <= math.hypot(x, y) / BL_M <= 3.0 and h == 0 for x, y, h in grid)
+
+
+def test_compare_gaits_writes_table_json_maps_and_patterns(tmp_path, monkeypatch, capsys):
+    import json
+
+    from crawler_env import cli
+
+    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("compare_gaits_cmd",))
+    assert cli.main(["compare-gaits", "--controllers", "gait", "--goals", "2", "--map-step",
+                     "3", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "compare_gaits.json").read_text())
+    s = data["summaries"]["gait"]
+    assert s["goal"]["episodes"] == 2 and s["goal"]["success_rate"] == 1.0
+    assert s["forward"]["speed_bl_per_s"] > 0.15
+    assert "| gait | forward (20 s) |" in (tmp_path / "compare_gaits.md").read_text()
+    for png in ("goal_success_maps.png", "support_patterns.png"):
+        assert (tmp_path / png).read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "gait_forward.rrd").stat().st_size > 0
+
+
+def test_compare_gaits_refuses_controllers_of_the_other_task(tmp_path, monkeypatch, capsys):
+    from crawler_env import cli
+
+    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("compare_gaits_cmd",))
+    assert cli.main(["compare-gaits", "--controllers", "analytic", "--out",
+                     str(tmp_path / "o")]) == 2
+    assert "allowed: ['rl', 'gait']" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

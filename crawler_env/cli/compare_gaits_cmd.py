@@ -23,8 +23,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "distribution), then on a grid of goal positions (heading 0). Reports success, "
             "BL/s, BL per switch cycle, cost of transport, max slip of the fixed supports, "
             "energy and time; writes compare_gaits.md, compare_gaits.json, "
-            "goal_success_maps.png and support_patterns.png (the support-switching pattern "
-            "each controller uses on the forward task)."))
+            "goal_success_maps.png, support_patterns.png (the support-switching pattern "
+            "each controller uses on the forward task) and a Rerun recording of each "
+            "controller's forward episode, <name>_forward.rrd."))
     p.add_argument("--controllers", default=",".join(DEFAULT), metavar="LIST",
                    help=f"comma-separated, of {names} (default {','.join(DEFAULT)})")
     add_bounded(p, "--goals", type=int, lo=1, hi=2000, default=40, metavar="N",
@@ -81,6 +82,17 @@ def run(args: argparse.Namespace) -> int:
     patterns = {name: le.support_pattern(
         name, None if name != "rl" or models["forward"] is None else str(models["forward"]))
         for name in names}
+    recordings = []
+    try:
+        import crawler_env.recording  # noqa: F401
+    except ImportError as exc:
+        print(f"crawler compare-gaits: no recordings ({exc})")
+    else:
+        for name in names:
+            path = args.out / f"{name}_forward.rrd"
+            le.record_forward(name, rrd_path=path, model=None if name != "rl" or models[
+                "forward"] is None else str(models["forward"]))
+            recordings.append(path.name)
     table = format_table(summaries)
     with atomic_open(args.out / "compare_gaits.md") as fh:
         fh.write(f"# The gait block and the RL policy on the locomotion envs\n\n{table}\n")
@@ -92,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     le.plot_patterns(patterns, args.out / "support_patterns.png")
     print(table)
     print(f"crawler compare-gaits: wrote {args.out}/compare_gaits.md, compare_gaits.json, "
-          "goal_success_maps.png, support_patterns.png")
+          "goal_success_maps.png, support_patterns.png" + "".join(f", {r}" for r in recordings))
     return 0
 
 
