@@ -61,7 +61,8 @@ class Backend:
     Attributes:
         kind: ``"local"`` (this process), ``"process"`` (a process pool) or ``"ray"``.
         workers: processes of the pool, CPUs of the local Ray instance, or the most tasks in
-            flight at once on a Ray cluster; in [1, 1024], and 1 for ``"local"``.
+            flight at once on a Ray cluster; in [1, 1024] on a cluster, [1, 32] on this
+            machine, and 1 for ``"local"``.
         ray_address: ``HOST:PORT`` of an existing Ray cluster (kind ``"ray"`` only); None
             starts a local Ray instance for the call.
     """
@@ -76,6 +77,13 @@ class Backend:
         w = self.workers
         if isinstance(w, bool) or not isinstance(w, int) or not 1 <= w <= MAX_WORKERS:
             raise ValueError(f"workers must be an integer in [1, {MAX_WORKERS}], got {w!r}")
+        if self.kind != "ray" or self.ray_address is None:  # processes on this machine
+            from crawler_env.budget import MAX_WORKERS as MAX_LOCAL
+
+            if w > MAX_LOCAL:
+                raise ValueError(f"workers={w} is outside the allowed range [1, {MAX_LOCAL}] "
+                                 "on one machine (each worker holds its own Python, MuJoCo "
+                                 "and model); use --ray-address for a cluster")
         if self.kind == "local" and w != 1:
             raise ValueError(f"the local backend runs in this process: workers must be 1, got "
                              f"{w} (use kind 'process' for a pool)")
@@ -150,7 +158,8 @@ def backend_from_args(args: argparse.Namespace) -> Backend:
 # --- the batch -----------------------------------------------------------------------------------
 
 def run_batch(fn: Callable[[Any], Any], items: Iterable[Any], *, backend: Backend = LOCAL,
-              progress: bool | str = False, retries: int = 2) -> list:
+              progress: bool | str = False, retries: int = 2,
+              on_result: Callable[[int, Any], None] | None = None) -> list:
     """Apply ``fn`` to every item on ``backend``; return the results in the order of ``items``.
 
     Args:
@@ -160,6 +169,8 @@ def run_batch(fn: Callable[[Any], Any], items: Iterable[Any], *, backend: Backen
         backend: where to run (default: in this process).
         progress: show a tqdm bar (a string is its label).
         retries: how often an item whose worker died is run again, in [0, 100].
+        on_result: called with (index, result) as each item finishes, in the order they
+            finish (e.g. to keep the finished part of a sweep that is interrupted).
 
     Returns:
         ``[fn(item) for item in items]``.
@@ -180,10 +191,11 @@ def run_batch(fn: Callable[[Any], Any], items: Iterable[Any], *, backend: Backen
     if not items:
         return []
     if backend.kind == "ray":  # connect first: a bad address fails before any bar is drawn
-        with _ray_session(backend) as ray, _progress_bar(progress, len(items)) as tick:
+        with _ray_session(backend) as ray, _progress_bar(progress, len(items), on_result) \
+                as tick:
             return _run_ray(ray, fn, items, backend, tick, retries)
     runner = _run_pool if backend.kind == "process" else _run_local
-    with _progress_bar(progress, len(items)) as tick:
+    with _progress_bar(progress, len(items), on_result) as tick:
         return runner(fn, items, backend, tick, retries)
 
 
@@ -196,18 +208,34 @@ def _note_item(exc: BaseException, index: int, items: list) -> BaseException:
 
 
 @contextlib.contextmanager
-def _progress_bar(progress: bool | str, total: int) -> Iterator[Callable[[], None]]:
-    if not progress:
-        yield lambda: None
-        return
+def _progress_bar(progress: bool | str, total: int,
+                  on_result: Callable[[int, Any], None] | None = None
+                  ) -> Iterator[Callable[[int, Any], None]]:
+    """``tick(index, result)``: one item finished (the bar moves, ``on_result`` is told)."""
+    def tell(i: int, result: Any) -> None:
+        if on_result is not None:
+            on_result(i, result)
+
+    bar = None
+    if progress:
+        try:
+            from tqdm import tqdm
+        except ImportError:  # tqdm comes with the rl extra; without it, no bar
+            tqdm = None
+        if tqdm is not None:
+            bar = tqdm(total=total, desc=progress if isinstance(progress, str) else "batch",
+                       unit="task")
+
+    def tick(i: int, result: Any) -> None:
+        if bar is not None:
+            bar.update(1)
+        tell(i, result)
+
     try:
-        from tqdm import tqdm
-    except ImportError:  # tqdm comes with the rl extra; without it, no bar
-        yield lambda: None
-        return
-    desc = progress if isinstance(progress, str) else "batch"
-    with tqdm(total=total, desc=desc, unit="task") as bar:
-        yield lambda: bar.update(1)
+        yield tick
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def _run_local(fn, items, backend, tick, retries) -> list:
@@ -218,7 +246,7 @@ def _run_local(fn, items, backend, tick, retries) -> list:
         except Exception as exc:
             _note_item(exc, i, items)
             raise
-        tick()
+        tick(i, out[-1])
     return out
 
 
@@ -285,7 +313,7 @@ def _run_pool(fn, items, backend, tick, retries) -> list:
                         _note_item(exc, i, items)
                         raise
                     else:
-                        tick()
+                        tick(i, results[i])
             if broken:
                 # A broken pool fails every future it still holds; keep what had finished.
                 cf.wait(running, timeout=10.0)
@@ -293,7 +321,7 @@ def _run_pool(fn, items, backend, tick, retries) -> list:
                     exc = fut.exception(timeout=0) if fut.done() else None
                     if fut.done() and exc is None:
                         results[i] = fut.result()
-                        tick()
+                        tick(i, results[i])
                     elif exc is not None and not isinstance(exc, cf.process.BrokenProcessPool):
                         raise _note_item(exc, i, items)
                     else:
@@ -514,7 +542,7 @@ def _ray_loop(ray, fn, items, backend, tick, retries) -> list:
                     raise WorkerLostError(
                         f"item {i} ({items[i]!r:.80}) was lost {retries + 1} times: "
                         f"{type(err).__name__}: {str(err).splitlines()[0]}") from err
-                tick()
+                tick(i, results[i])
     except BaseException:
         for ref in pending:
             with contextlib.suppress(Exception):

@@ -9,9 +9,7 @@ the free supports, which the fixed ones must resist) and records the largest sli
 from __future__ import annotations
 
 import itertools
-import multiprocessing as mp
-import signal
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -108,44 +106,27 @@ def sweep_bytes(grid: Sequence[tuple], workers: int) -> float:
 
 def sweep(times_s: Sequence[float], f_maxs: Sequence[float], f_mins: Sequence[float],
           task: tuple[float, float, float] = (30.0, 0.25, 1.0), workers: int = 1,
-          progress: bool = True) -> list[EnvelopePoint]:
+          progress: bool = True, backend=None) -> list[EnvelopePoint]:
     """Run every (T, f_max, f_min) with f_min <= f_max; other points are skipped.
 
-    ``workers`` (in [1, ``MAX_WORKERS``]) processes run the points; they ignore Ctrl-C, and
-    the caller's Ctrl-C terminates them at once and raises ``SweepInterrupted`` with the
-    points that finished.
+    The points run on ``backend`` (``crawler_env.batch``; default: a pool of ``workers``
+    processes, in [1, ``MAX_WORKERS``], or this process for one), the same numbers on every
+    backend. Ctrl-C stops the workers at once and raises ``SweepInterrupted`` with the points
+    that finished, in the grid's order.
     """
+    from crawler_env.batch import LOCAL, Backend, run_batch
+
     grid = sweep_grid(times_s, f_maxs, f_mins, task)
     workers = check_int("workers", workers, 1, MAX_WORKERS)
-    done: list[EnvelopePoint] = []
+    if backend is None:
+        backend = Backend("process", min(workers, len(grid))) if workers > 1 and len(grid) > 1 \
+            else LOCAL
+    done: dict[int, EnvelopePoint] = {}
     try:
-        if workers > 1 and len(grid) > 1:
-            pool = mp.get_context().Pool(min(workers, len(grid)), initializer=_ignore_sigint)
-            try:
-                for point in _progress(pool.imap(_run_point, grid), len(grid), progress):
-                    done.append(point)
-            finally:
-                pool.terminate()  # nothing is left to wait for, or Ctrl-C: stop at once
-                pool.join()
-        else:
-            for point in _progress(map(_run_point, grid), len(grid), progress):
-                done.append(point)
+        return run_batch(_run_point, grid, backend=backend, progress="envelope" if progress
+                         else False, on_result=done.__setitem__)
     except KeyboardInterrupt:
-        raise SweepInterrupted(done, len(grid)) from None
-    return done
-
-
-def _ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the parent, which terminates them (no tracebacks from each)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _progress(it: Iterable[EnvelopePoint], total: int, enabled: bool) -> Iterator[EnvelopePoint]:
-    from crawler_env.budget import progress
-
-    with progress(it, total=total, desc="fixation envelope", unit="run",
-                  enabled=enabled) as bar:
-        yield from bar
+        raise SweepInterrupted([done[i] for i in sorted(done)], len(grid)) from None
 
 
 def write_csv(points: Sequence[EnvelopePoint], path: str | Path) -> Path:

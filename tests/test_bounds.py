@@ -64,7 +64,7 @@ CLI_CASES = [
     (["record", "--seed", "-1"], "--seed=-1", "[0, 4294967295]"),
     (["envelope", "--times", "1e9"], "--times=1000000000.0", "(0, 3600]"),
     (["envelope", "--f-max", "1e9"], "--f-max=1000000000.0", "(0, 10]"),
-    (["envelope", "--workers", "100000"], "--workers=100000", "[1, 32]"),
+    (["envelope", "--workers", "100000"], "--workers=100000", "[1, 1024]"),
     (["envelope", "--times", MANY_T, "--f-max", MANY_F, "--f-min", "0"],
      "runs (T x f_max x f_min values with f_min <= f_max)=10201", "[0, 10000]"),
     (["envelope", "--times", ",".join(["3600"] * 60)],

@@ -143,6 +143,10 @@ def exit_with(code: int) -> NoReturn:
     """End the process with ``code``. After Ctrl-C the files are closed and the workers
     stopped, so the interpreter's teardown (0.6 s with torch loaded) is skipped."""
     if code == INTERRUPTED:
+        # multiprocessing's own exit handler first: it releases the semaphores of a stopped
+        # process pool (else the resource tracker warns of leaked ones after we are gone)
+        if "multiprocessing.util" in sys.modules:
+            sys.modules["multiprocessing.util"]._exit_function()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)

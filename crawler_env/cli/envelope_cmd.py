@@ -24,15 +24,15 @@ def _floats(text: str) -> list[float]:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.validation import format_duration, format_number
+    from crawler_env.batch import add_backend_arguments
     from crawler_env.envelope import (
         MAX_F,
         MAX_POINTS,
         MAX_SIMULATED_S,
         SETTLE_S,
-        WORKER_BYTES,
     )
     from crawler_env.envs.reconfigure import MAX_TIME_S
-    from crawler_env.maneuver import BYTES_PER_SIM_S, SIM_S_PER_S
+    from crawler_env.maneuver import SIM_S_PER_S
 
     p = subparsers.add_parser(
         "envelope", help="sweep T, f_max, f_min and map the slip of the fixed supports",
@@ -55,23 +55,25 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                 help="f_max values, each in {range} (default 0.15,0.2,0.3,0.45,0.6,0.8)")
     add_bounded(p, "--f-min", type=_floats, lo=0.0, hi=MAX_F, default=[0.05, 0.1, 0.2],
                 metavar="LIST", help="f_min values, each in {range} (default 0.05,0.1,0.2)")
-    add_bounded(p, "--workers", type=int, lo=1, hi=MAX_WORKERS,
-                default=min(os.cpu_count() or 1, MAX_WORKERS),
-                help=f"parallel processes, in {{range}}, each about {WORKER_BYTES / 1e6:.0f} MB "
-                     f"+ {BYTES_PER_SIM_S / 1e3:.0f} kB per simulated second of its run "
-                     "(default: all cores)")
+    add_backend_arguments(p, default_workers=min(os.cpu_count() or 1, MAX_WORKERS))
     p.add_argument("--out", type=Path, default=Path("out/envelope"), metavar="DIR",
                    help="output folder, created if missing (default out/envelope)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from controllers.validation import format_duration
     from crawler_env import envelope
+    from crawler_env.batch import backend_from_args
     from crawler_env.budget import announce, format_megabytes
 
     grid = envelope.sweep_grid(args.times, args.f_max, args.f_min)
-    workers = max(1, min(args.workers, len(grid)))
+    backend = backend_from_args(args)
+    if backend.kind == "process":
+        backend = dataclasses.replace(backend, workers=max(1, min(backend.workers, len(grid))))
+    workers = backend.workers
     args.out.mkdir(parents=True, exist_ok=True)
     partial = args.out / PARTIAL
     announce("crawler envelope",
@@ -80,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
              f"worker(s) and {format_megabytes(envelope.sweep_bytes(grid, workers))} of memory; "
              "Ctrl-C stops")
     try:
-        points = envelope.sweep(args.times, args.f_max, args.f_min, workers=workers)
+        points = envelope.sweep(args.times, args.f_max, args.f_min, backend=backend)
     except envelope.SweepInterrupted as exc:
         note = f"{exc}; envelope.csv and envelope.png not written"
         if exc.points:
