@@ -312,3 +312,28 @@ def test_gait_sweep_bad_input(argv, words, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(cli, "_SUBCOMMANDS", ("gait_sweep_cmd",))
     assert cli.main(["gait-sweep", *argv, "--out", str(tmp_path / "o")]) == 2
     assert words in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+def test_the_crawl_recording_marks_every_stage_and_colours_the_supports(tmp_path):
+    from rerun.chunk import RrdReader
+
+    path = tmp_path / "turn.rrd"
+    result = run_gait("turn-left", cycles=1, stage_time_s=1.0, settle_s=0.1, record=path)
+    events, colors = [], []
+    for chunk in RrdReader(path).stream().to_chunks():
+        if chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        if chunk.entity_path == "/events" and "TextLog:text" in batch.schema.names:
+            events += [t[0] for t in batch.column("TextLog:text").to_pylist()]
+        if chunk.entity_path == "/world/robot/supports" and "Points3D:colors" in \
+                batch.schema.names:
+            colors += [c for c in batch.column("Points3D:colors").to_pylist() if c]
+    names = [s.name for s in result.stages]
+    assert names == ["turn-left: swing the ends", "turn-left: bring the middle"]
+    assert any(names[0] in e and names[1] in e for e in events)  # the stage change
+    # the supports' colours follow the modes: all fixed at the start and the end, O2, O3
+    # fixed in the swing, O1, O4 in the second stage
+    fixed = colors[0][0]
+    shown = {tuple(c == fixed for c in row) for row in colors}
+    assert shown == {(True,) * 4, (False, True, True, False), (True, False, False, True)}
