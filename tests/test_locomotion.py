@@ -218,3 +218,29 @@ def test_compare_gaits_refuses_controllers_of_the_other_task(tmp_path, monkeypat
                      str(tmp_path / "o")]) == 2
     assert "allowed: ['rl', 'gait']" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+# --- training on the locomotion env ------------------------------------------------------------
+
+def test_training_on_the_locomotion_env_records_it_loads_and_resumes(tmp_path):
+    import json
+
+    from controllers.rl_policy import load_policy
+    from crawler_env.train import TrainArgs, latest_checkpoint, train
+
+    tiny = dict(env=LOCOMOTION_ENV_ID, n_envs=1, n_steps=256, batch_size=128, n_epochs=1,
+                eval_freq=0, checkpoint_freq=256, progress_bar=False, net_arch=(16, 16),
+                seed=4)
+    run = tmp_path / "run"
+    train(TrainArgs(total_timesteps=256, run_dir=str(run), **tiny))
+    config = json.loads((run / "config.json").read_text())
+    assert config["env_id"] == LOCOMOTION_ENV_ID and config["action_size"] == 9
+    assert config["robot_params"]["f_max"] == 0.6 and config["observation_size"] == 39
+    policy = load_policy(run)
+    assert policy.env_id == LOCOMOTION_ENV_ID
+    action, _ = policy.predict(np.zeros(39))
+    assert action.shape == (9,)
+    last = latest_checkpoint(run)
+    summary = train(TrainArgs(total_timesteps=512, run_dir=str(run), resume=str(last),
+                              **tiny))
+    assert summary["num_timesteps"] >= 512 and summary["trained_steps"] == 256
