@@ -176,6 +176,16 @@ class TrainArgs:
         return self.n_processes or min(self.n_envs, os.cpu_count() or 1)
 
     @property
+    def steps_to_train(self) -> int:
+        """``total_timesteps`` less the steps of the ``resume`` checkpoint (its name's N in
+        ``*_<N>_steps.zip``; 0 when the name does not say)."""
+        done = 0
+        if self.resume is not None:
+            m = re.search(r"_(\d+)_steps\.zip$", str(self.resume))
+            done = int(m.group(1)) if m else 0
+        return max(0, self.total_timesteps - done)
+
+    @property
     def episode_steps(self) -> int:
         """The registered TimeLimit of ``env`` (its longest episode)."""
         from crawler_env.envs import ENVS, LEGACY
@@ -211,7 +221,7 @@ def steps_per_second(args: TrainArgs) -> float:
 def estimate(args: TrainArgs) -> dict[str, float]:
     """What the run will take: ``train_s`` and ``eval_s`` [s], ``memory_bytes`` (all
     processes), ``checkpoints`` and ``disk_bytes``, from the rates measured on 2 cores."""
-    steps = args.total_timesteps
+    steps = args.steps_to_train
     evaluations = steps // args.eval_freq if args.eval_freq else 0
     envs_per_process = math.ceil(args.n_envs / args.processes)
     memory = (LEARNER_BYTES + (args.processes - 1) * WORKER_BYTES
@@ -230,7 +240,7 @@ def estimate(args: TrainArgs) -> dict[str, float]:
 def describe_estimate(args: TrainArgs) -> str:
     """The up-front line of ``crawler train``."""
     e = estimate(args)
-    text = (f"{args.total_timesteps:,} steps of {args.algo.upper()} in {args.n_envs} envs "
+    text = (f"{args.steps_to_train:,} steps of {args.algo.upper()} in {args.n_envs} envs "
             f"({args.processes} processes): about {format_duration(e['train_s'])} at "
             f"~{steps_per_second(args):,.0f} steps/s (2 cores, default network)")
     if e["evaluations"]:

@@ -244,3 +244,32 @@ def test_training_on_the_locomotion_env_records_it_loads_and_resumes(tmp_path):
     summary = train(TrainArgs(total_timesteps=512, run_dir=str(run), resume=str(last),
                               **tiny))
     assert summary["num_timesteps"] >= 512 and summary["trained_steps"] == 256
+
+
+def test_warm_start_keeps_the_weights_and_re_estimates_only_the_goal_entries(tmp_path):
+    import pickle
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from controllers.rl_policy import shipped_policy_dir
+
+    root = Path(__file__).resolve().parents[1]
+    source = shipped_policy_dir(LOCOMOTION_ENV_ID)
+    proc = subprocess.run([sys.executable, str(root / "scripts" / "warm_start.py"), str(source),
+                           "--env", GOAL_ENV_ID, "--out", str(tmp_path), "--steps", "300"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    (model,) = tmp_path.glob("warm_start_*_steps.zip")
+    assert model.read_bytes() == (source / "model.zip").read_bytes()
+    (stats_path,) = tmp_path.glob("warm_start_vecnormalize_*_steps.pkl")
+    with open(stats_path, "rb") as fh:
+        new = pickle.load(fh).obs_rms
+    with open(source / "vecnormalize.pkl", "rb") as fh:
+        old = pickle.load(fh).obs_rms
+    goal = make(GOAL_ENV_ID).unwrapped.observation_structure["goal"]
+    keep = np.ones(39, bool)
+    keep[goal] = False
+    np.testing.assert_array_equal(new.mean[keep], old.mean[keep])
+    assert np.all(new.var[goal] > 0.1) and not np.allclose(new.var[goal], old.var[goal])
+    assert "crawler train --env CrawlerGoal-v0 --resume" in proc.stdout

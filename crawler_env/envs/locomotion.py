@@ -123,7 +123,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     | goal | None | a fixed goal (x_m, y_m, heading_deg) for task "goal"; None draws one |
     | episode_time_s | 20 (goal: 60) | the episode's length (the ``TimeLimit``), in (0, 3600] |
     | goal_tol_bl, goal_tol_heading_deg | 0.03, 3 | success tolerances (task "goal") |
-    | w_forward, w_progress, w_heading | 10, 10, 5 | reward weights, each in [0, 1e6] |
+    | w_forward, w_progress, w_heading | 10, 10, 2 | reward weights, each in [0, 1e6] |
     | w_slip, w_effort, w_limit, w_success | 100, 1, 1, 100 | reward weights, each in [0, 1e6] |
     | (the robot base's) | | ``xml_file``, ``robot_params``, ``action_mode``, ... (as there) |
 
@@ -141,7 +141,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     def __init__(self, task: str = "forward", goal: tuple[float, float, float] | None = None,
                  episode_time_s: float = 20.0, goal_tol_bl: float = 0.03,
                  goal_tol_heading_deg: float = 3.0, w_forward: float = 10.0,
-                 w_progress: float = 10.0, w_heading: float = 5.0, w_slip: float = 100.0,
+                 w_progress: float = 10.0, w_heading: float = 2.0, w_slip: float = 100.0,
                  w_effort: float = 1.0, w_limit: float = 1.0, w_success: float = 100.0,
                  **kwargs: Any) -> None:
         utils.EzPickle.__init__(
