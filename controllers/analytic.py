@@ -39,6 +39,46 @@ from crawler_env.physics import Indices, unit
 # The observation entries the controller reads (CrawlerReconfigure's ``observation_structure``).
 OBSERVATION_KEYS = ("l_rel", "phi", "dl_rel", "dphi", "phi_target", "dl_max_rel",
                     "dl_min_rel", "time")
+CLOSURE_RTOL = 1e-6
+"""A measured start whose target chain misses O4 by more than this × Σ l is closed first."""
+MAX_START_CORRECTION = 0.05
+"""Largest correction of a measured start (lengths × l^0 and angles [rad], Euclidean) that
+``close_start`` makes; a start farther from closing is planned as measured (and refused)."""
+
+
+def close_start(l_m: np.ndarray, phi_rad: np.ndarray, phi_target_rad: np.ndarray,
+                l0_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The start nearest the measured (l, φ) from which the target keeps O4 in place.
+
+    The corrector plans a target chain at the start's lengths that must end at the start's
+    O4 (eq. 6-7); with noisy sensors the measured start misses by the noise. This moves the
+    measured lengths (in units of l^0) and angles the least, in the Euclidean sense, onto
+    g(l, φ) = Σ l_i (u(φ_i) − u(φ_i^0k)) = 0 (Gauss-Newton, minimum-norm steps). A start
+    already closed within ``CLOSURE_RTOL`` or one that needs more than
+    ``MAX_START_CORRECTION`` is returned as measured.
+    """
+    l0 = np.asarray(l0_m, dtype=float)
+    l, phi = np.asarray(l_m, dtype=float).copy(), np.asarray(phi_rad, dtype=float).copy()
+    target = unit(np.asarray(phi_target_rad, dtype=float))  # (3, 2)
+
+    def gap(l: np.ndarray, phi: np.ndarray) -> np.ndarray:
+        return ((unit(phi) - target) * l[:, None]).sum(axis=0)
+
+    if np.hypot(*gap(l, phi)) <= CLOSURE_RTOL * float(l.sum()):
+        return l, phi
+    z0 = np.concatenate((l / l0, phi))
+    z = z0.copy()
+    for _ in range(20):
+        l, phi = z[:3] * l0, z[3:]
+        g = gap(l, phi)
+        if np.hypot(*g) <= 1e-3 * CLOSURE_RTOL * float(l.sum()):
+            break
+        jac = np.concatenate((((unit(phi) - target) * l0[:, None]).T,
+                              np.stack((-np.sin(phi), np.cos(phi))) * l), axis=1)  # (2, 6)
+        z = z - jac.T @ np.linalg.solve(jac @ jac.T, g)
+    if np.linalg.norm(z - z0) > MAX_START_CORRECTION:
+        return np.asarray(l_m, dtype=float), np.asarray(phi_rad, dtype=float)
+    return z[:3] * l0, z[3:]
 
 
 @dataclass(frozen=True)
@@ -297,8 +337,10 @@ class AnalyticController:
         o = self._obs
         dl_max = obs[o["dl_max_rel"]] * self.l0
         dl_min = obs[o["dl_min_rel"]] * self.l0
-        start = ChainState(o1_m=np.zeros(2), l_m=(1.0 + obs[o["l_rel"]]) * self.l0,
-                           phi_rad=obs[o["phi"]])
+        # A noisy measurement of the start is closed onto the target first (close_start).
+        l_start, phi_start = close_start((1.0 + obs[o["l_rel"]]) * self.l0, obs[o["phi"]],
+                                         obs[o["phi_target"]], self.l0)
+        start = ChainState(o1_m=np.zeros(2), l_m=l_start, phi_rad=phi_start)
         gait = ConfigurationChange(phi_target_rad=tuple(obs[o["phi_target"]]), law=self.law,
                                    duration_s=self.maneuver_time_s)
         stage = gait.stage(0, start)

@@ -29,6 +29,7 @@ from controllers.validation import check_choice, check_int, check_scalar, format
 from crawler_env import ENV_ID
 from crawler_env.budget import CORES, add_bounded, format_megabytes
 from crawler_env.envs import ENVS
+from crawler_env.mismatch import RANDOMIZATIONS
 
 # Seeds of the training environments are ``seed * 1000 + rank``; the held-out evaluation set
 # (crawler_env.evaluation) draws its tasks from its own generator, EVAL_SEED.
@@ -131,6 +132,11 @@ class TrainArgs:
     progress_bar: bool = _arg(True, "show a progress bar")
     torch_threads: int = _arg(1, "torch CPU threads in the learner (workers use 1 each)",
                               lo=1, hi=CORES)
+    randomize: str = _arg("none", "domain randomisation of the training environments, by name "
+                                  "(crawler_env.mismatch.RANDOMIZATIONS): each episode's plant "
+                                  "drawn from its ranges, which config.json records; the "
+                                  "validation tasks stay on the nominal plant",
+                          choices=tuple(RANDOMIZATIONS))
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -145,6 +151,7 @@ class TrainArgs:
         check_choice("env", self.env, sorted([*ENVS, *LEGACY]))
         check_choice("algo", self.algo, ("ppo", "sac"))
         check_choice("action_mode", self.action_mode, ("delta", "absolute"))
+        check_choice("randomize", self.randomize, list(RANDOMIZATIONS))
         check_int("n_processes", self.n_processes, 0, min(self.n_envs, 16),
                   note=f"at most n_envs={self.n_envs}")
         if not isinstance(self.net_arch, tuple | list):
@@ -350,7 +357,9 @@ def train(args: TrainArgs) -> dict:
     try:
         # --- environments: training (normalised obs and reward) and validation ---------------
         env_kwargs = env_kwargs_of(args)
-        fns = [make_env_fn(rank, args.seed, env_kwargs, args.env)
+        ranges = RANDOMIZATIONS[args.randomize]
+        train_kwargs = env_kwargs if ranges is None else {**env_kwargs, "randomize": ranges}
+        fns = [make_env_fn(rank, args.seed, train_kwargs, args.env)
                for rank in range(args.n_envs)]
         sharded = ShardedVecEnv(fns, args.processes)
         venv = VecMonitor(sharded, info_keywords=("is_success",))
@@ -388,6 +397,7 @@ def train(args: TrainArgs) -> dict:
         with atomic_open(run_dir / "config.json") as fh:
             json.dump({**dataclasses.asdict(args), "env_id": args.env,
                        "env_kwargs": env_kwargs,
+                       "randomize_ranges": None if ranges is None else dataclasses.asdict(ranges),
                        "observation_size": int(venv.observation_space.shape[0]),
                        "action_size": int(venv.action_space.shape[0])}, fh, indent=2)
 

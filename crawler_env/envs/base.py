@@ -20,6 +20,7 @@ env never truncates itself.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -30,6 +31,13 @@ from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
 from controllers.validation import check_choice, check_int, check_scalar
 from crawler_env import builder, consts, physics
+from crawler_env.mismatch import (
+    GRAVITY_M_S2,
+    RANDOMIZATIONS,
+    MismatchRanges,
+    Perturbation,
+    PlantPerturber,
+)
 from crawler_env.params import RobotParams
 from crawler_env.physics import Indices, SupportMode
 
@@ -94,6 +102,12 @@ class CrawlerEnv(MujocoEnv):
         reset_noise_scale: σ of the uniform noise on the drives' initial velocities (l^0/s for
             the slides, rad/s for the hinges); 0 keeps the exact reset.
         max_qvel: |qvel| above which the simulation counts as diverged.
+        perturbation: A ``crawler_env.mismatch.Perturbation`` of the plant for every episode
+            (masses, friction, floor, drives, sensor noise, delay, external force); the
+            controller's model, ``params``, stays nominal. None: the nominal plant.
+        randomize: ``MismatchRanges`` (or a name of ``mismatch.RANDOMIZATIONS``) from which
+            each reset draws the episode's ``Perturbation`` with the env's ``np_random``;
+            excludes ``perturbation``.
 
         The task's episode time is bounded through its steps: at most ``MAX_EPISODE_STEPS``
         control steps and ``MAX_EPISODE_PHYSICS_STEPS`` physics steps.
@@ -119,6 +133,8 @@ class CrawlerEnv(MujocoEnv):
         delta_rate_hinge_rad_per_s: float = 1.0,
         reset_noise_scale: float = 0.0,
         max_qvel: float = 1e3,
+        perturbation: Perturbation | None = None,
+        randomize: MismatchRanges | str | None = None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
@@ -147,6 +163,7 @@ class CrawlerEnv(MujocoEnv):
         check_int("width", width, 1, MAX_RENDER_SIZE)
         check_int("height", height, 1, MAX_RENDER_SIZE)
         check_int("max_geom", max_geom, 1, MAX_GEOM)
+        self.perturbation, self.randomize = self._check_mismatch(perturbation, randomize)
 
         MujocoEnv.__init__(
             self, self.xml_file, frame_skip, observation_space=None, render_mode=render_mode,
@@ -177,6 +194,40 @@ class CrawlerEnv(MujocoEnv):
         self._delta_step = (self._dt * np.concatenate((
             self.delta_rate_slide_rel_per_s * self.l0_m,
             [self.delta_rate_hinge_rad_per_s] * 2))).tolist()
+        # The plant's perturbation (None: nominal, and no work at all on the hot path).
+        self._perturber = None if self.perturbation is None and self.randomize is None \
+            else PlantPerturber(self.model, self.idx.actuators)
+        self._weight_n = float(self.model.body_mass.sum()) * GRAVITY_M_S2
+        self._episode_perturbation = Perturbation()
+        self._noise: tuple[float, float] | None = None  # (σ_φ [rad], σ_l [× l^0]) this episode
+        self._ctrl_queue: deque[list[float]] | None = None  # setpoints on their way (delay)
+        self._floor = False  # the friction follows the floor's patches this episode
+
+    def _check_mismatch(self, perturbation, randomize
+                        ) -> tuple[Perturbation | None, MismatchRanges | None]:
+        """Validate ``perturbation`` and ``randomize``; inactive ones become None."""
+        if perturbation is not None and not isinstance(perturbation, Perturbation):
+            raise ValueError(f"perturbation must be a Perturbation or None, got {perturbation!r}")
+        if isinstance(randomize, str):
+            check_choice("randomize", randomize, list(RANDOMIZATIONS))
+            randomize = RANDOMIZATIONS[randomize]
+        if randomize is not None and not isinstance(randomize, MismatchRanges):
+            raise ValueError(f"randomize must be MismatchRanges, one of {list(RANDOMIZATIONS)} "
+                             f"or None, got {randomize!r}")
+        perturbation = perturbation if perturbation is not None and perturbation.active \
+            else None
+        randomize = randomize if randomize is not None and randomize.active else None
+        if perturbation is not None and randomize is not None:
+            raise ValueError("perturbation and randomize exclude each other: pass one")
+        for spec in (perturbation, randomize):
+            if spec is not None:
+                spec.check_against(self.params)
+        return perturbation, randomize
+
+    @property
+    def episode_perturbation(self) -> Perturbation:
+        """The plant's perturbation in this episode (``Perturbation()`` when nominal)."""
+        return self._episode_perturbation
 
     # --- hooks of a task ------------------------------------------------------------------------
 
@@ -273,6 +324,19 @@ class CrawlerEnv(MujocoEnv):
         self._modes = new
         self._fixed_k = [k for k in range(4) if new[k] is SupportMode.FIXED]
         self._fixed_obs = [1.0 if m is SupportMode.FIXED else 0.0 for m in new]
+        if self._perturber is not None:
+            self._perturb_friction()
+
+    def _perturb_friction(self) -> None:
+        """Friction of each support in the perturbed plant: its mode's coefficient times its
+        pad's scale and the floor patch under it (``mismatch.PlantPerturber``)."""
+        fixed = [m is SupportMode.FIXED for m in self._modes]
+        xy = self.data.site_xpos[self.idx.support_sites].tolist()
+        factors = self._perturber.friction_factors(fixed, xy)
+        f_max, f_min = self.idx.f_max, self.idx.f_min
+        friction = self.model.geom_friction
+        for k, g in enumerate(self.idx.support_geoms.tolist()):
+            friction[g, 0] = (f_max if fixed[k] else f_min) * factors[k]
 
     @property
     def support_anchors_m(self) -> np.ndarray:
@@ -354,6 +418,8 @@ class CrawlerEnv(MujocoEnv):
         spec = self._reset_task(self._reset_options)
         phi0, modes = np.asarray(spec.phi_rad), spec.modes
         idx = self.idx
+        if self._perturber is not None:
+            self._start_perturbation()
         self.set_strokes(spec.dl_max_m, spec.dl_min_m)
         qpos = self._rest_qpos.copy()
         qpos[idx.root_qpos[:2]] = spec.o1_m
@@ -369,8 +435,13 @@ class CrawlerEnv(MujocoEnv):
         self._ready = False
         self.set_support_modes(modes)
         mujoco.mj_forward(self.model, self.data)
+        if self._perturber is not None:
+            self._perturb_friction()  # at the supports' positions, now known
         self._ready = True
         self._setpoint = self.data.ctrl[idx.actuators].tolist()  # the drives' current setpoints
+        if self._episode_perturbation.delay_steps:
+            self._ctrl_queue = deque([list(self._setpoint)]
+                                     * self._episode_perturbation.delay_steps)
         self._anchor_xyz = self.data.site_xpos[idx.support_sites].tolist()  # rows x, y, z
         self._prev_support = [list(row) for row in self._anchor_xyz]
         self._max_slip_fixed = 0.0
@@ -378,7 +449,38 @@ class CrawlerEnv(MujocoEnv):
         self._time = 0.0
         self._warn_short_time_limit()
         self._last_obs = self._reset_observation()
+        if self._noise is not None:
+            self._add_sensor_noise(self._last_obs)
         return self._last_obs
+
+    def _start_perturbation(self) -> None:
+        """Choose this episode's perturbation, put it on the plant, seed its noise."""
+        p = (self.perturbation if self.randomize is None
+             else self.randomize.sample(self.np_random, self._weight_n))
+        self._episode_perturbation = p
+        self._perturber.apply(p, self.data)
+        self._floor = p.floor_friction_rel > 0
+        self._ctrl_queue = None
+        self._noise = None
+        if p.noise_phi_rad > 0 or p.noise_l_rel > 0:
+            self._noise = (p.noise_phi_rad, p.noise_l_rel)
+            self._noise_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+
+    def _add_sensor_noise(self, obs: np.ndarray) -> None:
+        """Gaussian noise on the measured lengths and angles of ``obs`` (in place): the
+        entries ``l_rel``, ``phi``, ``phi_error`` and ``theta`` of ``observation_structure``
+        that the task has (one draw per step for the angles, shared by those entries)."""
+        sigma_phi, sigma_l = self._noise
+        n_l = self._noise_rng.normal(0.0, 1.0, 3) * sigma_l
+        n_phi = self._noise_rng.normal(0.0, 1.0, 3) * sigma_phi
+        parts = self.observation_structure
+        if "l_rel" in parts:
+            obs[parts["l_rel"]] += n_l
+        for key in ("phi", "phi_error"):
+            if key in parts:
+                obs[parts[key]] += n_phi
+        if "theta" in parts:
+            obs[parts["theta"]] += np.diff(n_phi)
 
     def _get_reset_info(self) -> dict[str, Any]:
         return self._reset_info()
@@ -405,6 +507,12 @@ class CrawlerEnv(MujocoEnv):
         ctrl, beyond = self._setpoints(act)
         self._setpoint = ctrl
         self._commands(act)
+        if self._perturber is not None:
+            if self._floor:
+                self._perturb_friction()
+            if self._ctrl_queue is not None:  # actuation delay: the oldest setpoints now
+                self._ctrl_queue.append(ctrl)
+                ctrl = self._ctrl_queue.popleft()
         self._step_mujoco_simulation(ctrl, self.frame_skip)
         self._time += self._dt
         qpos_v, qvel_v = self._views[0], self._views[1]
@@ -415,6 +523,8 @@ class CrawlerEnv(MujocoEnv):
                 or max(map(abs, qvel)) > self.max_qvel):
             return self._unstable_step(act, beyond)
         obs, reward, terminated, info = self._task_step(act, beyond, self._measure(qpos, qvel))
+        if self._noise is not None:
+            self._add_sensor_noise(obs)
         self._last_obs = obs
         if self.render_mode == "human":
             self.render()
