@@ -19,6 +19,7 @@ supports.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -50,30 +51,30 @@ def close_start(l_m: np.ndarray, phi_rad: np.ndarray, phi_target_rad: np.ndarray
                 l0_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The start nearest the measured (l, φ) from which the target keeps O4 in place.
 
-    The corrector plans a target chain at the start's lengths that must end at the start's
-    O4 (eq. 6-7); with noisy sensors the measured start misses by the noise. This moves the
+    The corrector plans to the target chain, every link back at l^0, ending at the start's O4
+    (eq. 6-7); with noisy sensors the measured start misses it by the noise. This moves the
     measured lengths (in units of l^0) and angles the least, in the Euclidean sense, onto
-    g(l, φ) = Σ l_i (u(φ_i) − u(φ_i^0k)) = 0 (Gauss-Newton, minimum-norm steps). A start
-    already closed within ``CLOSURE_RTOL`` or one that needs more than
+    g(l, φ) = Σ l_i u(φ_i) − Σ l_i^0 u(φ_i^0k) = 0 (Gauss-Newton, minimum-norm steps). A
+    start already closed within ``CLOSURE_RTOL`` or one that needs more than
     ``MAX_START_CORRECTION`` is returned as measured.
     """
     l0 = np.asarray(l0_m, dtype=float)
     l, phi = np.asarray(l_m, dtype=float).copy(), np.asarray(phi_rad, dtype=float).copy()
-    target = unit(np.asarray(phi_target_rad, dtype=float))  # (3, 2)
+    o4_target = (unit(np.asarray(phi_target_rad, dtype=float)) * l0[:, None]).sum(axis=0)
 
     def gap(l: np.ndarray, phi: np.ndarray) -> np.ndarray:
-        return ((unit(phi) - target) * l[:, None]).sum(axis=0)
+        return (unit(phi) * l[:, None]).sum(axis=0) - o4_target
 
-    if np.hypot(*gap(l, phi)) <= CLOSURE_RTOL * float(l.sum()):
+    if np.hypot(*gap(l, phi)) <= CLOSURE_RTOL * float(l0.sum()):
         return l, phi
     z0 = np.concatenate((l / l0, phi))
     z = z0.copy()
     for _ in range(20):
         l, phi = z[:3] * l0, z[3:]
         g = gap(l, phi)
-        if np.hypot(*g) <= 1e-3 * CLOSURE_RTOL * float(l.sum()):
+        if np.hypot(*g) <= 1e-3 * CLOSURE_RTOL * float(l0.sum()):
             break
-        jac = np.concatenate((((unit(phi) - target) * l0[:, None]).T,
+        jac = np.concatenate(((unit(phi) * l0[:, None]).T,
                               np.stack((-np.sin(phi), np.cos(phi))) * l), axis=1)  # (2, 6)
         z = z - jac.T @ np.linalg.solve(jac @ jac.T, g)
     if np.linalg.norm(z - z0) > MAX_START_CORRECTION:
@@ -344,6 +345,8 @@ class AnalyticController:
         gait = ConfigurationChange(phi_target_rad=tuple(obs[o["phi_target"]]), law=self.law,
                                    duration_s=self.maneuver_time_s)
         stage = gait.stage(0, start)
+        if not np.array_equal(start.l_m, self.l0):  # a measured start: end at l^0 all the same
+            stage = dataclasses.replace(stage, l_target_m=tuple(self.l0.tolist()))
         task = stage.corrector_task(start, dl_max, dl_min)
         n = int(np.ceil(self.episode_time_s / self.dt)) + 3
         t = (np.arange(n) - 1) * self.dt  # one sample before t = 0 for the differences
@@ -435,6 +438,13 @@ class AnalyticController:
 def spec(law: str | AngleLaw = "linear") -> ControllerSpec:
     """The registry's entry: the analytic controller on ``CrawlerReconfigure``."""
     return ControllerSpec(make=lambda env: AnalyticController.for_env(env, law=law),
+                          env_kwargs={"action_mode": "absolute"})
+
+
+def observer_spec(law: str | AngleLaw = "linear") -> ControllerSpec:
+    """The registry's entry: the analytic controller with the disturbance observer."""
+    return ControllerSpec(make=lambda env: AnalyticController.for_env(env, law=law,
+                                                                      observer=True),
                           env_kwargs={"action_mode": "absolute"})
 
 

@@ -59,12 +59,20 @@ CONTROLLERS: dict[str, Entry] = {
     "analytic": Entry("controllers.analytic:spec",
                       "the paper's three-level control system with the paper's angle laws",
                       options=("law",), episode_s=0.1, memory_bytes=0.1e9),
+    "analytic+observer": Entry(
+        "controllers.analytic:observer_spec",
+        "the same with the link control block's disturbance observer estimating f_ext of "
+        "eq. (41) from the measured motion", options=("law",), episode_s=0.12,
+        memory_bytes=0.1e9),
     "planner": Entry("controllers.analytic:planner_spec",
                      "the same control system with the gait block's planner choosing the laws "
                      "(and lengths) where the paper's laws call the motion impossible",
                      episode_s=0.12, memory_bytes=0.15e9),
     "rl": Entry("controllers.rl_policy:spec", "the trained RL policy (PPO or SAC)",
                 options=("model",), episode_s=0.45, memory_bytes=0.4e9),
+    "rl-dr": Entry("controllers.rl_policy:randomized_spec",
+                   "the shipped RL policy fine-tuned with domain randomisation (crawler train "
+                   "--randomize moderate)", episode_s=0.45, memory_bytes=0.4e9),
 }
 
 

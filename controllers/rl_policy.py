@@ -21,12 +21,13 @@ from controllers.registry import ControllerSpec
 from crawler_env.envs import env_class
 
 SHIPPED_POLICY = "ppo_crawler"
+RANDOMIZED_POLICY = "ppo_crawler_dr"  # the same, fine-tuned with domain randomisation
 DEFAULT_ENV = "CrawlerReconfigure-v1"  # what a run without a config.json trained on
 
 
-def shipped_policy_dir() -> Path:
-    """Folder of the trained baseline shipped with the package."""
-    return Path(str(resources.files("controllers") / "policies" / SHIPPED_POLICY))
+def shipped_policy_dir(name: str = SHIPPED_POLICY) -> Path:
+    """Folder of a trained policy shipped with the package (the baseline by default)."""
+    return Path(str(resources.files("controllers") / "policies" / name))
 
 
 class RLPolicy:
@@ -158,3 +159,8 @@ def spec(model: str | Path | None = None) -> ControllerSpec:
     policy = load_policy(model)
     return ControllerSpec(make=lambda env: policy, env_kwargs=policy.env_kwargs,
                           envs=(policy.env_id,))
+
+
+def randomized_spec() -> ControllerSpec:
+    """The registry's entry: the shipped policy fine-tuned with domain randomisation."""
+    return spec(shipped_policy_dir(RANDOMIZED_POLICY))

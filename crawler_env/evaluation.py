@@ -18,6 +18,7 @@ from controllers.registry import Controller
 from controllers.validation import check_int
 from crawler_env import ENV_ID, make
 from crawler_env.envs.reconfigure import ReconfigurationTask
+from crawler_env.mismatch import Perturbation
 from crawler_env.rollout import rollout
 
 EVAL_SEED = 20200531  # the paper's publication date
@@ -67,9 +68,15 @@ class EpisodeMetrics:
     episode_time_s: float
 
 
-def run_episode(env: gym.Env, policy: Controller, task: ReconfigurationTask) -> EpisodeMetrics:
-    """Roll ``policy`` out on ``task`` until the episode ends."""
-    episode = rollout(env, policy, options={"task": task}, history=False)
+def run_episode(env: gym.Env, policy: Controller, task: ReconfigurationTask, *,
+                seed: int | None = None, perturbation: Perturbation | None = None
+                ) -> EpisodeMetrics:
+    """Roll ``policy`` out on ``task`` until the episode ends (reset with ``seed``, on the
+    plant perturbed by ``perturbation`` if one is given)."""
+    options: dict = {"task": task}
+    if perturbation is not None:
+        options["perturbation"] = perturbation
+    episode = rollout(env, policy, seed=seed, options=options, history=False)
     region, info = int(episode.reset_info["task_region"]), episode.final_info
     return EpisodeMetrics(
         region=region, phi_star_deg=float(task.phi_star_deg), dl1m=float(task.dl1m),
@@ -100,13 +107,16 @@ def evaluate(make_policy: Callable[[gym.Env], Controller],
 
 @dataclass(frozen=True)
 class EpisodeJob:
-    """One held-out episode as a batch item: the controller by its registry name."""
+    """One held-out episode as a batch item: the controller by its registry name (``seed``
+    and ``perturbation`` go to the episode's reset)."""
 
     controller: str
     task: ReconfigurationTask
     model: str | None = None
     options: tuple[tuple[str, object], ...] = ()
     env_kwargs: tuple[tuple[str, object], ...] = ()
+    seed: int | None = None
+    perturbation: Perturbation | None = None
 
 
 _WORKER_CACHE: dict[tuple, tuple[gym.Env, Controller]] = {}
@@ -123,7 +133,7 @@ def run_job(job: EpisodeJob) -> EpisodeMetrics:
         env = make(ENV_ID, **{**spec.env_kwargs, **dict(job.env_kwargs)})
         _WORKER_CACHE[key] = (env, spec.make(env))
     env, controller = _WORKER_CACHE[key]
-    return run_episode(env, controller, job.task)
+    return run_episode(env, controller, job.task, seed=job.seed, perturbation=job.perturbation)
 
 
 def evaluate_controller(name: str, tasks: Sequence[ReconfigurationTask], *,

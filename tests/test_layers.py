@@ -21,7 +21,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "controllers.configuration_space", "controllers.gaits")),
     ("model and physics", (
         "crawler_env.consts", "crawler_env.params", "crawler_env.builder", "crawler_env.physics",
-        "crawler_env.holding", "crawler_env.io")),
+        "crawler_env.holding", "crawler_env.io", "crawler_env.mismatch")),
     ("tasks and environments", ("crawler_env", "crawler_env.envs")),
     ("controllers", ("controllers.registry", "controllers.analytic", "controllers.rl_policy",
                      "controllers.gait_controller")),
@@ -33,7 +33,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "crawler_env.paper_figures", "crawler_env.batch", "crawler_env.tune",
         "crawler_env.planner_maps", "crawler_env.bench_gait_block",
         "crawler_env.crawl", "crawler_env.robustness", "crawler_env.video",
-        "crawler_env.gait_sweep")),
+        "crawler_env.gait_sweep", "crawler_env.robustness_sweep")),
     ("command line", ("crawler_env.cli",)),
 )
 PURE = ("numpy", "math", "cmath", "enum", "itertools", "dataclasses", "typing", "collections",

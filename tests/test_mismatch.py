@@ -214,7 +214,7 @@ def test_close_start_moves_a_noisy_start_the_least_onto_the_target_closure():
     rng = np.random.default_rng(0)
     noisy_l, noisy_phi = l0 * (1 + rng.normal(0, 0.005, 3)), phi_n + rng.normal(0, 0.01, 3)
     l, phi = close_start(noisy_l, noisy_phi, phi_k, l0)
-    gap = ((unit(phi) - unit(phi_k)) * l[:, None]).sum(axis=0)
+    gap = (unit(phi) * l[:, None] - unit(phi_k) * l0[:, None]).sum(axis=0)
     assert np.hypot(*gap) <= CLOSURE_RTOL * l.sum()
     # no farther from the measurement than the true start is
     moved = np.linalg.norm(np.concatenate(((l - noisy_l) / l0, phi - noisy_phi)))

@@ -40,6 +40,7 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "tune_cmd",
     "evaluate_cmd",
     "compare_cmd",
+    "robustness_cmd",
     "bench_cmd",
 )
 

@@ -202,6 +202,7 @@ class CrawlerEnv(MujocoEnv):
         self._noise: tuple[float, float] | None = None  # (σ_φ [rad], σ_l [× l^0]) this episode
         self._ctrl_queue: deque[list[float]] | None = None  # setpoints on their way (delay)
         self._floor = False  # the friction follows the floor's patches this episode
+        self._reset_perturbation: Perturbation | None = None  # reset's option, this episode
 
     def _check_mismatch(self, perturbation, randomize
                         ) -> tuple[Perturbation | None, MismatchRanges | None]:
@@ -411,7 +412,17 @@ class CrawlerEnv(MujocoEnv):
     # --- Gymnasium API ----------------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Gymnasium's reset; ``options["perturbation"]`` (a ``Perturbation``) sets the
+        plant of this episode alone, in place of the env's ``perturbation``/``randomize``."""
         self._reset_options = {} if options is None else dict(options)
+        self._reset_perturbation = self._reset_options.pop("perturbation", None)
+        if self._reset_perturbation is not None:
+            if not isinstance(self._reset_perturbation, Perturbation):
+                raise ValueError(f"reset option 'perturbation' must be a Perturbation, got "
+                                 f"{self._reset_perturbation!r}")
+            self._reset_perturbation.check_against(self.params)
+            if self._perturber is None:
+                self._perturber = PlantPerturber(self.model, self.idx.actuators)
         return super().reset(seed=seed, options=options)
 
     def reset_model(self) -> np.ndarray:
@@ -455,8 +466,11 @@ class CrawlerEnv(MujocoEnv):
 
     def _start_perturbation(self) -> None:
         """Choose this episode's perturbation, put it on the plant, seed its noise."""
-        p = (self.perturbation if self.randomize is None
-             else self.randomize.sample(self.np_random, self._weight_n))
+        p = self._reset_perturbation
+        if p is None and self.randomize is not None:
+            p = self.randomize.sample(self.np_random, self._weight_n)
+        elif p is None:
+            p = Perturbation() if self.perturbation is None else self.perturbation
         self._episode_perturbation = p
         self._perturber.apply(p, self.data)
         self._floor = p.floor_friction_rel > 0

@@ -27,7 +27,7 @@ FRICTION_THRESHOLD = 0.0
 GOAL_DISTANCE_BL = (0.25, 3.0)
 """Distance of a drawn goal from the start, in body lengths."""
 REWARD_TERMS = ("forward", "progress", "heading", "slip", "effort", "limit", "success")
-RESET_OPTIONS = frozenset({"goal"})
+RESET_OPTIONS = frozenset({"goal", "perturbation"})
 GRAVITY_M_PER_S2 = 9.81
 MAX_TIME_S = 3600.0
 

@@ -30,7 +30,7 @@ from crawler_env.physics import PAPER_MODES, SupportMode, unit
 
 OBS_SIZE = 38
 REWARD_TERMS = ("progress", "near", "limit", "slip", "effort", "success")
-RESET_OPTIONS = frozenset({"task", "phi_star_deg", "dl1m", "p"})
+RESET_OPTIONS = frozenset({"task", "phi_star_deg", "dl1m", "p", "perturbation"})
 _DEG_PER_RAD = 180.0 / math.pi
 MAX_TIME_S = 3600.0
 """Longest maneuver and settle time [s] (an hour of simulation takes about a minute)."""
@@ -124,7 +124,8 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
     By default each reset draws a task of the paper's family (φ* in [10°, 170°], Δl_1m in
     [0.05, 0.9], p in [0.2, 2]; see ``ReconfigurationTask.from_paper`` for the caps); pass
     ``task=`` or ``reset(options={"phi_star_deg": .., "dl1m": .., "p": ..})`` (or
-    ``options={"task": ReconfigurationTask(...)}``) to fix it. The task's limits are the
+    ``options={"task": ReconfigurationTask(...)}``) to fix it; ``options={"perturbation":
+    Perturbation(...)}`` perturbs the plant of that episode alone. The task's limits are the
     drives' stroke for the episode (joint ranges), so no controller can exceed them.
 
     ## Action space
@@ -233,6 +234,8 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
     | delta_rate_hinge_rad_per_s | 1 | delta mode: ±1 moves a hinge setpoint by this [rad/s] |
     | reset_noise_scale | 0 | σ of noise on the drives' initial velocities, in [0, 10] |
     | max_qvel | 1000 | |qvel| above which the simulation has diverged |
+    | perturbation | None | the plant's ``mismatch.Perturbation`` (its docstring's table) |
+    | randomize | None | ``mismatch.MismatchRanges`` or a name: a perturbation per episode |
     | render_mode, width, height | None, 480, 480 | as in Gymnasium's MuJoCo envs (<= 4096) |
     | camera_id, camera_name, default_camera_config | None | camera 0 follows the robot |
     | max_geom, visual_options | 1000, None | the renderer's scene size (up to 100,000) and flags |
