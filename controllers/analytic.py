@@ -42,9 +42,10 @@ OBSERVATION_KEYS = ("l_rel", "phi", "dl_rel", "dphi", "phi_target", "dl_max_rel"
                     "dl_min_rel", "time")
 CLOSURE_RTOL = 1e-6
 """A measured start whose target chain misses O4 by more than this × Σ l is closed first."""
-MAX_START_CORRECTION = 0.05
+MAX_START_CORRECTION = 0.3
 """Largest correction of a measured start (lengths × l^0 and angles [rad], Euclidean) that
-``close_start`` makes; a start farther from closing is planned as measured (and refused)."""
+``close_start`` makes (17° or 30 % of l^0): a start farther from closing is not the task's
+start, and the controller refuses to move."""
 
 
 def close_start(l_m: np.ndarray, phi_rad: np.ndarray, phi_target_rad: np.ndarray,
@@ -347,11 +348,22 @@ class AnalyticController:
         stage = gait.stage(0, start)
         if not np.array_equal(start.l_m, self.l0):  # a measured start: end at l^0 all the same
             stage = dataclasses.replace(stage, l_target_m=tuple(self.l0.tolist()))
-        task = stage.corrector_task(start, dl_max, dl_min)
         n = int(np.ceil(self.episode_time_s / self.dt)) + 3
         t = (np.arange(n) - 1) * self.dt  # one sample before t = 0 for the differences
         tau = np.clip(t / self.maneuver_time_s, 0.0, 1.0)
-        if self.planner == "paper":
+        try:
+            task = stage.corrector_task(start, dl_max, dl_min)
+        except ValueError as exc:  # the measured start is not the task's: do not move
+            task = dataclasses.replace(stage, phi_target_rad=tuple(start.phi_rad.tolist()),
+                                       l_target_m=None).corrector_task(start, dl_max, dl_min)
+            traj = evaluate(task, tau, stage.law)
+            self.motion_impossible = True
+            self.message = f"motion impossible: {str(exc).split(':')[0]} from the measured start"
+        else:
+            traj = None
+        if traj is not None:
+            pass
+        elif self.planner == "paper":
             traj = evaluate(task, tau, stage.law)
             self.motion_impossible, self.message = not traj.feasible, traj.message
             if traj.feasible:

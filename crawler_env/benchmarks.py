@@ -42,7 +42,7 @@ TARGET_OVERHEAD_SHARE = 0.25
 TARGET_CLOSED_LOOP = 50.0  # simulated seconds per wall-clock second
 TARGET_TRAINING = 2500.0  # PPO env steps per second
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
-_SECTIONS = 9
+_SECTIONS = 10
 
 METHOD = """\
 - **Interleaving.** Each section runs its cases once per round, in order (A, B, A, B, ...), after
@@ -81,6 +81,10 @@ METHOD = """\
 - **6 Training.** `crawler_env.train.train` with its `TrainArgs` defaults but
   `total_timesteps`, run for n and 2n env steps in a temporary directory: rate = Δsteps / Δwall
   of the two runs (steps and wall time as `train` reports them), so start-up cancels.
+- **10 Robustness sweep.** `crawler_env.robustness_sweep.bench_sweep_level`: one level of
+  `crawler robustness` (masses at ±30 %) with every controller of its defaults on its default
+  tasks, on a process pool of 2 workers, pool start included; the default sweep's time is
+  projected as that × the number of its levels (nominal included).
 """
 
 
@@ -118,7 +122,8 @@ class BenchConfig:
         # measured: 11 s for 3 rounds of 1,000 steps, 14 s for 7 of 500, without training
         rounds = (self.repeats + 1) * (0.8 + 2e-3 * self.steps)
         training = 3 * self.training_steps / TARGET_TRAINING + 10.0 if self.training_steps else 0.0
-        return 5.0 + rounds + training
+        sweep = 3.0 if self.quick else 40.0  # section 10, one level of the sweep
+        return 5.0 + rounds + training + sweep
 
     @classmethod
     def preset(cls, quick: bool = False, **overrides: int | None) -> BenchConfig:
@@ -579,6 +584,10 @@ def run_benchmarks(cfg: BenchConfig,
     report.rows += gb.bench_locomotion_training(cfg)
     say(f"[bench 9/{_SECTIONS}] batch backends: process pool and Ray")
     report.rows += gb.bench_backends(cfg)
+    from crawler_env import robustness_sweep
+
+    say(f"[bench 10/{_SECTIONS}] robustness sweep: one level, projected to the default levels")
+    report.rows += robustness_sweep.bench_sweep_level(cfg)
     report.wall_s = time.perf_counter() - start
     if hasattr(os, "getloadavg"):  # other processes on the machine, the main source of noise
         report.machine["load average (1, 5, 15 min) at end"] = _load()

@@ -390,3 +390,51 @@ def write_outputs(summary: dict[str, Any], out_dir: str | Path,
         json.dump(summary, fh, indent=1)
     plot(summary, paths["png"])
     return paths
+
+
+# --- benchmark row ---------------------------------------------------------------------------
+
+BENCH_KIND, BENCH_LEVEL = "mass", 30.0
+
+
+def bench_sweep_level(cfg) -> list:
+    """``crawler bench`` section 10: one level of the default sweep (masses at ±30 %) with
+    every controller on the default tasks, on a process pool of one worker per core; the
+    default sweep's wall time is projected as this × its number of levels (nominal included).
+    ``--quick``: the analytic controllers on the quick tasks."""
+    from controllers.registry import load_controller
+    from crawler_env.batch import Backend, run_batch
+    from crawler_env.benchmarks import Row, _status
+    from crawler_env.budget import CORES
+
+    names = ["analytic", "analytic+observer"] if cfg.quick else list(CONTROLLERS)
+    missing = []
+    for name in list(names):
+        try:
+            load_controller(name)
+        except (ValueError, OSError):
+            names.remove(name)
+            missing.append(name)
+    tasks = sweep_tasks(QUICK_PER_REGION if cfg.quick else DEFAULT_PER_REGION)
+    items = jobs(names, [(BENCH_KIND, BENCH_LEVEL)], tasks)
+    workers = max(1, min(CORES, 2))
+    start = time.perf_counter()
+    run_batch(run_job, items, backend=Backend("process", workers) if workers > 1 else
+              Backend())
+    wall = time.perf_counter() - start
+    levels = len(conditions(list(KINDS)))
+    projected = wall * levels
+    note = (f"{len(names)} controllers x {len(tasks)} tasks at mass ±30 %, {workers} "
+            f"workers (pool start included)")
+    if missing:
+        note += f"; {', '.join(missing)} not available"
+    rows = [Row("10a", "robustness sweep, one level", wall, "s", note=note)]
+    if cfg.quick:
+        rows.append(Row("10b", "robustness sweep, default levels (projected)", projected, "s",
+                        note=f"--quick sizes: {levels} levels x row 10a; judged on the full "
+                             "run"))
+    else:
+        rows.append(Row("10b", "robustness sweep, default levels (projected)", projected, "s",
+                        projected / TARGET_SWEEP_S, "time / target", "<= 600 s",
+                        _status(projected <= TARGET_SWEEP_S), f"{levels} levels x row 10a"))
+    return rows

@@ -13,7 +13,8 @@ import pytest
 from crawler_env import benchmarks, cli
 
 ROW_KEYS = ("1a", "1b", "2a", "2b", "2c", "2d", "2e", "2f", "2g", "3a", "3b", "3c", "4a", "4b",
-            "4d", "5a", "5b", "5c", "6a", "7a", "7b", "7c", "8a", "9a", "9b", "9c")
+            "4d", "5a", "5b", "5c", "6a", "7a", "7b", "7c", "8a", "9a", "9b", "9c",
+            "10a", "10b")
 STATUSES = {"PASS", "MISS", "INFO", "SKIP"}
 
 
@@ -55,7 +56,7 @@ def test_quick_run_writes_every_row_machine_and_command(bench_main, tmp_path, ca
     assert "## Machine" in md and "mujoco: " in md and "OPENBLAS" in md and "CPU: " in md
     assert re.search(r"```\ncrawler bench --quick --repeats 3 --steps 100 "
                      r"--training-steps 0 --out \S+B\.md\n```", md)
-    assert "2e" in captured.out and "[bench 9/9]" in captured.err
+    assert "2e" in captured.out and "[bench 10/10]" in captured.err
 
 
 @pytest.mark.parametrize("argv", [["--repeats", "-1"], ["--repeats", "0"], ["--steps", "3"],

@@ -220,3 +220,47 @@ def test_close_start_moves_a_noisy_start_the_least_onto_the_target_closure():
     moved = np.linalg.norm(np.concatenate(((l - noisy_l) / l0, phi - noisy_phi)))
     truth = np.linalg.norm(np.concatenate(((l0 - noisy_l) / l0, phi_n - noisy_phi)))
     assert moved <= truth
+
+
+def test_a_measured_start_that_cannot_be_the_tasks_is_refused_not_raised():
+    env = crawler_env.make("CrawlerReconfigure-v1", action_mode="absolute")
+    controller = AnalyticController.for_env(env)
+    obs, _ = env.reset(seed=0, options=TASK)
+    far = obs.copy()
+    far[env.unwrapped.observation_structure["phi"]] += (2.0, -2.0, 1.0)
+    controller.predict(far)
+    assert controller.motion_impossible
+    assert "from the measured start" in controller.status.message
+
+
+def test_domain_randomised_training_records_its_ranges_and_evaluates_on_the_nominal_plant(
+        tmp_path):
+    pytest.importorskip("stable_baselines3")
+    import dataclasses
+    import json
+
+    from controllers.rl_policy import load_policy
+    from crawler_env.train import TrainArgs, train
+
+    run = tmp_path / "dr"
+    train(TrainArgs(total_timesteps=256, seed=0, run_dir=str(run), randomize="moderate",
+                    n_envs=1, n_steps=256, batch_size=128, n_epochs=1, eval_freq=0,
+                    checkpoint_freq=0, progress_bar=False, net_arch=(16,)))
+    config = json.loads((run / "config.json").read_text())
+    assert config["randomize"] == "moderate"
+    assert config["randomize_ranges"] == dataclasses.asdict(RANDOMIZATIONS["moderate"])
+    assert "randomize" not in load_policy(run).env_kwargs  # evaluation: the nominal plant
+    with pytest.raises(ValueError, match="randomize must be one of"):
+        TrainArgs(randomize="extreme")
+
+
+def test_each_reset_of_a_randomised_env_draws_a_new_plant_within_the_ranges():
+    env = crawler_env.make("CrawlerReconfigure-v1", randomize="moderate").unwrapped
+    plants = []
+    for seed in range(3):
+        env.reset(seed=seed)
+        plants.append(env.episode_perturbation)
+        masses = env.model.body_mass[env.model.body("link_1").id]
+        assert abs(masses / 0.2 - 1) <= 0.4 + 1e-12
+    assert len(set(plants)) == 3
+    assert env.params == RobotParams()
