@@ -30,6 +30,7 @@ from controllers.angle_laws import AngleLaw
 from controllers.corrector import ReferenceTrajectory, evaluate
 from controllers.gait import ChainState, ConfigurationChange
 from controllers.link_control import servo_setpoint
+from controllers.measurement import close_start
 from controllers.planner import Plan, plan_configuration_change
 from controllers.registry import ControllerSpec
 from controllers.validation import check_scalar
@@ -40,47 +41,6 @@ from crawler_env.physics import Indices, unit
 # The observation entries the controller reads (CrawlerReconfigure's ``observation_structure``).
 OBSERVATION_KEYS = ("l_rel", "phi", "dl_rel", "dphi", "phi_target", "dl_max_rel",
                     "dl_min_rel", "time")
-CLOSURE_RTOL = 1e-6
-"""A measured start whose target chain misses O4 by more than this × Σ l is closed first."""
-MAX_START_CORRECTION = 0.3
-"""Largest correction of a measured start (lengths × l^0 and angles [rad], Euclidean) that
-``close_start`` makes (17° or 30 % of l^0): a start farther from closing is not the task's
-start, and the controller refuses to move."""
-
-
-def close_start(l_m: np.ndarray, phi_rad: np.ndarray, phi_target_rad: np.ndarray,
-                l0_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The start nearest the measured (l, φ) from which the target keeps O4 in place.
-
-    The corrector plans to the target chain, every link back at l^0, ending at the start's O4
-    (eq. 6-7); with noisy sensors the measured start misses it by the noise. This moves the
-    measured lengths (in units of l^0) and angles the least, in the Euclidean sense, onto
-    g(l, φ) = Σ l_i u(φ_i) − Σ l_i^0 u(φ_i^0k) = 0 (Gauss-Newton, minimum-norm steps). A
-    start already closed within ``CLOSURE_RTOL`` or one that needs more than
-    ``MAX_START_CORRECTION`` is returned as measured.
-    """
-    l0 = np.asarray(l0_m, dtype=float)
-    l, phi = np.asarray(l_m, dtype=float).copy(), np.asarray(phi_rad, dtype=float).copy()
-    o4_target = (unit(np.asarray(phi_target_rad, dtype=float)) * l0[:, None]).sum(axis=0)
-
-    def gap(l: np.ndarray, phi: np.ndarray) -> np.ndarray:
-        return (unit(phi) * l[:, None]).sum(axis=0) - o4_target
-
-    if np.hypot(*gap(l, phi)) <= CLOSURE_RTOL * float(l0.sum()):
-        return l, phi
-    z0 = np.concatenate((l / l0, phi))
-    z = z0.copy()
-    for _ in range(20):
-        l, phi = z[:3] * l0, z[3:]
-        g = gap(l, phi)
-        if np.hypot(*g) <= 1e-3 * CLOSURE_RTOL * float(l0.sum()):
-            break
-        jac = np.concatenate(((unit(phi) * l0[:, None]).T,
-                              np.stack((-np.sin(phi), np.cos(phi))) * l), axis=1)  # (2, 6)
-        z = z - jac.T @ np.linalg.solve(jac @ jac.T, g)
-    if np.linalg.norm(z - z0) > MAX_START_CORRECTION:
-        return np.asarray(l_m, dtype=float), np.asarray(phi_rad, dtype=float)
-    return z[:3] * l0, z[3:]
 
 
 @dataclass(frozen=True)

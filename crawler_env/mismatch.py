@@ -48,7 +48,8 @@ from controllers.validation import check_int, check_scalar, check_vector
 from crawler_env import consts
 from crawler_env.params import RobotParams
 
-__all__ = ["GRAVITY_M_S2", "RANDOMIZATIONS", "MismatchRanges", "Perturbation", "PlantPerturber"]
+__all__ = ["GRAVITY_M_S2", "RANDOMIZATIONS", "MismatchRanges", "Perturbation", "PlantPerturber",
+           "add_sensor_noise", "resolve_mismatch"]
 
 GRAVITY_M_S2 = 9.81
 MAX_SCALE = 10.0
@@ -283,6 +284,47 @@ RANDOMIZATIONS: dict[str, MismatchRanges | None] = {
                                delay_steps=2, f_ext_rel_weight=0.03),
 }
 """Named domain randomisations (``crawler train --randomize NAME``)."""
+
+
+def resolve_mismatch(perturbation: Perturbation | None,
+                     randomize: MismatchRanges | str | None, params: RobotParams
+                     ) -> tuple[Perturbation | None, MismatchRanges | None]:
+    """Validate an env's ``perturbation`` and ``randomize`` (a name of ``RANDOMIZATIONS`` or
+    ranges) against its ``params``; inactive ones become None."""
+    if perturbation is not None and not isinstance(perturbation, Perturbation):
+        raise ValueError(f"perturbation must be a Perturbation or None, got {perturbation!r}")
+    if isinstance(randomize, str):
+        if randomize not in RANDOMIZATIONS:
+            raise ValueError(f"randomize must be one of {list(RANDOMIZATIONS)}, got "
+                             f"{randomize!r}")
+        randomize = RANDOMIZATIONS[randomize]
+    if randomize is not None and not isinstance(randomize, MismatchRanges):
+        raise ValueError(f"randomize must be MismatchRanges, one of {list(RANDOMIZATIONS)} or "
+                         f"None, got {randomize!r}")
+    perturbation = perturbation if perturbation is not None and perturbation.active else None
+    randomize = randomize if randomize is not None and randomize.active else None
+    if perturbation is not None and randomize is not None:
+        raise ValueError("perturbation and randomize exclude each other: pass one")
+    for spec in (perturbation, randomize):
+        if spec is not None:
+            spec.check_against(params)
+    return perturbation, randomize
+
+
+def add_sensor_noise(obs: np.ndarray, structure: dict[str, slice], rng: np.random.Generator,
+                     sigma_phi_rad: float, sigma_l_rel: float) -> None:
+    """Gaussian noise on the measured lengths and angles of ``obs``, in place: the entries
+    ``l_rel``, ``phi``, ``phi_error`` and ``theta`` (relative angles) of the task's
+    ``structure`` that it has, one draw of the three angles per step shared by them."""
+    n_l = rng.normal(0.0, 1.0, 3) * sigma_l_rel
+    n_phi = rng.normal(0.0, 1.0, 3) * sigma_phi_rad
+    if "l_rel" in structure:
+        obs[structure["l_rel"]] += n_l
+    for key in ("phi", "phi_error"):
+        if key in structure:
+            obs[structure[key]] += n_phi
+    if "theta" in structure:
+        obs[structure["theta"]] += np.diff(n_phi)
 
 
 class PlantPerturber:

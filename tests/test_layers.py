@@ -18,7 +18,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "controllers", "controllers.validation", "controllers.paper", "controllers.angle_laws",
         "controllers.correction_blocks", "controllers.corrector", "controllers.regions",
         "controllers.link_control", "controllers.gait", "controllers.planner",
-        "controllers.configuration_space", "controllers.gaits")),
+        "controllers.configuration_space", "controllers.gaits", "controllers.measurement")),
     ("model and physics", (
         "crawler_env.consts", "crawler_env.params", "crawler_env.builder", "crawler_env.physics",
         "crawler_env.holding", "crawler_env.io", "crawler_env.mismatch")),

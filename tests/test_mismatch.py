@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import crawler_env
-from controllers.analytic import CLOSURE_RTOL, AnalyticController, close_start
+from controllers.analytic import AnalyticController
+from controllers.measurement import CLOSURE_RTOL, close_start
 from crawler_env import build_model
 from crawler_env.mismatch import (
     RANDOMIZATIONS,

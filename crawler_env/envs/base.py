@@ -33,10 +33,11 @@ from controllers.validation import check_choice, check_int, check_scalar
 from crawler_env import builder, consts, physics
 from crawler_env.mismatch import (
     GRAVITY_M_S2,
-    RANDOMIZATIONS,
     MismatchRanges,
     Perturbation,
     PlantPerturber,
+    add_sensor_noise,
+    resolve_mismatch,
 )
 from crawler_env.params import RobotParams
 from crawler_env.physics import Indices, SupportMode
@@ -163,7 +164,8 @@ class CrawlerEnv(MujocoEnv):
         check_int("width", width, 1, MAX_RENDER_SIZE)
         check_int("height", height, 1, MAX_RENDER_SIZE)
         check_int("max_geom", max_geom, 1, MAX_GEOM)
-        self.perturbation, self.randomize = self._check_mismatch(perturbation, randomize)
+        self.perturbation, self.randomize = resolve_mismatch(perturbation, randomize,
+                                                             self.params)
 
         MujocoEnv.__init__(
             self, self.xml_file, frame_skip, observation_space=None, render_mode=render_mode,
@@ -203,27 +205,6 @@ class CrawlerEnv(MujocoEnv):
         self._ctrl_queue: deque[list[float]] | None = None  # setpoints on their way (delay)
         self._floor = False  # the friction follows the floor's patches this episode
         self._reset_perturbation: Perturbation | None = None  # reset's option, this episode
-
-    def _check_mismatch(self, perturbation, randomize
-                        ) -> tuple[Perturbation | None, MismatchRanges | None]:
-        """Validate ``perturbation`` and ``randomize``; inactive ones become None."""
-        if perturbation is not None and not isinstance(perturbation, Perturbation):
-            raise ValueError(f"perturbation must be a Perturbation or None, got {perturbation!r}")
-        if isinstance(randomize, str):
-            check_choice("randomize", randomize, list(RANDOMIZATIONS))
-            randomize = RANDOMIZATIONS[randomize]
-        if randomize is not None and not isinstance(randomize, MismatchRanges):
-            raise ValueError(f"randomize must be MismatchRanges, one of {list(RANDOMIZATIONS)} "
-                             f"or None, got {randomize!r}")
-        perturbation = perturbation if perturbation is not None and perturbation.active \
-            else None
-        randomize = randomize if randomize is not None and randomize.active else None
-        if perturbation is not None and randomize is not None:
-            raise ValueError("perturbation and randomize exclude each other: pass one")
-        for spec in (perturbation, randomize):
-            if spec is not None:
-                spec.check_against(self.params)
-        return perturbation, randomize
 
     @property
     def episode_perturbation(self) -> Perturbation:
@@ -461,7 +442,8 @@ class CrawlerEnv(MujocoEnv):
         self._warn_short_time_limit()
         self._last_obs = self._reset_observation()
         if self._noise is not None:
-            self._add_sensor_noise(self._last_obs)
+            add_sensor_noise(self._last_obs, self.observation_structure, self._noise_rng,
+                             *self._noise)
         return self._last_obs
 
     def _start_perturbation(self) -> None:
@@ -479,22 +461,6 @@ class CrawlerEnv(MujocoEnv):
         if p.noise_phi_rad > 0 or p.noise_l_rel > 0:
             self._noise = (p.noise_phi_rad, p.noise_l_rel)
             self._noise_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
-
-    def _add_sensor_noise(self, obs: np.ndarray) -> None:
-        """Gaussian noise on the measured lengths and angles of ``obs`` (in place): the
-        entries ``l_rel``, ``phi``, ``phi_error`` and ``theta`` of ``observation_structure``
-        that the task has (one draw per step for the angles, shared by those entries)."""
-        sigma_phi, sigma_l = self._noise
-        n_l = self._noise_rng.normal(0.0, 1.0, 3) * sigma_l
-        n_phi = self._noise_rng.normal(0.0, 1.0, 3) * sigma_phi
-        parts = self.observation_structure
-        if "l_rel" in parts:
-            obs[parts["l_rel"]] += n_l
-        for key in ("phi", "phi_error"):
-            if key in parts:
-                obs[parts[key]] += n_phi
-        if "theta" in parts:
-            obs[parts["theta"]] += np.diff(n_phi)
 
     def _get_reset_info(self) -> dict[str, Any]:
         return self._reset_info()
@@ -538,7 +504,7 @@ class CrawlerEnv(MujocoEnv):
             return self._unstable_step(act, beyond)
         obs, reward, terminated, info = self._task_step(act, beyond, self._measure(qpos, qvel))
         if self._noise is not None:
-            self._add_sensor_noise(obs)
+            add_sensor_noise(obs, self.observation_structure, self._noise_rng, *self._noise)
         self._last_obs = obs
         if self.render_mode == "human":
             self.render()
