@@ -243,6 +243,7 @@ class AnalyticController:
             whenever it works.
         feedforward: Include J q*'' + μ q*' − f_ext of eq. (41); ``False`` leaves plain PD.
         observer: Estimate f_ext with the link control block's disturbance observer.
+        observer_time_s: Time constant of the observer's low-pass filter, in (0, 10].
         eps_phi_rad: ε of the final comparison, eq. (39).
     """
 
@@ -253,6 +254,7 @@ class AnalyticController:
                  episode_time_s: float = 10.0, control_dt_s: float = 0.02,
                  law: str | AngleLaw = "linear", planner: str = "paper",
                  feedforward: bool = True, observer: bool = False,
+                 observer_time_s: float = 0.2,
                  eps_phi_rad: float = np.deg2rad(0.5)) -> None:
         if not 0 < maneuver_time_s <= episode_time_s:
             raise ValueError(f"maneuver_time_s={maneuver_time_s} must be in (0, episode_time_s="
@@ -270,7 +272,8 @@ class AnalyticController:
         self.maneuver_time_s = float(maneuver_time_s)
         self.episode_time_s = float(episode_time_s)
         self.eps_phi_rad = float(eps_phi_rad)
-        self.links = LinkControlBlock(self.params, control_dt_s, feedforward, observer)
+        self.links = LinkControlBlock(self.params, control_dt_s, feedforward, observer,
+                                      observer_time_s)
         self.dt = self.links.dt
         self.l0 = self.links.l0
         self._obs = {k: observation_structure[k] for k in OBSERVATION_KEYS}
@@ -413,11 +416,12 @@ def spec(law: str | AngleLaw = "linear") -> ControllerSpec:
                           env_kwargs={"action_mode": "absolute"})
 
 
-def observer_spec(law: str | AngleLaw = "linear") -> ControllerSpec:
+def observer_spec(law: str | AngleLaw = "linear",
+                  observer_time_s: float = 0.5) -> ControllerSpec:
     """The registry's entry: the analytic controller with the disturbance observer."""
-    return ControllerSpec(make=lambda env: AnalyticController.for_env(env, law=law,
-                                                                      observer=True),
-                          env_kwargs={"action_mode": "absolute"})
+    return ControllerSpec(make=lambda env: AnalyticController.for_env(
+        env, law=law, observer=True, observer_time_s=observer_time_s),
+        env_kwargs={"action_mode": "absolute"})
 
 
 def planner_spec() -> ControllerSpec:

@@ -62,7 +62,8 @@ CONTROLLERS: dict[str, Entry] = {
     "analytic+observer": Entry(
         "controllers.analytic:observer_spec",
         "the same with the link control block's disturbance observer estimating f_ext of "
-        "eq. (41) from the measured motion", options=("law",), episode_s=0.12,
+        "eq. (41) from the measured motion", options=("law", "observer_time_s"),
+        episode_s=0.12,
         memory_bytes=0.1e9),
     "planner": Entry("controllers.analytic:planner_spec",
                      "the same control system with the gait block's planner choosing the laws "

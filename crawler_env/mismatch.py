@@ -274,14 +274,14 @@ class MismatchRanges:
 
 RANDOMIZATIONS: dict[str, MismatchRanges | None] = {
     "none": None,
-    # A little beyond the robustness targets' levels (±30 % masses and friction, σ = 0.5° and
-    # 0.5 % of l^0, one step of delay), so that the sweep's corners at ±30 % lie inside:
-    # ±40 % masses and friction, ±30 % drives and floor, σ up to 0.75° and 0.75 % of l^0, up
-    # to two steps of delay, up to 3 % of the robot's weight pushing on link 2.
-    "moderate": MismatchRanges(mass_rel=0.4, f_max_rel=0.4, f_min_rel=0.4, floor_rel=0.3,
+    # The robustness targets' levels: ±30 % masses, friction (per support and over the floor)
+    # and drives, σ up to 0.5° and 0.5 % of l^0, up to one step of delay, up to 3 % of the
+    # robot's weight pushing on link 2 (wider ranges, ±40 %, 0.75° and two steps, cost the
+    # fine-tuned policy its nominal successes).
+    "moderate": MismatchRanges(mass_rel=0.3, f_max_rel=0.3, f_min_rel=0.3, floor_rel=0.3,
                                gain_rel=0.3, force_limit_rel=0.3,
-                               noise_phi_rad=math.radians(0.75), noise_l_rel=0.0075,
-                               delay_steps=2, f_ext_rel_weight=0.03),
+                               noise_phi_rad=math.radians(0.5), noise_l_rel=0.005,
+                               delay_steps=1, f_ext_rel_weight=0.03),
 }
 """Named domain randomisations (``crawler train --randomize NAME``)."""
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -176,6 +177,16 @@ def jobs(controllers: Sequence[str], conds: Sequence[tuple[str, float]], tasks: 
     return out
 
 
+def run_sweep_job(job: EpisodeJob) -> EpisodeMetrics:
+    """``run_job`` with torch on one thread once a policy has loaded it: the policies' small
+    MLPs ran 9x slower on two threads of a shared 2-core machine (3.7 ms against 0.41 ms per
+    action), with the same actions to the bit."""
+    torch = sys.modules.get("torch")
+    if torch is not None and torch.get_num_threads() != 1:
+        torch.set_num_threads(1)
+    return run_job(job)
+
+
 def run_sweep(controllers: Sequence[str] = CONTROLLERS, kinds: Sequence[str] | None = None,
               levels: dict[str, Sequence[float]] | None = None, *,
               n_per_region: int = DEFAULT_PER_REGION, quick: bool = False, backend=None,
@@ -191,7 +202,7 @@ def run_sweep(controllers: Sequence[str] = CONTROLLERS, kinds: Sequence[str] | N
     conds = conditions(kinds, levels, quick)
     tasks = sweep_tasks(n_per_region)
     start = time.perf_counter()
-    results = run_batch(run_job, jobs(controllers, conds, tasks), backend=backend or LOCAL,
+    results = run_batch(run_sweep_job, jobs(controllers, conds, tasks), backend=backend or LOCAL,
                         progress=progress)
     wall = time.perf_counter() - start
     return summarize(controllers, conds, tasks, results, wall)
@@ -419,7 +430,7 @@ def bench_sweep_level(cfg) -> list:
     items = jobs(names, [(BENCH_KIND, BENCH_LEVEL)], tasks)
     workers = max(1, min(CORES, 2))
     start = time.perf_counter()
-    run_batch(run_job, items, backend=Backend("process", workers) if workers > 1 else
+    run_batch(run_sweep_job, items, backend=Backend("process", workers) if workers > 1 else
               Backend())
     wall = time.perf_counter() - start
     levels = len(conditions(list(KINDS)))

@@ -262,6 +262,6 @@ def test_each_reset_of_a_randomised_env_draws_a_new_plant_within_the_ranges():
         env.reset(seed=seed)
         plants.append(env.episode_perturbation)
         masses = env.model.body_mass[env.model.body("link_1").id]
-        assert abs(masses / 0.2 - 1) <= 0.4 + 1e-12
+        assert abs(masses / 0.2 - 1) <= 0.3 + 1e-12
     assert len(set(plants)) == 3
     assert env.params == RobotParams()
