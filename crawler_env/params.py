@@ -49,6 +49,12 @@ class RobotParams:
         solver: MuJoCo's constraint solver, one of ``SOLVERS`` ("PGS" by default;
             ``scripts/solver_choice.py`` measures the three).
         warmstart: Start the solver from the previous step's accelerations.
+
+    These are the robot the controllers model. An env's ``perturbation`` or ``randomize``
+    (``crawler_env.mismatch``) makes the simulated plant differ from them (masses, friction,
+    drives, sensors, delay, external force) while ``env.unwrapped.params`` stays these;
+    ``Perturbation.between(model, plant)`` turns a second ``RobotParams``, say the measured
+    robot, into such a perturbation.
     """
 
     l0_m: tuple[float, float, float] = (0.2, 0.2, 0.2)

@@ -101,3 +101,23 @@ def test_levels_parse_per_perturbation_and_conditions_start_nominal():
     assert conds == [("nominal", 0.0), ("mass", 10.0), ("mass", 30.0), ("mass", 50.0),
                      ("delay", 2.0)]
     assert conditions(["force"], quick=True) == [("nominal", 0.0), ("force", 3.0)]
+
+
+def test_the_observer_estimates_an_unmodelled_force_that_plain_eq_41_leaves_as_error():
+    """f_ext of eq. (40)-(41): a constant push of 5 % of the robot's weight on link 2."""
+    tasks = sweep_tasks(2)
+    conds = [("nominal", 0.0), ("force", 5.0)]
+    plain = run_batch(run_job, jobs(["analytic"], conds, tasks))
+    observer = run_batch(run_job, jobs(["analytic+observer"], conds, tasks))
+    n = len(tasks)
+
+    def kept(rows):
+        return sum(p.success for p, q in zip(rows[n:], rows[:n], strict=True) if q.success)
+
+    def error(rows):
+        return float(np.mean([r.final_phi_error_deg for r, q in zip(rows[n:], rows[:n],
+                                                                      strict=True)
+                              if q.success]))
+
+    assert kept(observer) == sum(r.success for r in observer[:n]) > kept(plain)
+    assert error(observer) < 0.5 < error(plain)
