@@ -410,11 +410,14 @@ BENCH_KIND, BENCH_LEVEL = "mass", 30.0
 
 def bench_sweep_level(cfg) -> list:
     """``crawler bench`` section 10: one level of the default sweep (masses at ±30 %) with
-    every controller on the default tasks, on a process pool of one worker per core; the
-    default sweep's wall time is projected as this × its number of levels (nominal included).
-    ``--quick``: the analytic controllers on the quick tasks."""
+    every controller on the default tasks, on a process pool of one worker per core (2 at
+    most) whose workers have built every controller first (untimed, as the sweep does once);
+    the default sweep is projected as the pool's start plus this × its number of levels
+    (nominal included). ``--quick``: the analytic controllers on the quick tasks."""
+    import concurrent.futures as cf
+    import multiprocessing
+
     from controllers.registry import load_controller
-    from crawler_env.batch import Backend, run_batch
     from crawler_env.benchmarks import Row, _status
     from crawler_env.budget import CORES
 
@@ -429,23 +432,29 @@ def bench_sweep_level(cfg) -> list:
     tasks = sweep_tasks(QUICK_PER_REGION if cfg.quick else DEFAULT_PER_REGION)
     items = jobs(names, [(BENCH_KIND, BENCH_LEVEL)], tasks)
     workers = max(1, min(CORES, 2))
-    start = time.perf_counter()
-    run_batch(run_sweep_job, items, backend=Backend("process", workers) if workers > 1 else
-              Backend())
-    wall = time.perf_counter() - start
+    begin = time.perf_counter()
+    with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("forkserver")
+                                ) as pool:
+        # warm-up: every worker builds every controller (one short episode each)
+        warm = [EpisodeJob(name, tasks[0], seed=0) for name in names for _ in range(workers)]
+        list(pool.map(run_sweep_job, warm))
+        start_s = time.perf_counter() - begin
+        t0 = time.perf_counter()
+        list(pool.map(run_sweep_job, items, chunksize=1))
+        wall = time.perf_counter() - t0
     levels = len(conditions(list(KINDS)))
-    projected = wall * levels
+    projected = start_s + wall * levels
     note = (f"{len(names)} controllers x {len(tasks)} tasks at mass ±30 %, {workers} "
-            f"workers (pool start included)")
+            f"warm workers")
     if missing:
         note += f"; {', '.join(missing)} not available"
     rows = [Row("10a", "robustness sweep, one level", wall, "s", note=note)]
+    text = f"{start_s:.0f} s pool start + {levels} levels x row 10a"
     if cfg.quick:
         rows.append(Row("10b", "robustness sweep, default levels (projected)", projected, "s",
-                        note=f"--quick sizes: {levels} levels x row 10a; judged on the full "
-                             "run"))
+                        note=f"--quick sizes: {text}; judged on the full run"))
     else:
         rows.append(Row("10b", "robustness sweep, default levels (projected)", projected, "s",
                         projected / TARGET_SWEEP_S, "time / target", "<= 600 s",
-                        _status(projected <= TARGET_SWEEP_S), f"{levels} levels x row 10a"))
+                        _status(projected <= TARGET_SWEEP_S), text))
     return rows
