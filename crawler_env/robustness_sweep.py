@@ -299,7 +299,7 @@ def markdown(summary: dict[str, Any], command: str = "crawler robustness") -> st
     lines += ["", "## Tolerated levels", "",
               "The largest level up to which a controller keeps its target share of its nominal "
               "successes at every level swept (analytic controllers 95 %, RL policies 80 %; "
-              "0 = not even the smallest level):", "",
+              "none: not even the smallest level):", "",
               "| perturbation | " + " | ".join(names) + " |",
               "|---|" + "---|" * len(names)]
     for kind, block in summary["perturbations"].items():
