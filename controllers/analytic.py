@@ -19,6 +19,7 @@ supports.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -29,6 +30,7 @@ from controllers.angle_laws import AngleLaw
 from controllers.corrector import ReferenceTrajectory, evaluate
 from controllers.gait import ChainState, ConfigurationChange
 from controllers.link_control import servo_setpoint
+from controllers.measurement import close_start
 from controllers.planner import Plan, plan_configuration_change
 from controllers.registry import ControllerSpec
 from controllers.validation import check_scalar
@@ -241,6 +243,7 @@ class AnalyticController:
             whenever it works.
         feedforward: Include J q*'' + μ q*' − f_ext of eq. (41); ``False`` leaves plain PD.
         observer: Estimate f_ext with the link control block's disturbance observer.
+        observer_time_s: Time constant of the observer's low-pass filter, in (0, 10].
         eps_phi_rad: ε of the final comparison, eq. (39).
     """
 
@@ -251,6 +254,7 @@ class AnalyticController:
                  episode_time_s: float = 10.0, control_dt_s: float = 0.02,
                  law: str | AngleLaw = "linear", planner: str = "paper",
                  feedforward: bool = True, observer: bool = False,
+                 observer_time_s: float = 0.2,
                  eps_phi_rad: float = np.deg2rad(0.5)) -> None:
         if not 0 < maneuver_time_s <= episode_time_s:
             raise ValueError(f"maneuver_time_s={maneuver_time_s} must be in (0, episode_time_s="
@@ -268,7 +272,8 @@ class AnalyticController:
         self.maneuver_time_s = float(maneuver_time_s)
         self.episode_time_s = float(episode_time_s)
         self.eps_phi_rad = float(eps_phi_rad)
-        self.links = LinkControlBlock(self.params, control_dt_s, feedforward, observer)
+        self.links = LinkControlBlock(self.params, control_dt_s, feedforward, observer,
+                                      observer_time_s)
         self.dt = self.links.dt
         self.l0 = self.links.l0
         self._obs = {k: observation_structure[k] for k in OBSERVATION_KEYS}
@@ -297,16 +302,31 @@ class AnalyticController:
         o = self._obs
         dl_max = obs[o["dl_max_rel"]] * self.l0
         dl_min = obs[o["dl_min_rel"]] * self.l0
-        start = ChainState(o1_m=np.zeros(2), l_m=(1.0 + obs[o["l_rel"]]) * self.l0,
-                           phi_rad=obs[o["phi"]])
+        # A noisy measurement of the start is closed onto the target first (close_start).
+        l_start, phi_start = close_start((1.0 + obs[o["l_rel"]]) * self.l0, obs[o["phi"]],
+                                         obs[o["phi_target"]], self.l0)
+        start = ChainState(o1_m=np.zeros(2), l_m=l_start, phi_rad=phi_start)
         gait = ConfigurationChange(phi_target_rad=tuple(obs[o["phi_target"]]), law=self.law,
                                    duration_s=self.maneuver_time_s)
         stage = gait.stage(0, start)
-        task = stage.corrector_task(start, dl_max, dl_min)
+        if not np.array_equal(start.l_m, self.l0):  # a measured start: end at l^0 all the same
+            stage = dataclasses.replace(stage, l_target_m=tuple(self.l0.tolist()))
         n = int(np.ceil(self.episode_time_s / self.dt)) + 3
         t = (np.arange(n) - 1) * self.dt  # one sample before t = 0 for the differences
         tau = np.clip(t / self.maneuver_time_s, 0.0, 1.0)
-        if self.planner == "paper":
+        try:
+            task = stage.corrector_task(start, dl_max, dl_min)
+        except ValueError as exc:  # the measured start is not the task's: do not move
+            task = dataclasses.replace(stage, phi_target_rad=tuple(start.phi_rad.tolist()),
+                                       l_target_m=None).corrector_task(start, dl_max, dl_min)
+            traj = evaluate(task, tau, stage.law)
+            self.motion_impossible = True
+            self.message = f"motion impossible: {str(exc).split(':')[0]} from the measured start"
+        else:
+            traj = None
+        if traj is not None:
+            pass
+        elif self.planner == "paper":
             traj = evaluate(task, tau, stage.law)
             self.motion_impossible, self.message = not traj.feasible, traj.message
             if traj.feasible:
@@ -394,6 +414,14 @@ def spec(law: str | AngleLaw = "linear") -> ControllerSpec:
     """The registry's entry: the analytic controller on ``CrawlerReconfigure``."""
     return ControllerSpec(make=lambda env: AnalyticController.for_env(env, law=law),
                           env_kwargs={"action_mode": "absolute"})
+
+
+def observer_spec(law: str | AngleLaw = "linear",
+                  observer_time_s: float = 0.5) -> ControllerSpec:
+    """The registry's entry: the analytic controller with the disturbance observer."""
+    return ControllerSpec(make=lambda env: AnalyticController.for_env(
+        env, law=law, observer=True, observer_time_s=observer_time_s),
+        env_kwargs={"action_mode": "absolute"})
 
 
 def planner_spec() -> ControllerSpec:

@@ -21,6 +21,7 @@ from controllers.registry import ControllerSpec
 from crawler_env.envs import env_class
 
 SHIPPED_POLICY = "ppo_crawler"
+RANDOMIZED_POLICY = "ppo_crawler_dr"  # the same, fine-tuned with domain randomisation
 DEFAULT_ENV = "CrawlerReconfigure-v1"  # what a run without a config.json trained on
 SHIPPED_POLICIES = {
     # env id: the folder under controllers/policies of the baseline trained on it
@@ -30,12 +31,15 @@ SHIPPED_POLICIES = {
 }
 
 
-def shipped_policy_dir(env_id: str = DEFAULT_ENV) -> Path:
-    """Folder of the trained baseline shipped with the package for ``env_id``."""
-    if env_id not in SHIPPED_POLICIES:
-        raise ValueError(f"no policy is shipped for {env_id!r}; shipped: "
-                         f"{sorted(SHIPPED_POLICIES)} (train one with crawler train --env)")
-    return Path(str(resources.files("controllers") / "policies" / SHIPPED_POLICIES[env_id]))
+def shipped_policy_dir(env_id: str = DEFAULT_ENV, name: str | None = None) -> Path:
+    """Folder of the trained baseline shipped with the package for ``env_id`` (or of the
+    shipped policy ``name``, a folder under ``controllers/policies``)."""
+    if name is None:
+        if env_id not in SHIPPED_POLICIES:
+            raise ValueError(f"no policy is shipped for {env_id!r}; shipped: "
+                             f"{sorted(SHIPPED_POLICIES)} (train one with crawler train --env)")
+        name = SHIPPED_POLICIES[env_id]
+    return Path(str(resources.files("controllers") / "policies" / name))
 
 
 class RLPolicy:
@@ -167,3 +171,8 @@ def spec(model: str | Path | None = None, env: str = DEFAULT_ENV) -> ControllerS
     policy = load_policy(model, env)
     return ControllerSpec(make=lambda env: policy, env_kwargs=policy.env_kwargs,
                           envs=(policy.env_id,))
+
+
+def randomized_spec() -> ControllerSpec:
+    """The registry's entry: the shipped policy fine-tuned with domain randomisation."""
+    return spec(shipped_policy_dir(name=RANDOMIZED_POLICY))

@@ -20,6 +20,7 @@ env never truncates itself.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -30,6 +31,14 @@ from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
 from controllers.validation import check_choice, check_int, check_scalar
 from crawler_env import builder, consts, physics
+from crawler_env.mismatch import (
+    GRAVITY_M_S2,
+    MismatchRanges,
+    Perturbation,
+    PlantPerturber,
+    add_sensor_noise,
+    resolve_mismatch,
+)
 from crawler_env.params import RobotParams
 from crawler_env.physics import Indices, SupportMode
 
@@ -94,6 +103,12 @@ class CrawlerEnv(MujocoEnv):
         reset_noise_scale: σ of the uniform noise on the drives' initial velocities (l^0/s for
             the slides, rad/s for the hinges); 0 keeps the exact reset.
         max_qvel: |qvel| above which the simulation counts as diverged.
+        perturbation: A ``crawler_env.mismatch.Perturbation`` of the plant for every episode
+            (masses, friction, floor, drives, sensor noise, delay, external force); the
+            controller's model, ``params``, stays nominal. None: the nominal plant.
+        randomize: ``MismatchRanges`` (or a name of ``mismatch.RANDOMIZATIONS``) from which
+            each reset draws the episode's ``Perturbation`` with the env's ``np_random``;
+            excludes ``perturbation``.
 
         The task's episode time is bounded through its steps: at most ``MAX_EPISODE_STEPS``
         control steps and ``MAX_EPISODE_PHYSICS_STEPS`` physics steps.
@@ -119,6 +134,8 @@ class CrawlerEnv(MujocoEnv):
         delta_rate_hinge_rad_per_s: float = 1.0,
         reset_noise_scale: float = 0.0,
         max_qvel: float = 1e3,
+        perturbation: Perturbation | None = None,
+        randomize: MismatchRanges | str | None = None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
@@ -147,6 +164,8 @@ class CrawlerEnv(MujocoEnv):
         check_int("width", width, 1, MAX_RENDER_SIZE)
         check_int("height", height, 1, MAX_RENDER_SIZE)
         check_int("max_geom", max_geom, 1, MAX_GEOM)
+        self.perturbation, self.randomize = resolve_mismatch(perturbation, randomize,
+                                                             self.params)
 
         MujocoEnv.__init__(
             self, self.xml_file, frame_skip, observation_space=None, render_mode=render_mode,
@@ -177,6 +196,20 @@ class CrawlerEnv(MujocoEnv):
         self._delta_step = (self._dt * np.concatenate((
             self.delta_rate_slide_rel_per_s * self.l0_m,
             [self.delta_rate_hinge_rad_per_s] * 2))).tolist()
+        # The plant's perturbation (None: nominal, and no work at all on the hot path).
+        self._perturber = None if self.perturbation is None and self.randomize is None \
+            else PlantPerturber(self.model, self.idx.actuators)
+        self._weight_n = float(self.model.body_mass.sum()) * GRAVITY_M_S2
+        self._episode_perturbation = Perturbation()
+        self._noise: tuple[float, float] | None = None  # (σ_φ [rad], σ_l [× l^0]) this episode
+        self._ctrl_queue: deque[list[float]] | None = None  # setpoints on their way (delay)
+        self._floor = False  # the friction follows the floor's patches this episode
+        self._reset_perturbation: Perturbation | None = None  # reset's option, this episode
+
+    @property
+    def episode_perturbation(self) -> Perturbation:
+        """The plant's perturbation in this episode (``Perturbation()`` when nominal)."""
+        return self._episode_perturbation
 
     # --- hooks of a task ------------------------------------------------------------------------
 
@@ -273,6 +306,19 @@ class CrawlerEnv(MujocoEnv):
         self._modes = new
         self._fixed_k = [k for k in range(4) if new[k] is SupportMode.FIXED]
         self._fixed_obs = [1.0 if m is SupportMode.FIXED else 0.0 for m in new]
+        if self._perturber is not None:
+            self._perturb_friction()
+
+    def _perturb_friction(self) -> None:
+        """Friction of each support in the perturbed plant: its mode's coefficient times its
+        pad's scale and the floor patch under it (``mismatch.PlantPerturber``)."""
+        fixed = [m is SupportMode.FIXED for m in self._modes]
+        xy = self.data.site_xpos[self.idx.support_sites].tolist()
+        factors = self._perturber.friction_factors(fixed, xy)
+        f_max, f_min = self.idx.f_max, self.idx.f_min
+        friction = self.model.geom_friction
+        for k, g in enumerate(self.idx.support_geoms.tolist()):
+            friction[g, 0] = (f_max if fixed[k] else f_min) * factors[k]
 
     @property
     def support_anchors_m(self) -> np.ndarray:
@@ -347,13 +393,25 @@ class CrawlerEnv(MujocoEnv):
     # --- Gymnasium API ----------------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Gymnasium's reset; ``options["perturbation"]`` (a ``Perturbation``) sets the
+        plant of this episode alone, in place of the env's ``perturbation``/``randomize``."""
         self._reset_options = {} if options is None else dict(options)
+        self._reset_perturbation = self._reset_options.pop("perturbation", None)
+        if self._reset_perturbation is not None:
+            if not isinstance(self._reset_perturbation, Perturbation):
+                raise ValueError(f"reset option 'perturbation' must be a Perturbation, got "
+                                 f"{self._reset_perturbation!r}")
+            self._reset_perturbation.check_against(self.params)
+            if self._perturber is None:
+                self._perturber = PlantPerturber(self.model, self.idx.actuators)
         return super().reset(seed=seed, options=options)
 
     def reset_model(self) -> np.ndarray:
         spec = self._reset_task(self._reset_options)
         phi0, modes = np.asarray(spec.phi_rad), spec.modes
         idx = self.idx
+        if self._perturber is not None:
+            self._start_perturbation()
         self.set_strokes(spec.dl_max_m, spec.dl_min_m)
         qpos = self._rest_qpos.copy()
         qpos[idx.root_qpos[:2]] = spec.o1_m
@@ -369,8 +427,13 @@ class CrawlerEnv(MujocoEnv):
         self._ready = False
         self.set_support_modes(modes)
         mujoco.mj_forward(self.model, self.data)
+        if self._perturber is not None:
+            self._perturb_friction()  # at the supports' positions, now known
         self._ready = True
         self._setpoint = self.data.ctrl[idx.actuators].tolist()  # the drives' current setpoints
+        if self._episode_perturbation.delay_steps:
+            self._ctrl_queue = deque([list(self._setpoint)]
+                                     * self._episode_perturbation.delay_steps)
         self._anchor_xyz = self.data.site_xpos[idx.support_sites].tolist()  # rows x, y, z
         self._prev_support = [list(row) for row in self._anchor_xyz]
         self._max_slip_fixed = 0.0
@@ -378,7 +441,26 @@ class CrawlerEnv(MujocoEnv):
         self._time = 0.0
         self._warn_short_time_limit()
         self._last_obs = self._reset_observation()
+        if self._noise is not None:
+            add_sensor_noise(self._last_obs, self.observation_structure, self._noise_rng,
+                             *self._noise)
         return self._last_obs
+
+    def _start_perturbation(self) -> None:
+        """Choose this episode's perturbation, put it on the plant, seed its noise."""
+        p = self._reset_perturbation
+        if p is None and self.randomize is not None:
+            p = self.randomize.sample(self.np_random, self._weight_n)
+        elif p is None:
+            p = Perturbation() if self.perturbation is None else self.perturbation
+        self._episode_perturbation = p
+        self._perturber.apply(p, self.data)
+        self._floor = p.floor_friction_rel > 0
+        self._ctrl_queue = None
+        self._noise = None
+        if p.noise_phi_rad > 0 or p.noise_l_rel > 0:
+            self._noise = (p.noise_phi_rad, p.noise_l_rel)
+            self._noise_rng = np.random.default_rng(int(self.np_random.integers(2**63)))
 
     def _get_reset_info(self) -> dict[str, Any]:
         return self._reset_info()
@@ -405,6 +487,12 @@ class CrawlerEnv(MujocoEnv):
         ctrl, beyond = self._setpoints(act)
         self._setpoint = ctrl
         self._commands(act)
+        if self._perturber is not None:
+            if self._floor:
+                self._perturb_friction()
+            if self._ctrl_queue is not None:  # actuation delay: the oldest setpoints now
+                self._ctrl_queue.append(ctrl)
+                ctrl = self._ctrl_queue.popleft()
         self._step_mujoco_simulation(ctrl, self.frame_skip)
         self._time += self._dt
         qpos_v, qvel_v = self._views[0], self._views[1]
@@ -415,6 +503,8 @@ class CrawlerEnv(MujocoEnv):
                 or max(map(abs, qvel)) > self.max_qvel):
             return self._unstable_step(act, beyond)
         obs, reward, terminated, info = self._task_step(act, beyond, self._measure(qpos, qvel))
+        if self._noise is not None:
+            add_sensor_noise(obs, self.observation_structure, self._noise_rng, *self._noise)
         self._last_obs = obs
         if self.render_mode == "human":
             self.render()
