@@ -132,33 +132,55 @@ def build_model(params: RobotParams | None = None,
 def element_extents(l0: float, l_max: float, r: float) -> tuple[float, float, float, float]:
     """Axial extents (from, to) of element 4 in its link frame and element 5 in its slide frame.
 
-    Element 4 spans 0.55 l^0 from O_i; element 5 is long enough to overlap it at l_max.
+    Element 4 spans 0.55 l^0 from O_i; element 5 is long enough to overlap it at l_max. The
+    collision capsules of the link span the same elements from O_i and to O_i+1
+    (``collision_extents``).
     """
     outer_to = 0.55 * l0
     inner_len = max(0.5 * l0, l_max - outer_to + 0.05 * l0)
     return r, outer_to, l0 - inner_len, l0 - r
 
 
+def collision_extents(l0: float, l_max: float, r: float) -> tuple[float, float, float, float]:
+    """Axial extents of the link's two collision capsules: element 4's from O_i (0), element
+    5's to O_i+1 (l^0 in its slide frame); with the radius r they cover the pads too."""
+    a4, b4, a5, _ = element_extents(l0, l_max, r)
+    return 0.0, b4, a5, l0
+
+
 def fit_elements(model: mujoco.MjModel, l_max_m: np.ndarray) -> None:
-    """Resize the visual telescopes of a compiled model for new maximum lengths (run time)."""
+    """Resize the telescopes of a compiled model for new maximum lengths (run time): the
+    visual elements and the collision capsules (their bounding boxes too)."""
     l0 = model.numeric(consts.NUMERIC_L0).data
     r = model.geom_size[model.geom(consts.SUPPORT_GEOMS[0]).id, 0]
     for i in range(3):
         a4, b4, a5, b5 = element_extents(l0[i], l_max_m[i], r)
+        c4, d4, c5, d5 = collision_extents(l0[i], l_max_m[i], r)
         for name, (a, b) in ((consts.ELEMENT_4_GEOMS[i], (a4, b4)),
-                             (consts.ELEMENT_5_GEOMS[i], (a5, b5))):
+                             (consts.ELEMENT_5_GEOMS[i], (a5, b5)),
+                             (consts.LINK_COLLISION_4_GEOMS[i], (c4, d4)),
+                             (consts.LINK_COLLISION_5_GEOMS[i], (c5, d5))):
             gid = model.geom(name).id
-            model.geom_size[gid, 1] = 0.5 * (b - a)
+            half = 0.5 * (b - a)
+            model.geom_size[gid, 1] = half
             model.geom_pos[gid, 0] = 0.5 * (a + b)
-            model.geom_rbound[gid] = 0.5 * (b - a) + model.geom_size[gid, 0]
+            model.geom_rbound[gid] = half + model.geom_size[gid, 0]
+            model.geom_aabb[gid, 5] = half + model.geom_size[gid, 0]
 
 
 def _place_elements(spec: mujoco.MjSpec, i: int, l0: float, l_max: float, r: float) -> None:
-    """Size the two telescopic elements of link i so that they overlap at every length."""
+    """Size the two telescopic elements of link i so that they overlap at every length, and
+    its collision capsules (radius r) from O_i to O_i+1."""
     z = LINK_AXIS_HEIGHT_M
     a4, b4, a5, b5 = element_extents(l0, l_max, r)
     spec.geom(consts.ELEMENT_4_GEOMS[i]).fromto = [a4, 0.0, z, b4, 0.0, z]
     spec.geom(consts.ELEMENT_5_GEOMS[i]).fromto = [a5, 0.0, z, b5, 0.0, z]
+    c4, d4, c5, d5 = collision_extents(l0, l_max, r)
+    for name, (a, b) in ((consts.LINK_COLLISION_4_GEOMS[i], (c4, d4)),
+                         (consts.LINK_COLLISION_5_GEOMS[i], (c5, d5))):
+        geom = spec.geom(name)
+        geom.fromto = [a, 0.0, z, b, 0.0, z]
+        geom.size = [r, 0.0, 0.0]
 
 
 def _set_position_gains(act: mujoco.MjsActuator, kp: float, kv: float, limit: float) -> None:

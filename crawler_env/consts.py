@@ -44,6 +44,17 @@ ELEMENT_5_BODIES: tuple[str, ...] = tuple(f"{link}_element_5" for link in LINKS)
 ELEMENT_4_GEOMS: tuple[str, ...] = tuple(f"{link}_element_4" for link in LINKS)
 ELEMENT_5_GEOMS: tuple[str, ...] = tuple(f"{link}_element_5" for link in LINKS)
 PAD_BODIES: tuple[str, ...] = tuple(f"pad_{s}" for s in SUPPORTS)
+# Each link's footprint for the walls: a capsule on element 4 (from O_i) and one on element 5
+# (to O_i+1), of the supports' radius; they collide with walls only (collision bits below).
+LINK_COLLISION_4_GEOMS: tuple[str, ...] = tuple(f"{link}_collision_4" for link in LINKS)
+LINK_COLLISION_5_GEOMS: tuple[str, ...] = tuple(f"{link}_collision_5" for link in LINKS)
+LINK_COLLISION_GEOMS: tuple[str, ...] = (*LINK_COLLISION_4_GEOMS, *LINK_COLLISION_5_GEOMS)
+
+# Collision bits: a pair collides when contype of one meets conaffinity of the other.
+FLOOR_BIT = 1  # the floor's conaffinity, the supports' contype
+WALL_BIT = 2  # the walls' conaffinity, the link collision capsules' contype
+WALL_PREFIX = "wall_"
+"""Geoms of a scene named ``wall_*`` are its obstacles (boxes on the floor)."""
 
 # Custom numerics written by the builder so that pure (model, data) helpers know them.
 NUMERIC_F_MAX = "f_max"

@@ -7,6 +7,8 @@
   Rotary drives at O2 and O3 turn about the vertical axis. The supports O1..O4 are the only
   geoms that touch the floor; their friction coefficient is switched at run time between
   f_max (support fixed) and f_min (support free) by crawler_env.physics.set_support_modes.
+  Each link also carries two massless collision capsules (one per element, together spanning
+  O_i to O_i+1 with the pads' radius) that touch the walls of a scene and nothing else.
 
   The root body (link_1) carries planar translation, vertical translation and yaw, so gravity
   loads the supports and friction, not a kinematic constraint, holds or releases them.
@@ -61,6 +63,14 @@
         <joint type="slide" axis="0 0 1" stiffness="3000" damping="40" range="-0.004 0.004"
           springref="0"/>
       </default>
+      <default class="link_collision">
+        <!-- The link's footprint for the walls of a scene (models/scenes): contype 2 meets a
+             wall's conaffinity 2; the floor (conaffinity 1), the supports and the other links
+             (conaffinity 0) are never touched. Massless, so the robot's dynamics are those
+             of the visual elements. -->
+        <geom type="capsule" size="0.01" contype="2" conaffinity="0" group="3" condim="3"
+          friction="0.3 0 0" rgba="0.95 0.6 0.1 0.4"/>
+      </default>
       <default class="support_visual">
         <geom type="sphere" size="0.0105" rgba="0.85 0.15 0.1 1"/>
       </default>
@@ -93,10 +103,12 @@
       <geom name="support_O1_visual" class="support_visual"/>
       <geom name="link_1_element_4" class="element_outer" fromto="0.01 0 0.006 0.11 0 0.006"
         mass="0.2"/>
+      <geom name="link_1_collision_4" class="link_collision" fromto="0 0 0.006 0.11 0 0.006"/>
       <body name="link_1_element_5">
         <joint name="slide_1" class="telescope" range="-0.05 0.05"/>
         <geom name="link_1_element_5" class="element_inner" fromto="0.05 0 0.006 0.19 0 0.006"
           mass="0.1"/>
+        <geom name="link_1_collision_5" class="link_collision" fromto="0.05 0 0.006 0.2 0 0.006"/>
         <body name="link_2" pos="0.2 0 0">
           <joint name="hinge_2" class="rotary"/>
           <site name="O2"/>
@@ -107,10 +119,13 @@
           <geom name="support_O2_visual" class="support_visual"/>
           <geom name="link_2_element_4" class="element_outer" fromto="0.01 0 0.006 0.11 0 0.006"
             mass="0.2"/>
+          <geom name="link_2_collision_4" class="link_collision" fromto="0 0 0.006 0.11 0 0.006"/>
           <body name="link_2_element_5">
             <joint name="slide_2" class="telescope" range="-0.05 0.05"/>
             <geom name="link_2_element_5" class="element_inner"
               fromto="0.05 0 0.006 0.19 0 0.006" mass="0.1"/>
+            <geom name="link_2_collision_5" class="link_collision"
+              fromto="0.05 0 0.006 0.2 0 0.006"/>
             <body name="link_3" pos="0.2 0 0">
               <joint name="hinge_3" class="rotary"/>
               <site name="O3"/>
@@ -121,10 +136,14 @@
               <geom name="support_O3_visual" class="support_visual"/>
               <geom name="link_3_element_4" class="element_outer"
                 fromto="0.01 0 0.006 0.11 0 0.006" mass="0.2"/>
+              <geom name="link_3_collision_4" class="link_collision"
+                fromto="0 0 0.006 0.11 0 0.006"/>
               <body name="link_3_element_5">
                 <joint name="slide_3" class="telescope" range="-0.05 0.05"/>
                 <geom name="link_3_element_5" class="element_inner"
                   fromto="0.05 0 0.006 0.19 0 0.006" mass="0.1"/>
+                <geom name="link_3_collision_5" class="link_collision"
+                  fromto="0.05 0 0.006 0.2 0 0.006"/>
                 <site name="O4" pos="0.2 0 0"/>
                 <body name="pad_O4" pos="0.2 0 0">
                   <joint name="pad_O4" class="pad"/>
