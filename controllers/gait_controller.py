@@ -3,7 +3,9 @@
 At each stage boundary the gait (``controllers.gaits``) chooses the next stage from the
 measured state (replanning: the robot is not where the plan said), the reference-input block
 plans it with the anchored pair of supports the stage fixes (``Stage.corrector_task``), and
-"motion impossible" goes back to the gait, which offers another stage or stops. During the
+"motion impossible" goes back to the gait, which offers another stage or stops. A gait with
+a ``check_trajectory(points)`` method (one that knows the walls of its scene) sees the
+planned references too, and a "would collide" goes back the same way. During the
 stage the link control block (eq. 41) tracks the references and the friction commands hold
 the stage's support modes; after ``duration_s`` the references hold the target for
 ``settle_s``, then the next stage switches the pads (eq. 2) at rest.
@@ -16,6 +18,7 @@ the robot's frame. It reads no state the observation does not carry.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -46,6 +49,7 @@ class StageLog:
     impossible: bool
     message: str
     predicted_points: np.ndarray  # (4, 2) targets in the stage's start frame (O1 at 0)
+    planning_s: float = 0.0  # wall time of the gait block and the reference-input block
 
 
 class GaitController:
@@ -133,6 +137,7 @@ class GaitController:
                 h + math.atan2(s, c))
 
     def _next_stage(self, obs: np.ndarray) -> None:
+        begin = time.perf_counter()
         start = self.chain(obs)
         goal = self.goal_in_frame(obs, start)
         if self.gait is None:
@@ -154,6 +159,7 @@ class GaitController:
             return
         self._log(stage, start, impossible=False, message="ok",
                   steps=round((stage.duration_s + stage.settle_s) / self.dt))
+        self.stages[-1].planning_s = time.perf_counter() - begin
         self._index += 1
         n = self.stages[-1].steps
         self._stage_start, self._stage_end = self._step, self._step + n
@@ -175,6 +181,11 @@ class GaitController:
         theta = np.abs(np.diff(traj.phi, axis=1))
         if theta.max() > self.params.hinge_range_rad:
             return None, "motion impossible: a rotary drive would leave its range"
+        check = getattr(self.gait, "check_trajectory", None)  # a gait that knows obstacles
+        if check is not None:
+            message = check(traj.points())
+            if message is not None:
+                return None, message
         return traj, "ok"
 
     def _finish(self, start: ChainState) -> None:

@@ -2,7 +2,8 @@
 
 ``models/scene.xml`` loaded as it is and ``build_model(RobotParams())`` are the same model
 (the XML holds the defaults; a test compares every array). A scene file of one's own that
-includes ``crawler.xml`` (a corridor, obstacles) gets the same parameters applied.
+includes ``crawler.xml`` gets the same parameters applied, and so does a scene with walls
+built from its ``crawler_env.scenes.SceneParams`` (a corridor, a bend, obstacles at any width).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 
 from crawler_env import consts
 from crawler_env.params import RobotParams
+from crawler_env.scenes import SceneParams, build_scene_spec
 
 # Fraction of a link's mass in element 4 (outer tube carrying the linear drive).
 ELEMENT_4_MASS_FRACTION = 2.0 / 3.0
@@ -24,16 +26,24 @@ ZERO_STROKE_SLACK_M = 1e-9
 
 
 def build_spec(params: RobotParams | None = None,
-               xml_file: str | os.PathLike[str] | None = None) -> mujoco.MjSpec:
+               xml_file: str | os.PathLike[str] | None = None, *,
+               scene: SceneParams | None = None) -> mujoco.MjSpec:
     """Return the scene's ``MjSpec`` with every parameter of ``params`` applied.
 
     Args:
         params: The robot's parameters (``RobotParams()`` if None).
         xml_file: A scene that includes the robot (``models/scene.xml`` if None).
+        scene: A scene with walls from its parameters instead of ``xml_file``.
     """
     p = RobotParams() if params is None else params
-    path = consts.SCENE_XML if xml_file is None else resolve_scene(xml_file)
-    spec = mujoco.MjSpec.from_file(str(path))
+    if scene is not None:
+        if xml_file is not None:
+            raise ValueError("give a scene file (xml_file) or SceneParams (scene), not both")
+        scene.check_fits(p)
+        spec = build_scene_spec(scene)
+    else:
+        path = consts.SCENE_XML if xml_file is None else resolve_scene(xml_file)
+        spec = mujoco.MjSpec.from_file(str(path))
 
     spec.option.timestep = p.timestep_s
     spec.option.impratio = p.impratio
@@ -114,14 +124,18 @@ def resolve_scene(xml_file: str | os.PathLike[str]) -> Path:
 
 
 def build_model(params: RobotParams | None = None,
-                xml_file: str | os.PathLike[str] | None = None) -> mujoco.MjModel:
-    """Compile the scene for ``params`` (defaults if ``None``); supports start fixed (f_max)."""
+                xml_file: str | os.PathLike[str] | None = None, *,
+                scene: SceneParams | None = None) -> mujoco.MjModel:
+    """Compile the scene for ``params`` (defaults if ``None``); supports start fixed (f_max).
+    ``scene``: build a scene with walls from its parameters (``crawler_env.scenes``)."""
     p = RobotParams() if params is None else params
+    if scene is not None:
+        scene.check_fits(p)
     try:
-        model = build_spec(p, xml_file).compile()
+        model = build_spec(p, xml_file, scene=scene).compile()
     except ValueError as exc:  # MuJoCo's compile error, e.g. a scene that does not parse
         raise ValueError(f"the scene {str(xml_file or consts.SCENE_XML)!r} does not compile: "
-                         f"{exc}") from None
+                         f"{' '.join(str(exc).split())}") from None
     for i in range(3):
         exact = (-p.dl_min_m[i], p.dl_max_m[i])
         model.jnt_range[model.joint(consts.SLIDE_JOINTS[i]).id] = exact
@@ -144,7 +158,7 @@ def element_extents(l0: float, l_max: float, r: float) -> tuple[float, float, fl
 def collision_extents(l0: float, l_max: float, r: float) -> tuple[float, float, float, float]:
     """Axial extents of the link's two collision capsules: element 4's from O_i (0), element
     5's to O_i+1 (l^0 in its slide frame); with the radius r they cover the pads too."""
-    a4, b4, a5, _ = element_extents(l0, l_max, r)
+    _, b4, a5, _ = element_extents(l0, l_max, r)
     return 0.0, b4, a5, l0
 
 

@@ -10,13 +10,14 @@ against the quasi-static prediction of the kinematics.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
-from controllers.gait import body_pose
+from controllers.gait import Gait, body_pose
 from controllers.gait_controller import GaitController
 from controllers.gaits import (
     GAITS,
@@ -50,6 +51,7 @@ class StageResult:
     friction_use: float  # largest |F_t| / (f_max N) of a fixed support: its holding margin
     impossible: bool
     message: str
+    planning_s: float = 0.0  # the gait block and the reference-input block, before it ran
 
 
 @dataclass
@@ -119,17 +121,23 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
              env_kwargs: dict | None = None, record: str | Path | None = None,
              walls: list[np.ndarray] | None = None,
              turn_rate_rad_per_s: float = GaitSettings.turn_rate_rad_per_s,
-             on_step: StepHook | None = None) -> CrawlResult:
+             on_step: StepHook | None = None,
+             gait_factory: Callable[[GaitSettings, tuple[float, float, float]], Gait] | None
+             = None) -> CrawlResult:
     """Run ``gait`` (a name of ``controllers.gaits.GAITS``) for ``cycles`` cycles, or, for
     ``goto``, until the goal (x_m, y_m, heading_deg) is reached or ``max_time_s``.
 
     ``turn_rate_rad_per_s``: a swing lasts at least |Δψ| / this (``GaitSettings``).
     ``on_step``: called as ``rollout``'s hook after reset and every step (a video's frames).
+    ``gait_factory``: a goal-seeking gait of one's own, made from the settings and the goal
+    in the controller's frame (``gait`` is then its label); like ``goto``, it runs on
+    ``CrawlerGoal`` until its ``reached`` or ``max_time_s``.
 
     ``record``: a ``.rrd`` file to write the episode to (the stages as events, the gait
     block's references as the ghost, ``walls`` drawn)."""
-    if gait not in GAITS:
+    if gait_factory is None and gait not in GAITS:
         raise ValueError(f"unknown gait {gait!r}; allowed: {sorted(GAITS)}")
+    seeks = gait == "goto" or gait_factory is not None
     check_scalar("stage_time_s", stage_time_s, *STAGE_TIME_RANGE_S)
     check_scalar("settle_s", settle_s, *SETTLE_RANGE_S)
     # Room for the slowest stage a gait can ask for (a half turn at the settings' turn
@@ -139,9 +147,9 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
     cycle_s = STAGES_PER_CYCLE * (longest_stage_s + settle_s)
     episode_s = max_time_s if max_time_s is not None else cycles * cycle_s + 2 * settle_s
     kwargs = {"action_mode": "absolute", "episode_time_s": episode_s, **(env_kwargs or {})}
-    if gait == "goto":  # the episode ends where the gait block's tolerances are met
+    if seeks:  # the episode ends where the gait block's tolerances are met
         kwargs.update(goal_tol_bl=GOTO_TOL_BL, goal_tol_heading_deg=GOTO_TOL_DEG)
-    env = make(GOAL_ENV_ID if gait == "goto" else LOCOMOTION_ENV_ID, **kwargs)
+    env = make(GOAL_ENV_ID if seeks else LOCOMOTION_ENV_ID, **kwargs)
     holder: dict = {}
     try:
         if record is not None:
@@ -151,7 +159,8 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
         made = {}
 
         def make_gait(goal_in_frame):
-            made["gait"] = GAITS[gait](settings, goal_in_frame, cycles)
+            made["gait"] = (gait_factory(settings, goal_in_frame) if gait_factory is not None
+                            else GAITS[gait](settings, goal_in_frame, cycles))
             return made["gait"]
 
         controller = GaitController.for_env(env, make_gait)
@@ -192,7 +201,7 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
                 name=log.name, fixed=log.fixed, duration_s=log.steps * u.dt,
                 max_slip_fixed_rel=float(np.max(run)) / l0 if len(run) else 0.0,
                 friction_use=float(uses[steps][:, list(log.fixed)].max()) if held else 0.0,
-                impossible=log.impossible, message=log.message))
+                impossible=log.impossible, message=log.message, planning_s=log.planning_s))
         gait_made = made.get("gait")
         if isinstance(gait_made, Inchworm):
             moved = gait_made.predicted_displacement_m(u.l0_m)
@@ -200,7 +209,7 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
         elif isinstance(gait_made, Stepper):
             result.predicted_cycle_m = math.hypot(gait_made.dx_m, gait_made.dy_m)
             result.predicted_turn_deg = math.degrees(gait_made.dpsi_rad)
-        if gait == "goto":
+        if seeks:
             final = controller.chain(episode.final_obs)
             made["gait"].goal = controller.goal_in_frame(episode.final_obs, final)
             result.goal = u.goal[0], u.goal[1], math.degrees(u.goal[2])

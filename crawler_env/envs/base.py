@@ -20,7 +20,7 @@ env never truncates itself.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import mujoco
@@ -32,6 +32,7 @@ from controllers.validation import check_choice, check_int, check_scalar
 from crawler_env import builder, consts, physics
 from crawler_env.params import RobotParams
 from crawler_env.physics import Indices, SupportMode
+from crawler_env.scenes import SceneParams
 
 DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
     "distance": 0.75, "elevation": -65.0, "azimuth": 90.0, "lookat": np.array([0.05, -0.05, 0.0]),
@@ -85,6 +86,8 @@ class CrawlerEnv(MujocoEnv):
 
     Args (keyword-only, shared by every task; each task's docstring has the full table):
         xml_file: Scene file including ``crawler.xml`` (a path, or a name in ``models/``).
+        scene: A scene with walls from its parameters (``crawler_env.scenes.SceneParams``:
+            a corridor, a bend, obstacles at any width) instead of ``xml_file``.
         robot_params: Lengths, masses, friction, drives, time step, solver; they replace the
             robot's values in ``xml_file`` (``RobotParams()`` equals ``models/crawler.xml``).
         frame_skip: Physics steps per env step, in [1, ``MAX_FRAME_SKIP``].
@@ -103,6 +106,9 @@ class CrawlerEnv(MujocoEnv):
     """
 
     metadata = {"render_modes": RENDER_MODES}  # noqa: RUF012 - Gymnasium's convention
+    physics_hook: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None
+    """Called after every physics step when set (e.g. to watch the contacts with walls
+    between two control steps); None steps the frames in one call."""
     reward_terms: tuple[str, ...] = ()
     """Names of the reward terms; ``info`` holds ``reward_<term>`` for each."""
     observation_structure: dict[str, slice] = {}  # noqa: RUF012 - set by each task
@@ -112,6 +118,7 @@ class CrawlerEnv(MujocoEnv):
         self,
         *,
         xml_file: str | None = None,
+        scene: SceneParams | None = None,
         robot_params: RobotParams | None = None,
         frame_skip: int = 10,
         action_mode: str = "delta",
@@ -131,8 +138,15 @@ class CrawlerEnv(MujocoEnv):
         if robot_params is not None and not isinstance(robot_params, RobotParams):
             raise ValueError(f"robot_params must be a RobotParams or None, got {robot_params!r}")
         self.params = RobotParams() if robot_params is None else robot_params
-        self.xml_file = str(builder.resolve_scene(consts.SCENE_XML if xml_file is None
-                                                  else xml_file))
+        if scene is not None and not isinstance(scene, SceneParams):
+            raise ValueError(f"scene must be a SceneParams or None, got {scene!r}")
+        if scene is not None and xml_file is not None:
+            raise ValueError("give xml_file or scene, not both")
+        self.scene = scene
+        if scene is not None:
+            scene.check_fits(self.params)
+        self.xml_file = str(scene.path if scene is not None else builder.resolve_scene(
+            consts.SCENE_XML if xml_file is None else xml_file))
         check_int("frame_skip", frame_skip, 1, MAX_FRAME_SKIP)
         self._check_episode_steps(frame_skip)
         self.action_mode = check_choice("action_mode", action_mode, ACTION_MODES)
@@ -230,7 +244,8 @@ class CrawlerEnv(MujocoEnv):
     # --- simulation set-up ----------------------------------------------------------------------
 
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        model = builder.build_model(self.params, self.xml_file)
+        model = (builder.build_model(self.params, scene=self.scene) if self.scene is not None
+                 else builder.build_model(self.params, self.xml_file))
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         return model, mujoco.MjData(model)
@@ -249,7 +264,12 @@ class CrawlerEnv(MujocoEnv):
     def _step_mujoco_simulation(self, ctrl: np.ndarray | list[float], n_frames: int) -> None:
         # Unlike MujocoEnv, no mj_rnePostConstraint: nothing here reads cacc/cfrc.
         self._ctrl_view[:] = ctrl
-        mujoco.mj_step(self.model, self.data, nstep=n_frames)
+        if self.physics_hook is None:
+            mujoco.mj_step(self.model, self.data, nstep=n_frames)
+            return
+        for _ in range(n_frames):  # the same steps, with a look after each
+            mujoco.mj_step(self.model, self.data)
+            self.physics_hook(self.model, self.data)
 
     # --- supports, eq. (2)-(3) ------------------------------------------------------------------
 

@@ -17,7 +17,7 @@ from gymnasium import spaces, utils
 
 from controllers.gait import SupportMode, body_pose
 from controllers.validation import check_choice, check_scalar, check_vector
-from crawler_env import physics
+from crawler_env import physics, scenes
 from crawler_env.envs.base import CrawlerEnv, Measured, ResetSpec
 
 TASKS = ("forward", "goal")
@@ -106,7 +106,8 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     ## Goals
     Drawn at reset (task "goal"): distance uniform in ``GOAL_DISTANCE_BL`` = [0.25, 3] BL,
     bearing and heading uniform in [−180°, 180°); or ``reset(options={"goal": (x_m, y_m,
-    heading_deg)})`` with |(x, y)| <= 3 BL.
+    heading_deg)})`` with |(x, y)| <= 3 BL. A scene with walls (``scene=SceneParams(...)`` or
+    a file from ``models/scenes``) sets its own goal, the far end of its passage.
 
     ## Info
     ``x_m``, ``y_m``, ``heading_deg`` (the pose), ``distance_to_goal_bl``,
@@ -124,7 +125,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     | goal_tol_bl, goal_tol_heading_deg | 0.03, 3 | success tolerances (task "goal") |
     | w_forward, w_progress, w_heading | 10, 10, 1 | reward weights, each in [0, 1e6] |
     | w_slip, w_effort, w_limit, w_success | 100, 1, 1, 100 | reward weights, each in [0, 1e6] |
-    | (the robot base's) | | ``xml_file``, ``robot_params``, ``action_mode``, ... (as there) |
+    | (the robot base's) | | ``xml_file``, ``scene``, ``robot_params``, ``action_mode``, ... |
 
     ## Version history
     - v0: initial release.
@@ -159,6 +160,8 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
             REWARD_TERMS, (w_forward, w_progress, w_heading, w_slip, w_effort, w_limit,
                            w_success), strict=True))
         CrawlerEnv.__init__(self, **kwargs)
+        info = scenes.scene_info(self.model)
+        self._scene_goal = None if info is None else info.goal
         self.body_length_m = float(self.l0_m.sum())
         self.total_mass_kg = float(self.model.body_subtreemass[0])
         self._fixed_cmd = list(self._modes)
@@ -199,6 +202,8 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
         bl = float(self.l0_m.sum())
         if "goal" in options or self.fixed_goal is not None:
             return check_goal(options.get("goal", self.fixed_goal), bl)
+        if self._scene_goal is not None:  # a scene with walls carries its own goal
+            return check_goal(self._scene_goal, bl)
         r = float(self.np_random.uniform(*GOAL_DISTANCE_BL)) * bl
         bearing, heading = self.np_random.uniform(-math.pi, math.pi, 2)
         return r * math.cos(bearing), r * math.sin(bearing), float(heading)
