@@ -35,6 +35,8 @@ class Walls:
     yaw_rad: np.ndarray
     names: tuple[str, ...] = ()
     _rot: np.ndarray = field(init=False, repr=False)
+    _cos: np.ndarray = field(init=False, repr=False)
+    _sin: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         c = np.asarray(self.centers_m, dtype=float).reshape(-1, 2)
@@ -50,6 +52,8 @@ class Walls:
             raise ValueError(f"Walls.names has {len(names)} names for {n} walls")
         put(self, "names", names)
         c_, s_ = np.cos(self.yaw_rad), np.sin(self.yaw_rad)
+        put(self, "_cos", c_)
+        put(self, "_sin", s_)
         put(self, "_rot", np.stack([np.stack([c_, -s_], -1), np.stack([s_, c_], -1)], -2))
 
     def __len__(self) -> int:
@@ -79,51 +83,53 @@ class Walls:
 
     def point_distance(self, points_m: np.ndarray) -> np.ndarray:
         """(..., n) distance from each point (..., 2) to each wall (0 inside)."""
-        local = self._local(np.asarray(points_m, dtype=float))
-        out = np.maximum(np.abs(local) - self.half_m, 0.0)
-        return np.hypot(out[..., 0], out[..., 1])
+        x, y = self._local(np.asarray(points_m, dtype=float))
+        return np.sqrt(_box_point2(x, y, self.half_m[:, 0], self.half_m[:, 1]))
 
-    def _local(self, p: np.ndarray) -> np.ndarray:
-        """Points (..., 2) in every wall's frame: (..., n, 2)."""
-        d = p[..., None, :] - self.centers_m
-        return np.einsum("nji,...nj->...ni", self._rot, d)
+    def _local(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points (..., 2) in every wall's frame: x and y, each (..., n)."""
+        dx = p[..., 0, None] - self.centers_m[:, 0]
+        dy = p[..., 1, None] - self.centers_m[:, 1]
+        c, s = self._cos, self._sin
+        return c * dx + s * dy, c * dy - s * dx
 
     def segment_distance(self, a_m: np.ndarray, b_m: np.ndarray) -> np.ndarray:
         """(..., n) distance from each segment a-b (each (..., 2)) to each wall (0 where they
         meet): the smaller of the endpoints' distances to the box and the box corners'
         distances to the segment, unless the segment crosses the box."""
-        a, b = self._local(np.asarray(a_m, dtype=float)), self._local(np.asarray(b_m, dtype=float))
-        h = self.half_m
-        ends = np.minimum(_box_point(a, h), _box_point(b, h))
-        d = b - a
-        dd = np.maximum((d * d).sum(-1), 1e-300)
-        best = ends
+        ax, ay = self._local(np.asarray(a_m, dtype=float))
+        bx, by = self._local(np.asarray(b_m, dtype=float))
+        hx, hy = self.half_m[:, 0], self.half_m[:, 1]
+        best = np.minimum(_box_point2(ax, ay, hx, hy), _box_point2(bx, by, hx, hy))
+        dx, dy = bx - ax, by - ay
+        dd = np.maximum(dx * dx + dy * dy, 1e-300)
         for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
-            corner = np.stack([sx * h[:, 0], sy * h[:, 1]], -1)
-            t = np.clip(((corner - a) * d).sum(-1) / dd, 0.0, 1.0)
-            q = a + t[..., None] * d - corner
-            best = np.minimum(best, np.hypot(q[..., 0], q[..., 1]))
-        return np.where(_crosses(a, d, h), 0.0, best)
+            cx, cy = sx * hx - ax, sy * hy - ay
+            t = np.clip((cx * dx + cy * dy) / dd, 0.0, 1.0)
+            qx, qy = t * dx - cx, t * dy - cy
+            best = np.minimum(best, qx * qx + qy * qy)
+        return np.where(_crosses(ax, ay, dx, dy, hx, hy), 0.0, np.sqrt(best))
 
 
-def _box_point(p: np.ndarray, h: np.ndarray) -> np.ndarray:
-    out = np.maximum(np.abs(p) - h, 0.0)
-    return np.hypot(out[..., 0], out[..., 1])
+def _box_point2(x: np.ndarray, y: np.ndarray, hx: np.ndarray, hy: np.ndarray) -> np.ndarray:
+    """Squared distance from local points to the box |x| <= hx, |y| <= hy."""
+    ox = np.maximum(np.abs(x) - hx, 0.0)
+    oy = np.maximum(np.abs(y) - hy, 0.0)
+    return ox * ox + oy * oy
 
 
-def _crosses(a: np.ndarray, d: np.ndarray, h: np.ndarray) -> np.ndarray:
+def _crosses(ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy: np.ndarray, hx: np.ndarray,
+             hy: np.ndarray) -> np.ndarray:
     """True where the segment a + t d, t in [0, 1], meets the box |x| <= h (Liang-Barsky)."""
-    t0 = np.zeros(a.shape[:-1])
-    t1 = np.ones(a.shape[:-1])
-    for k in range(2):
-        dk, ak = d[..., k], a[..., k]
-        safe = np.where(np.abs(dk) > 1e-15, dk, 1.0)
-        lo, hi = (-h[:, k] - ak) / safe, (h[:, k] - ak) / safe
-        lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
-        parallel = np.abs(dk) <= 1e-15
-        inside = np.abs(ak) <= h[:, k]
-        lo = np.where(parallel, np.where(inside, -np.inf, np.inf), lo)
-        hi = np.where(parallel, np.where(inside, np.inf, -np.inf), hi)
+    t0 = np.zeros(ax.shape)
+    t1 = np.ones(ax.shape)
+    for a, d, h in ((ax, dx, hx), (ay, dy, hy)):
+        flat = np.abs(d) <= 1e-15
+        safe = np.where(flat, 1.0, d)
+        enter, leave = (-h - a) / safe, (h - a) / safe
+        inside = np.abs(a) <= h
+        lo = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(enter, leave))
+        hi = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(enter, leave))
         t0, t1 = np.maximum(t0, lo), np.minimum(t1, hi)
     return t0 <= t1
 

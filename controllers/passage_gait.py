@@ -52,8 +52,11 @@ REACH = (X, X, F, F)
 PULL = (F, F, X, X)
 SHIFT = ENDS
 CYCLE = {"reach": "pull", "pull": "shift", "shift": "reach", "middle": "reach",
-         "inchworm": "reach"}
+         "inchworm": "reach", "straighten": "pull"}
 FAMILIES = ("reach", "pull", "shift", "middle")
+_NONE = (np.zeros((0, 4, 2)), np.zeros(0))
+END_M = 0.1
+"""The head is at the end of the passage when its cost-to-go is below this."""
 
 
 @dataclass(frozen=True)
@@ -70,13 +73,23 @@ class PassageSettings:
         sweep_rad, angle_step_rad: Candidate joint angles in ±sweep, at this step.
         n_lengths: Candidate lengths per link, from l_min to l_max.
         max_checks: Trajectory checks per stage before the planner gives up.
+        max_queue: Candidates kept per family, best first.
         min_progress_m: A stage must bring its moving supports this much nearer the goal.
         swing_cost_m_per_rad: Ranking: progress worth one radian of the largest swing.
+        max_swing_rad: Largest turn of a link in one stage: with O1 and O4 fixed the five
+            drives over-determine the closed chain, and their tracking errors then load the
+            fixed supports the more the farther the links turn (a 108° swing in 6 s slid
+            O1 by 1.6 mm).
         bend_cost_m_per_rad: Ranking: progress worth one radian of |θ2| + |θ3| at the target
             (a folded chain brings its tail nearer without moving on).
         straight_rad: The chain is straight when |θ2|, |θ3| are within this.
         stall_stages, stall_m: Give up when ``stall_stages`` stages brought the ends less
             than ``stall_m`` nearer the goal.
+        drag_ratio: f_min / f_max: the drag of a sliding free support in units of what a
+            fixed one holds.
+        max_holding_use: Largest friction use of a fixed support that a stage with two or
+            more fixed supports may need (``holding_use``; measured in physics it runs
+            0.05-0.3 above this quasi-static estimate).
     """
 
     radius_m: float
@@ -89,10 +102,14 @@ class PassageSettings:
     max_checks: int = 40
     min_progress_m: float = 0.003
     swing_cost_m_per_rad: float = 0.01
+    max_swing_rad: float = math.radians(60.0)
     bend_cost_m_per_rad: float = 0.04
     straight_rad: float = math.radians(2.0)
     stall_stages: int = 12
     stall_m: float = 0.01
+    drag_ratio: float = 0.1 / 0.6
+    max_holding_use: float = 0.5
+    max_queue: int = 60
 
     def __post_init__(self) -> None:
         check_scalar("radius_m", self.radius_m, 0.0, 1.0)
@@ -171,9 +188,14 @@ class PassageGait:
         lo, hi = np.asarray(settings.l_min_m), np.asarray(settings.l_max_m)
         m = max(settings.margin_m, 0.001)
         self._lo, self._hi = lo + m, hi - m
-        self._lengths = np.linspace(self._lo, self._hi, passage.n_lengths)  # (n, 3)
-        self._offsets = np.arange(-passage.sweep_rad, passage.sweep_rad + 1e-9,
-                                  passage.angle_step_rad)
+        self._grids = [  # the search's lengths (n, 3) and joint angles, coarse then fine
+            (np.linspace(self._lo, self._hi, n), np.arange(-passage.sweep_rad,
+                                                           passage.sweep_rad + 1e-9, step),
+             order)
+            for n, step, order in ((passage.n_lengths, passage.angle_step_rad, 0.5),
+                                   (2 * passage.n_lengths - 1, 0.5 * passage.angle_step_rad,
+                                    0.25))]
+        self._lengths, self._offsets, self._order = self._grids[0]
 
     # --- frames ----------------------------------------------------------------------------------
 
@@ -233,12 +255,21 @@ class PassageGait:
             lengths, self._pending_pull = self._pending_pull, None
             return self._take("inchworm", inchworm_stage(start, self.settings, reach=False,
                                                          forward=True, lengths=lengths))
-        if self._final or self._final_ready(start, pts):
+        at_end = float(self.map.cost_to_go(pts[3])) <= END_M
+        if self._final or self._final_ready(start, pts, at_end):
             self._goto.goal = self.goal
             stage = self._goto.stage(index, start)
             if stage is None:
                 return None
-            if self._stage_clear(stage, start):
+            mid = 0.5 * (np.asarray(self.settings.l_min_m) + np.asarray(self.settings.l_max_m))
+            if stage.modes == MIDDLE and np.abs(start.l_m - mid).max() > 0.005:
+                # a swing of both ends is held by the middle pair alone: at mid-stroke the
+                # pair is as long as the swinging arms, not shorter
+                self._goto._pending = None
+                stage = self._goto._recenter(start, forward=True)
+            elif not self._stage_clear(stage, start) and stage.modes == MIDDLE:
+                stage = self._goto.instead_of(stage, start, "")  # a quarter of the step
+            if stage is not None and self._stage_clear(stage, start):
                 self._final = True
                 return self._take("goto", stage)
             self._final = False
@@ -251,12 +282,24 @@ class PassageGait:
         inch = self._inchworm(start, pts)
         if inch is not None:
             return inch
-        first = CYCLE[self._last]
-        for family in (first, *(f for f in FAMILIES if f != first)):
-            self._queue = self._candidates(family, start, pts)
-            stage = self._next_checked(start)
+        if at_end and self._last != "straighten":
+            stage = self._straighten(start, pts)
             if stage is not None:
                 return stage
+        first = CYCLE[self._last]
+        try:
+            for grid in self._grids:  # the fine grid only where the coarse one finds nothing
+                self._lengths, self._offsets, self._order = grid
+                for family in (first, *(f for f in FAMILIES if f != first)):
+                    self._queue = self._candidates(family, start, pts)
+                    stage = self._next_checked(start)
+                    if stage is not None:
+                        return stage
+        finally:
+            self._lengths, self._offsets, self._order = self._grids[0]
+        stage = self._straighten(start, pts)
+        if stage is not None:
+            return stage
         self.failure = ("no plan found: no stage brings the chain on without a link coming "
                         f"within {1e3 * self.passage.clearance_m:.1f} mm of a wall")
         return None
@@ -273,15 +316,16 @@ class PassageGait:
         n = self.passage.stall_stages
         return len(self._ends) > n and self._ends[-n - 1] - u < self.passage.stall_m
 
-    def _final_ready(self, start: ChainState, pts: np.ndarray) -> bool:
-        """The chain is straight, heads within 30° of the goal's heading, and the straight
-        chain slid from here to the goal pose stays clear of the walls."""
+    def _final_ready(self, start: ChainState, pts: np.ndarray, at_end: bool) -> bool:
+        """The chain is straight, heads within 30° of the goal's heading (or its head is at
+        the end of the passage), and the straight chain slid and turned from here to the
+        goal pose stays clear of the walls."""
         theta = np.diff(start.phi_rad)
         if np.any(np.abs(_wrap(theta)) > 1.5 * self.passage.straight_rad):
             return False
         x, y, h = body_pose(pts)
         gx, gy, gh = self.world_goal
-        if abs(_wrap(np.array(gh - h))) > math.radians(30.0):
+        if abs(_wrap(np.array(gh - h))) > math.radians(30.0) and not at_end:
             return False
         k = np.linspace(0.0, 1.0, 25)[:, None]
         half = 0.5 * float(np.sum(start.l_m))
@@ -320,12 +364,27 @@ class PassageGait:
                                                          forward=True, lengths=lengths))
         return None
 
+    def _straighten(self, start: ChainState, pts: np.ndarray) -> Stage | None:
+        """O1 and O4 fixed, O2 and O3 onto the line between them (the paper's configuration
+        change with new lengths): the straight chain that ``Goto`` starts from."""
+        span = float(np.hypot(*(pts[3] - pts[0])))
+        if not self._lo.sum() <= span <= self._hi.sum() or np.all(
+                np.abs(_wrap(np.diff(start.phi_rad))) <= self.passage.straight_rad):
+            return None
+        lengths = fit_lengths(start.l_m, span, self._lo, self._hi)
+        u = (pts[3] - pts[0]) / span
+        target = pts[0] + np.concatenate(([0.0], np.cumsum(lengths)))[:, None] * u
+        stage = self._stage_of(Candidate("straighten", SHIFT, target, 0.0, 0.0), start)
+        if stage is None or not self._stage_clear(stage, start):
+            return None
+        return self._take("straighten", stage)
+
     # --- candidates ------------------------------------------------------------------------------
 
     def _candidates(self, family: str, start: ChainState, pts: np.ndarray) -> list[Candidate]:
         """The family's candidate targets that keep clear, in order, ranked (best first)."""
         phi = np.asarray(start.phi_rad, dtype=float)
-        near = self.walls.near(pts[0], float(np.sum(self.settings.l_max_m)) * 1.5)
+        near = self.walls.near(pts[0], float(np.sum(self.settings.l_max_m)) + 0.05)
         cost = self.map.cost_to_go
         u_now = cost(pts)
         if family == "reach":  # O3 from O2, then O4 from O3
@@ -335,9 +394,9 @@ class PassageGait:
             b, c, s1, s2 = self._arm(pts[2], phi[2], 1, 0, near, -1)
             moving = (1, 0)
         elif family == "middle":
-            return self._middle(pts, phi, near, u_now)
+            return self._ranked(family, *self._middle(pts, phi, near, u_now), pts, phi)
         else:
-            return self._shift(pts, phi, near, u_now)
+            return self._ranked(family, *self._shift(pts, phi, near, u_now), pts, phi)
         if len(b) == 0:
             return []
         ub, uc = cost(b), cost(c)
@@ -346,15 +405,12 @@ class PassageGait:
         sign = 1.0 if family == "reach" else -1.0
         # in order along the passage: each support at least half its link nearer the goal
         # (reach) or farther from it (pull) than the one it hangs from
-        ok = (sign * (anchor_u - ub) >= 0.5 * s1) & (sign * (ub - uc) >= 0.5 * s2)
+        ok = (sign * (anchor_u - ub) >= self._order * s1) & (sign * (ub - uc) >= self._order * s2)
         progress = (u_now[far] - uc) + 0.5 * (u_now[mid] - ub)
         ok &= np.isfinite(progress) & (progress >= self.passage.min_progress_m)
-        out = []
-        for k in np.flatnonzero(ok):
-            target = pts.copy()
-            target[mid], target[far] = b[k], c[k]
-            out.append(self._rank(family, target, pts, phi, float(progress[k])))
-        return sorted(out, key=lambda cand: -cand.score)
+        targets = np.repeat(pts[None], int(ok.sum()), axis=0)
+        targets[:, mid], targets[:, far] = b[ok], c[ok]
+        return self._ranked(family, targets, progress[ok], pts, phi)
 
     def _arm(self, base: np.ndarray, phi_base: float, first: int, second: int, near: Walls,
              direction: int) -> tuple[np.ndarray, ...]:
@@ -377,14 +433,17 @@ class PassageGait:
         a2 = a1g[:, None] + self._offsets[None]  # (m, na)
         l2 = self._lengths[:, second]
         c = b[:, None, None] + d * (l2[None, :, None, None] * _u(a2)[:, None])  # (m, nl, na, 2)
-        bb = np.broadcast_to(b[:, None, None], c.shape)
-        clear = near.segment_distance(bb, c).min(axis=-1, initial=np.inf) >= req
-        bi = np.broadcast_to(np.arange(clear.shape[0])[:, None, None], clear.shape)[clear]
-        return (b[bi], c[clear], l1g[bi],
-                np.broadcast_to(l2[None, :, None], clear.shape)[clear])
+        bi = np.broadcast_to(np.arange(len(b))[:, None, None], c.shape[:3]).reshape(-1)
+        l2g = np.broadcast_to(l2[None, :, None], c.shape[:3]).reshape(-1)
+        c = c.reshape(-1, 2)
+        # the map's free cells first (a cheap sift), then the exact distance of the link
+        free = self.map.distance_to_walls(c) >= req - self.map.cell_m
+        bi, l2g, c = bi[free], l2g[free], c[free]
+        clear = near.segment_distance(b[bi], c).min(axis=-1, initial=np.inf) >= req
+        return b[bi[clear]], c[clear], l1g[bi[clear]], l2g[clear]
 
     def _shift(self, pts: np.ndarray, phi: np.ndarray, near: Walls, u_now: np.ndarray
-               ) -> list[Candidate]:
+               ) -> tuple[np.ndarray, np.ndarray]:
         """O1 and O4 fixed: O2 from O1 and O3 from O4 at every angle and length, link 2 closing
         the chain within its limits."""
         req = self.passage.required_m
@@ -398,7 +457,7 @@ class PassageGait:
             axis=-1, initial=np.inf) >= req
         o2, o3 = o2[k2], o3[k3]
         if len(o2) == 0 or len(o3) == 0:
-            return []
+            return _NONE
         cost = self.map.cost_to_go
         u2, u3 = cost(o2), cost(o3)
         d = o3[None] - o2[:, None]  # (n2, n3, 2)
@@ -411,24 +470,23 @@ class PassageGait:
         ok &= (np.abs(th2) <= joint) & (np.abs(th3) <= joint)
         l1 = np.hypot(*(o2 - pts[0]).T)
         l3 = np.hypot(*(pts[3] - o3).T)
-        ok &= (u_now[0] - u2[:, None] >= 0.5 * l1[:, None])
-        ok &= (u2[:, None] - u3[None] >= 0.5 * l2)
-        ok &= (u3[None] - u_now[3] >= 0.5 * l3[None])
+        k = self._order
+        ok &= (u_now[0] - u2[:, None] >= k * l1[:, None])
+        ok &= (u2[:, None] - u3[None] >= k * l2)
+        ok &= (u3[None] - u_now[3] >= k * l3[None])
         progress = (u_now[1] - u2)[:, None] + (u_now[2] - u3)[None]
         ok &= np.isfinite(progress) & (progress >= self.passage.min_progress_m)
         i2, i3 = np.nonzero(ok)
         if len(i2) == 0:
-            return []
+            return _NONE
         seg = near.segment_distance(o2[i2], o3[i3]).min(axis=-1, initial=np.inf) >= req
-        out = []
-        for j2, j3 in zip(i2[seg], i3[seg], strict=True):
-            target = pts.copy()
-            target[1], target[2] = o2[j2], o3[j3]
-            out.append(self._rank("shift", target, pts, phi, float(progress[j2, j3])))
-        return sorted(out, key=lambda cand: -cand.score)
+        i2, i3 = i2[seg], i3[seg]
+        targets = np.repeat(pts[None], len(i2), axis=0)
+        targets[:, 1], targets[:, 2] = o2[i2], o3[i3]
+        return targets, progress[i2, i3]
 
     def _middle(self, pts: np.ndarray, phi: np.ndarray, near: Walls, u_now: np.ndarray
-                ) -> list[Candidate]:
+                ) -> tuple[np.ndarray, np.ndarray]:
         """O2 and O3 fixed: O1 swings behind O2 and O4 ahead of O3."""
         req = self.passage.required_m
         a1 = phi[1] - self._offsets
@@ -443,33 +501,43 @@ class PassageGait:
         cost = self.map.cost_to_go
         g1 = u_now[0] - cost(o1)
         g4 = u_now[3] - cost(o4)
-        ok1 = (cost(o1) - u_now[1] >= 0.5 * np.hypot(*(pts[1] - o1).T)) & (g1 >= 0)
-        ok4 = (u_now[2] - cost(o4) >= 0.5 * np.hypot(*(o4 - pts[2]).T)) & (g4 >= 0)
-        if not ok1.any() or not ok4.any():
-            return []
-        out = []
-        best1 = np.argsort(-np.where(ok1, g1, -np.inf))[:5]
-        best4 = np.argsort(-np.where(ok4, g4, -np.inf))[:5]
-        for j1 in best1[ok1[best1]]:
-            for j4 in best4[ok4[best4]]:
-                progress = float(g1[j1] + g4[j4])
-                if progress < self.passage.min_progress_m:
-                    continue
-                target = pts.copy()
-                target[0], target[3] = o1[j1], o4[j4]
-                out.append(self._rank("middle", target, pts, phi, progress))
-        return sorted(out, key=lambda cand: -cand.score)
+        k = self._order
+        ok1 = (cost(o1) - u_now[1] >= k * np.hypot(*(pts[1] - o1).T)) & (g1 >= 0)
+        ok4 = (u_now[2] - cost(o4) >= k * np.hypot(*(o4 - pts[2]).T)) & (g4 >= 0)
+        j1, j4 = np.flatnonzero(ok1), np.flatnonzero(ok4)
+        if not len(j1) or not len(j4):
+            return _NONE
+        i1, i4 = (a.ravel() for a in np.meshgrid(j1, j4, indexing="ij"))
+        progress = g1[i1] + g4[i4]
+        keep = progress >= self.passage.min_progress_m
+        targets = np.repeat(pts[None], int(keep.sum()), axis=0)
+        targets[:, 0], targets[:, 3] = o1[i1[keep]], o4[i4[keep]]
+        return targets, progress[keep]
 
-    def _rank(self, family: str, target: np.ndarray, pts: np.ndarray, phi: np.ndarray,
-              progress: float) -> Candidate:
-        d = np.diff(target, axis=0)
-        angles = np.arctan2(d[:, 1], d[:, 0])
-        swing = np.abs(_wrap(angles - phi)).max()
-        bend = np.abs(_wrap(np.diff(angles))).sum()
+    def _ranked(self, family: str, targets: np.ndarray, progress: np.ndarray, pts: np.ndarray,
+                phi: np.ndarray) -> list[Candidate]:
+        """The candidates whose fixed supports can hold the move (``holding_use`` of the
+        straight-line move, a first sift), best score first, at most ``max_queue``."""
+        if not len(targets):
+            return []
+        modes = {"reach": REACH, "pull": PULL, "shift": SHIFT, "middle": MIDDLE}[family]
+        fixed = tuple(m is X for m in modes)
+        path = pts[None, None] + np.array([0.0, 0.5, 1.0])[None, :, None, None] * (
+            targets - pts[None])[:, None]
+        use = holding_use(path, fixed, self.passage.drag_ratio).max(axis=-1)
+        keep = use <= self.passage.max_holding_use
+        targets, progress = targets[keep], progress[keep]
+        d = np.diff(targets, axis=1)
+        angles = np.arctan2(d[..., 1], d[..., 0])
+        swing = np.abs(_wrap(angles - phi)).max(axis=-1)
+        keep = swing <= self.passage.max_swing_rad
+        targets, progress, swing, angles = targets[keep], progress[keep], swing[keep], angles[keep]
+        bend = np.abs(_wrap(np.diff(angles, axis=-1))).sum(axis=-1)
         score = (progress - self.passage.swing_cost_m_per_rad * swing
                  - self.passage.bend_cost_m_per_rad * bend)
-        modes = {"reach": REACH, "pull": PULL, "shift": SHIFT, "middle": MIDDLE}[family]
-        return Candidate(family, modes, target, progress, score)
+        order = np.argsort(-score)[:self.passage.max_queue]
+        return [Candidate(family, modes, targets[k], float(progress[k]), float(score[k]))
+                for k in order]
 
     # --- checks ----------------------------------------------------------------------------------
 
@@ -517,9 +585,48 @@ class PassageGait:
         if np.abs(np.diff(traj.phi, axis=1)).max() > self.passage.max_joint_rad + 0.3:
             return False
         pts = traj.points() + self.offset_m
-        near = self.walls.near(pts[0, 0], float(np.sum(self.settings.l_max_m)) * 1.5)
+        if sum(stage.fixed) >= 2:  # the fixed pair must hold the free supports' drag (eq. 3)
+            use = float(holding_use(pts, stage.fixed, self.passage.drag_ratio).max())
+            if use > self.passage.max_holding_use:
+                return False
+            self.last_holding_use = use
+        near = self.walls.near(pts[0, 0], float(np.sum(self.settings.l_max_m)) + 0.05)
         return bool(chain_clearance(pts, near, self.passage.radius_m).min()
                     >= self.passage.clearance_m)
+
+
+def holding_use(points_m: np.ndarray, fixed: tuple[bool, ...], drag_ratio: float) -> np.ndarray:
+    """(..., N - 1) the friction use the fixed supports need along paths of the chain
+    (..., N, 4, 2), quasi-static: each moving free support drags with f_min N against its
+    motion (``drag_ratio`` = f_min / f_max, in units of the f_max N a fixed support holds;
+    equal normal loads), and the first and last fixed supports hold the resultant and its
+    moment about their midpoint, each taking half the resultant and the moment as a couple.
+    1 means a fixed support at the edge of its friction cone (eq. 3 fails); with one fixed
+    support a moment cannot be held (inf)."""
+    p = np.asarray(points_m, dtype=float)
+    v = np.diff(p, axis=-3)  # (..., N - 1, 4, 2) the motion between samples
+    mid = 0.5 * (p[..., 1:, :, :] + p[..., :-1, :, :])
+    speed = np.hypot(v[..., 0], v[..., 1])
+    moving = (speed > 1e-7) & ~np.asarray(fixed)
+    drag = -drag_ratio * np.where(moving[..., None], v / np.maximum(speed, 1e-12)[..., None],
+                                  0.0)  # the floor's force on the free supports
+    k = np.flatnonzero(fixed)
+    if len(k) == 0:
+        return np.full(v.shape[:-2], np.inf)
+    resultant = -drag.sum(axis=-2)  # what the fixed supports must supply
+    if len(k) == 1:
+        arm = mid - mid[..., k[0]:k[0] + 1, :]
+        moment = (arm[..., 0] * drag[..., 1] - arm[..., 1] * drag[..., 0]).sum(axis=-1)
+        return np.where(np.abs(moment) > 1e-9, np.inf,
+                        np.hypot(resultant[..., 0], resultant[..., 1]))
+    a, b = mid[..., k[0], :], mid[..., k[-1], :]
+    arm = mid - 0.5 * (a + b)[..., None, :]
+    moment = -(arm[..., 0] * drag[..., 1] - arm[..., 1] * drag[..., 0]).sum(axis=-1)
+    e = b - a
+    d = np.maximum(np.hypot(e[..., 0], e[..., 1]), 1e-9)
+    q = (moment / d / d)[..., None] * np.stack([-e[..., 1], e[..., 0]], -1)
+    f1, f2 = 0.5 * resultant - q, 0.5 * resultant + q
+    return np.maximum(np.hypot(f1[..., 0], f1[..., 1]), np.hypot(f2[..., 0], f2[..., 1]))
 
 
 @dataclass
