@@ -232,14 +232,16 @@ class PassageGait:
             self._final = False
             self._goto._pending = None
         self._pending_pull = None
-        return self._next_checked(start)
+        with np.errstate(invalid="ignore"):
+            return self._next_checked(start)
 
     # --- the gait block --------------------------------------------------------------------------
 
     def stage(self, index: int, start: ChainState) -> Stage | None:
         begin = time.perf_counter()
         try:
-            return self._stage(index, start)
+            with np.errstate(invalid="ignore"):  # inf - inf where a point is off the map
+                return self._stage(index, start)
         finally:
             self.planning_s.append(time.perf_counter() - begin)
 

@@ -260,9 +260,10 @@ def _recorder(env: gym.Env, path: str | Path, holder: dict, walls, name: str) ->
     return RerunRecorder(env, path, recording_name=name, reference=reference, walls=walls)
 
 
-def plot_paths(result: CrawlResult, path: str | Path, walls=None) -> Path:
+def plot_paths(result: CrawlResult, path: str | Path, walls=None, route=None,
+               title: str | None = None) -> Path:
     """PNG of the paths of O1..O4 over the floor, the stages marked, the robot drawn at every
-    stage start."""
+    stage start; ``walls`` (polygons) filled, ``route`` (a polyline) dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -283,14 +284,16 @@ def plot_paths(result: CrawlResult, path: str | Path, walls=None) -> Path:
     if walls is not None:
         for poly in walls:
             ax.fill(*np.asarray(poly).T, color="0.6", alpha=0.8)
+    if route is not None and len(route):
+        ax.plot(*np.asarray(route).T, "--", color="0.2", lw=0.8, label="route")
     if result.goal is not None:
         gx, gy, gh = result.goal
         ax.plot(gx, gy, "k*", ms=12, label="goal")
         ax.arrow(gx, gy, 0.08 * math.cos(math.radians(gh)), 0.08 * math.sin(math.radians(gh)),
                  width=0.004, color="k")
     s = result.summary()
-    ax.set_title(f"{result.gait}: {s['displacement_m']:.3f} m in {s['sim_time_s']:.1f} s, "
-                 f"{len(result.stages)} stages (red: fixed, blue: free)")
+    ax.set_title(title or f"{result.gait}: {s['displacement_m']:.3f} m in {s['sim_time_s']:.1f} "
+                 f"s, {len(result.stages)} stages (red: fixed, blue: free)", fontsize=10)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -110,10 +110,12 @@ def prepare(scene: str, *, width_m: float | None = None, seed: int = 0,
                   goal=(float(gx), float(gy), float(math.degrees(gh))), settings=settings,
                   width_m=width, bound_m=bound)
     if bound is not None and width < bound:
+        why = (f"a link of the shortest stroke, {min(p.l_min_m):g} m, must turn the corner"
+               if scenes.SCENES[name].corners else
+               f"the links are {2 * p.support_radius_m:g} m wide")
         out.refusal = (f"refused before motion: the {name} is {width:g} m wide, narrower than "
                        f"the {bound:.4f} m that any configuration sequence of this robot needs "
-                       f"with {1e3 * clearance:g} mm clearance (shortest link "
-                       f"{min(p.l_min_m):g} m, links {2 * p.support_radius_m:g} m wide)")
+                       f"with {1e3 * clearance:g} mm clearance ({why})")
         return out
     begin = time.perf_counter()
     start = _straight_chain((0.0, 0.0, 0.0), p)

@@ -28,6 +28,8 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "plan_maps_cmd",
     "crawl_cmd",
     "goto_cmd",
+    "scenes_cmd",
+    "passages_cmd",
     "gait_sweep_cmd",
     "regions_cmd",
     "figures_cmd",

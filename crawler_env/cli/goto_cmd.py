@@ -1,4 +1,5 @@
-"""``crawler goto``: the goal-seeking gait block, from the start to a goal pose."""
+"""``crawler goto``: the goal-seeking gait block, from the start to a goal pose, on the
+open plane or through a scene with walls (``--scene``)."""
 
 from __future__ import annotations
 
@@ -10,9 +11,11 @@ from pathlib import Path
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.gaits import STAGE_TIME_RANGE_S
     from crawler_env.budget import add_bounded
+    from crawler_env.passages import CLEARANCE_RANGE_M, DEFAULT_CLEARANCE_M
+    from crawler_env.scenes import MAX_SEED, SCENES
 
     p = subparsers.add_parser(
-        "goto", help="crawl to a goal pose (x, y, heading) on the plane",
+        "goto", help="crawl to a goal pose (x, y, heading), on the plane or through a scene",
         description=(
             "Plan stages from the start (the straight chain along +x, its midpoint at the "
             "origin) to the goal pose and run them in closed-loop physics on CrawlerGoal-v0, "
@@ -20,18 +23,38 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "crawl (inchworm), turn to the goal's heading, step onto it. A stage the corrector "
             "declares impossible goes back to the gait block, which offers a smaller one. The "
             "pose is the midpoint of O1 and O4 and the direction from O1 to O4. Reached: "
-            "within 1 % of BL and 1°. Exit code 0 when reached, 1 when not."))
-    add_bounded(p, "--x", type=float, lo=-10.0, hi=10.0, required=True, metavar="M",
-                help="goal x [m], in {range}")
-    add_bounded(p, "--y", type=float, lo=-10.0, hi=10.0, required=True, metavar="M",
-                help="goal y [m], in {range}")
+            "within 1 %% of BL and 1°. With --scene the gait block reads the scene's walls "
+            "and plans every stage clear of them (the passage planner: inchworm on straight "
+            "stretches, the chain folded round corners with the rotary drives and shortened "
+            "with the telescopic links where the passage is tight); without a goal the "
+            "scene's own (the far end of its passage). A width narrower than the narrowest "
+            "this robot could pass is refused before motion. Exit code 0 when reached, 1 when "
+            f"not (or refused, with the reason). Scenes: {', '.join(SCENES)} (crawler scenes)."))
+    p.add_argument("--scene", default=None, metavar="NAME",
+                   help="a scene with walls: one of crawler scenes, or an MJCF file that "
+                        "includes the robot and names its walls wall_* (default: the open "
+                        "plane)")
+    add_bounded(p, "--width", type=float, lo=0.0, hi=1.0, lo_open=True, default=None,
+                metavar="M", help="width of the scene's passage [m], in {range} (default: "
+                                  "the scene's; each scene has its own largest width)")
+    add_bounded(p, "--seed", type=int, lo=0, hi=MAX_SEED, default=0,
+                help="layout of the seeded scenes (s-bend, gap, field), in {range} (default 0)")
+    add_bounded(p, "--clearance", type=float, lo=CLEARANCE_RANGE_M[0],
+                hi=CLEARANCE_RANGE_M[1], default=DEFAULT_CLEARANCE_M, metavar="M",
+                help="room every link keeps from every wall in every planned stage [m], in "
+                     f"{{range}} (default {DEFAULT_CLEARANCE_M:g})")
+    add_bounded(p, "--x", type=float, lo=-10.0, hi=10.0, default=None, metavar="M",
+                help="goal x [m], in {range} (required without --scene)")
+    add_bounded(p, "--y", type=float, lo=-10.0, hi=10.0, default=None, metavar="M",
+                help="goal y [m], in {range} (required without --scene)")
     add_bounded(p, "--heading", type=float, lo=-360.0, hi=360.0, default=0.0, metavar="DEG",
                 help="goal heading [deg], in {range} (default 0); the goal must lie "
                         "within 3 BL (1.8 m) of the start, and one the robot cannot reach "
                         "within --max-time (whole strokes, turns at 0.3 rad/s) is refused "
                         "before the run")
-    add_bounded(p, "--max-time", type=float, lo=0.0, hi=3600.0, lo_open=True, default=180.0,
-                metavar="S", help="simulated time allowed [s], in {range} (default 180)")
+    add_bounded(p, "--max-time", type=float, lo=0.0, hi=3600.0, lo_open=True, default=None,
+                metavar="S", help="simulated time allowed [s], in {range} (default 180; 300 "
+                                  "with --scene)")
     add_bounded(p, "--stage-time", type=float, lo=STAGE_TIME_RANGE_S[0],
                 hi=STAGE_TIME_RANGE_S[1], default=1.3, metavar="S",
                 help="duration of an inchworm stage [s], in {range} (default 1.3)")
@@ -43,24 +66,34 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "time; needs MUJOCO_GL=egl or osmesa without a display)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: reached, final_pose, position_error_m, "
-                        "heading_error_deg, stages_run, replans, sim_time_s, wall_time_s")
+                        "heading_error_deg, stages_run, replans, sim_time_s, wall_time_s; "
+                        "with --scene also collisions (count, max_penetration_m, "
+                        "contact_time_s, max_force_n), min_clearance_m, path_length_m, the "
+                        "scene, width_m, bound_m, reason, planning_ms and the stages")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.scene is not None:
+        return _run_scene(args)
+    if args.width is not None:
+        raise ValueError("--width sets the width of a scene's passage: give --scene NAME")
+    if args.x is None or args.y is None:
+        raise ValueError("--x and --y are required without --scene")
     from crawler_env.cli.crawl_cmd import _record_path
     from crawler_env.crawl import goto_summary, plot_paths, run_gait
     from crawler_env.io import atomic_open
     from crawler_env.video import FrameGrabber
 
+    max_time = 180.0 if args.max_time is None else args.max_time
     goal = (args.x, args.y, args.heading)
-    check_goal_in_time(goal, args.max_time, args.stage_time)
+    check_goal_in_time(goal, max_time, args.stage_time)
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / "goto.rrd")
     grab = FrameGrabber(speedup=4.0) if args.gif else None
     try:
         result = run_gait("goto", stage_time_s=args.stage_time, settle_s=0.2, goal=goal,
-                          max_time_s=args.max_time, record=record, on_step=grab)
+                          max_time_s=max_time, record=record, on_step=grab)
         summary = goto_summary(result)
         summary["outputs"] = {"plot": str(plot_paths(result, args.out / "goto.png"))}
         if grab is not None:
@@ -75,15 +108,84 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        x, y, h = summary["final_pose"]
-        print(f"crawler goto: {'REACHED' if summary['reached'] else 'NOT REACHED'} "
-              f"({x:.4f}, {y:.4f}, {h:.2f}°) in {summary['sim_time_s']:.1f} s simulated, "
-              f"{summary['stages_run']} stages, {summary['replans']} replans")
-        print(f"  errors: {1e3 * summary['position_error_m']:.2f} mm, "
-              f"{summary['heading_error_deg']:.2f}°")
-        for name, path in summary["outputs"].items():
-            print(f"  {name:10s}: {path}")
+        _print(summary)
     return 0 if summary["reached"] else 1
+
+
+def _run_scene(args: argparse.Namespace) -> int:
+    """``crawler goto --scene``: the passage planner in physics."""
+    from crawler_env import passages
+    from crawler_env.cli.crawl_cmd import _record_path
+    from crawler_env.crawl import plot_paths
+    from crawler_env.io import atomic_open
+    from crawler_env.video import FrameGrabber
+
+    given = (args.x, args.y)
+    if (given[0] is None) != (given[1] is None):
+        raise ValueError("give both --x and --y (or neither: the scene's own goal)")
+    goal = None if given[0] is None else (args.x, args.y, args.heading)
+    task = passages.prepare(args.scene, width_m=args.width, seed=args.seed, goal=goal,
+                            clearance_m=args.clearance)
+    max_time = passages.DEFAULT_MAX_TIME_S if args.max_time is None else args.max_time
+    args.out.mkdir(parents=True, exist_ok=True)
+    moving = not task.refusal
+    record = _record_path(args.out / "goto.rrd") if moving and not args.no_record else None
+    grab = FrameGrabber(speedup=4.0) if args.gif and moving else None
+    try:
+        result = passages.run(task, stage_time_s=args.stage_time, max_time_s=max_time,
+                              record=record, on_step=grab)
+        summary = passages.summary(result)
+        summary["outputs"] = {}
+        if result.crawl is not None:
+            title = (f"{task.name} {task.width_m:g} m: "
+                     f"{'reached' if result.reached else 'not reached'} in "
+                     f"{summary['sim_time_s']:.1f} s, {summary['stages_run']} stages, "
+                     f"{summary['collisions']['count']} wall contacts, clearance >= "
+                     f"{1e3 * summary['min_clearance_m']:.1f} mm")
+            summary["outputs"]["plot"] = str(plot_paths(
+                result.crawl, args.out / "goto.png", walls=list(task.walls.corners()),
+                route=task.map.route_m, title=title))
+        if grab is not None:
+            summary["outputs"]["gif"] = str(grab.save(args.out / "goto.gif"))
+    finally:
+        if grab is not None:
+            grab.close()
+    if record is not None:
+        summary["outputs"]["recording"] = str(record)
+    with atomic_open(args.out / "goto.json") as fh:
+        json.dump(summary, fh, indent=2)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print(summary)
+    return 0 if summary["reached"] else 1
+
+
+def _print(summary: dict) -> None:
+    x, y, h = summary["final_pose"]
+    scene = f" through {summary['scene']} ({summary['width_m']:g} m)" if "scene" in summary \
+        else ""
+    print(f"crawler goto{scene}: {'REACHED' if summary['reached'] else 'NOT REACHED'} "
+          f"({x:.4f}, {y:.4f}, {h:.2f}°) in {summary['sim_time_s']:.1f} s simulated, "
+          f"{summary['stages_run']} stages, {summary['replans']} replans")
+    print(f"  errors: {1e3 * summary['position_error_m']:.2f} mm, "
+          f"{summary['heading_error_deg']:.2f}°")
+    if "collisions" in summary:
+        c = summary["collisions"]
+        clear = summary["min_clearance_m"]
+        print(f"  walls: {c['count']} contacts ({c['contact_time_s']:.3f} s, max penetration "
+              f"{1e3 * c['max_penetration_m']:.2f} mm, max force {c['max_force_n']:.2f} N), "
+              "min clearance "
+              + ("-" if clear is None else f"{1e3 * clear:.1f} mm")
+              + f", path {summary['path_length_m']:.3f} m")
+        if summary.get("planning_ms"):
+            pm = summary["planning_ms"]
+            print(f"  planning per stage: median {pm['median']:.1f} ms, p95 {pm['p95']:.1f} "
+                  f"ms, max {pm['max']:.1f} ms (map {summary['map_time_s']:.2f} s)")
+        if summary.get("reason"):
+            print(f"  reason: {summary['reason']}")
+    for name, path in summary["outputs"].items():
+        print(f"  {name:10s}: {path}")
 
 
 def check_goal_in_time(goal: tuple[float, float, float], max_time_s: float,
