@@ -124,9 +124,18 @@ class SceneParams:
 
 # --- the layouts -----------------------------------------------------------------------------
 
+DIGITS = 6
+"""Decimals of every length and angle of a layout (µm): the file holds them exactly."""
+
+
 def _box(x0: float, x1: float, y0: float, y1: float) -> tuple[float, float, float, float, float]:
     """An axis-aligned wall from its extents: (cx, cy, hx, hy, yaw)."""
-    return (0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * abs(x1 - x0), 0.5 * abs(y1 - y0), 0.0)
+    return _rounded((0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * abs(x1 - x0), 0.5 * abs(y1 - y0),
+                     0.0))
+
+
+def _rounded(values: tuple) -> tuple:
+    return tuple(round(float(v), DIGITS) + 0.0 for v in values)
 
 
 def _corridor(w: float) -> tuple[list, tuple[float, float, float]]:
@@ -208,9 +217,9 @@ def _field(w: float, seed: int) -> tuple[list, tuple[float, float, float]]:
     for _ in range(400):
         if len(placed) == FIELD_OBSTACLES:
             break
-        box = (float(rng.uniform(*FIELD_X_M)), float(rng.uniform(-a + 0.05, a - 0.05)),
-               float(rng.uniform(0.03, 0.08)), float(rng.uniform(0.03, 0.08)),
-               float(rng.uniform(0.0, math.pi)))
+        box = _rounded((rng.uniform(*FIELD_X_M), rng.uniform(-a + 0.05, a - 0.05),
+                        rng.uniform(0.03, 0.08), rng.uniform(0.03, 0.08),
+                        rng.uniform(0.0, math.pi)))
         if _gap_between(box, sides + placed) >= w:
             placed.append(box)
     return walls + placed, (1.75, 0.0, 0.0)
@@ -236,7 +245,7 @@ def layout(scene: SceneParams) -> tuple[Walls, tuple[float, float, float]]:
                    "field": lambda: _field(w, seed)}[scene.name]()
     b = np.array(boxes, dtype=float)
     names = tuple(f"{consts.WALL_PREFIX}{k}" for k in range(len(b)))
-    return Walls(b[:, :2], b[:, 2:4], b[:, 4], names), goal
+    return Walls(b[:, :2], b[:, 2:4], b[:, 4], names), _rounded(goal)
 
 
 def bound_m(scene: SceneParams | str, params: RobotParams | None = None,
@@ -257,7 +266,7 @@ def bound_m(scene: SceneParams | str, params: RobotParams | None = None,
 # --- the MJCF --------------------------------------------------------------------------------
 
 def _num(x: float) -> str:
-    s = f"{x:.6f}".rstrip("0").rstrip(".")
+    s = f"{x:.{DIGITS}f}".rstrip("0").rstrip(".")
     return "0" if s in ("-0", "") else s
 
 
@@ -325,10 +334,9 @@ def scene_xml(scene: SceneParams) -> str:
     ]
     for name, c, h, yaw in zip(walls.names, walls.centers_m, walls.half_m, walls.yaw_rad,
                                strict=True):
-        quat = f' quat="{_num(math.cos(0.5 * yaw))} 0 0 {_num(math.sin(0.5 * yaw))}"' \
-            if yaw else ""
+        turn = f' euler="0 0 {_num(yaw)}"' if yaw else ""  # radians (crawler.xml's compiler)
         lines.append(f'    <geom name="{name}" class="wall" pos="{_num(c[0])} {_num(c[1])} '
-                     f'{_num(z)}" size="{_num(h[0])} {_num(h[1])} {_num(z)}"{quat}/>')
+                     f'{_num(z)}" size="{_num(h[0])} {_num(h[1])} {_num(z)}"{turn}/>')
     lines += ["  </worldbody>", "</mujoco>", ""]
     return "\n".join(lines)
 

@@ -18,10 +18,11 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "controllers", "controllers.validation", "controllers.paper", "controllers.angle_laws",
         "controllers.correction_blocks", "controllers.corrector", "controllers.regions",
         "controllers.link_control", "controllers.gait", "controllers.planner",
-        "controllers.configuration_space", "controllers.gaits")),
+        "controllers.configuration_space", "controllers.gaits", "controllers.clearance",
+        "controllers.passage_map", "controllers.passage_gait")),
     ("model and physics", (
         "crawler_env.consts", "crawler_env.params", "crawler_env.builder", "crawler_env.physics",
-        "crawler_env.holding", "crawler_env.io")),
+        "crawler_env.holding", "crawler_env.io", "crawler_env.scenes")),
     ("tasks and environments", ("crawler_env", "crawler_env.envs")),
     ("controllers", ("controllers.registry", "controllers.analytic", "controllers.rl_policy",
                      "controllers.gait_controller")),
@@ -33,7 +34,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "crawler_env.paper_figures", "crawler_env.batch", "crawler_env.tune",
         "crawler_env.planner_maps", "crawler_env.bench_gait_block",
         "crawler_env.crawl", "crawler_env.robustness", "crawler_env.video",
-        "crawler_env.gait_sweep")),
+        "crawler_env.gait_sweep", "crawler_env.passages", "crawler_env.passage_sweep")),
     ("command line", ("crawler_env.cli",)),
 )
 PURE = ("numpy", "math", "cmath", "enum", "itertools", "dataclasses", "typing", "collections",

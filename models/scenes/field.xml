@@ -48,10 +48,10 @@
     <geom name="wall_1" class="wall" pos="0.875 0.575 0.025" size="1.345 0.025 0.025"/>
     <geom name="wall_2" class="wall" pos="-0.445 0 0.025" size="0.025 0.55 0.025"/>
     <geom name="wall_3" class="wall" pos="2.195 0 0.025" size="0.025 0.55 0.025"/>
-    <geom name="wall_4" class="wall" pos="1.041417 -0.230213 0.025" size="0.032049 0.030826 0.025" quat="0.289127 0 0 0.957291"/>
-    <geom name="wall_5" class="wall" pos="1.275842 0.106636 0.025" size="0.066475 0.057181 0.025" quat="0.101811 0 0 0.994804"/>
-    <geom name="wall_6" class="wall" pos="0.763706 -0.014165 0.025" size="0.074474 0.076702 0.025" quat="0.846179 0 0 0.532899"/>
-    <geom name="wall_7" class="wall" pos="0.544303 -0.277297 0.025" size="0.034166 0.037532 0.025" quat="0.98081 0 0 0.194967"/>
-    <geom name="wall_8" class="wall" pos="0.921723 0.299003 0.025" size="0.043159 0.037011 0.025" quat="0.048664 0 0 0.998815"/>
+    <geom name="wall_4" class="wall" pos="1.041417 -0.230213 0.025" size="0.032049 0.030826 0.025" euler="0 0 2.554964"/>
+    <geom name="wall_5" class="wall" pos="1.275842 0.106636 0.025" size="0.066475 0.057181 0.025" euler="0 0 2.937617"/>
+    <geom name="wall_6" class="wall" pos="0.763706 -0.014165 0.025" size="0.074474 0.076702 0.025" euler="0 0 1.124047"/>
+    <geom name="wall_7" class="wall" pos="0.544303 -0.277297 0.025" size="0.034166 0.037532 0.025" euler="0 0 0.392447"/>
+    <geom name="wall_8" class="wall" pos="0.921723 0.299003 0.025" size="0.043159 0.037011 0.025" euler="0 0 3.044226"/>
   </worldbody>
 </mujoco>

@@ -7,7 +7,7 @@
 <mujoco model="telescopic_crawler s-bend">
   <include file="../crawler.xml"/>
 
-  <statistic center="0.747772 0.283723 0.02" extent="2.435544"/>
+  <statistic center="0.747772 0.283724 0.02" extent="2.435544"/>
 
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
