@@ -45,6 +45,8 @@ class PassagePoint:
     min_clearance_m: float | None
     path_length_m: float
     max_slip_fixed_rel: float
+    planning_ms_median: float | None  # per stage: the gait block and the corrector
+    planning_ms_p95: float | None
     planning_ms_max: float | None
     bound_m: float | None
 
@@ -72,7 +74,8 @@ def run_point(item: tuple[str, float, int, float]) -> PassagePoint:
         collisions=c["count"], max_penetration_m=c["max_penetration_m"],
         contact_time_s=c["contact_time_s"], min_clearance_m=s["min_clearance_m"],
         path_length_m=s["path_length_m"], max_slip_fixed_rel=s["max_slip_fixed_rel"],
-        planning_ms_max=None if s["planning_ms"] is None else s["planning_ms"]["max"],
+        **{f"planning_ms_{k}": None if s["planning_ms"] is None else s["planning_ms"][k]
+           for k in ("median", "p95", "max")},
         bound_m=s["bound_m"])
 
 

@@ -19,7 +19,8 @@ def test_non_editable_install_finds_the_model_outside_the_repo(tmp_path):
     wheel = next(wheels.glob("*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
     for needed in ("crawler_env/models/crawler.xml", "crawler_env/models/scene.xml",
-                   "crawler_env/py.typed", "controllers/py.typed"):
+                   "crawler_env/models/scenes/bend.xml", "crawler_env/py.typed",
+                   "controllers/py.typed"):
         assert needed in names, needed
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
@@ -28,9 +29,11 @@ def test_non_editable_install_finds_the_model_outside_the_repo(tmp_path):
     # The unpacked wheel goes first on sys.path (ahead of any editable install's finder).
     code = (f"import sys; sys.path.insert(0, {str(site)!r}); "
             "import crawler_env; from crawler_env import consts; "
-            "m = crawler_env.build_model(); print(consts.SCENE_XML); print(m.nq, m.nv, m.nu)")
+            "m = crawler_env.build_model(); print(consts.SCENE_XML); print(m.nq, m.nv, m.nu); "
+            "import mujoco; from crawler_env.scenes import SceneParams; "
+            "b = mujoco.MjModel.from_xml_path(str(SceneParams('bend').path)); print(b.nq)")
     run = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, capture_output=True,
                          text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-2000:]
-    path, sizes = run.stdout.split("\n")[:2]
-    assert path.startswith(str(site)) and sizes == "13 13 5"
+    path, sizes, scene = run.stdout.split("\n")[:3]
+    assert path.startswith(str(site)) and sizes == "13 13 5" and scene == "13"
