@@ -154,7 +154,7 @@ class PassageMap:
     @property
     def free(self) -> np.ndarray:
         """(nx, ny) True where a support (and the links' radius) fits with the clearance."""
-        return self.distance_m >= self.free_distance_m
+        return self.distance_m >= self.free_distance_m - 1e-9
 
     def _cell(self, p: np.ndarray) -> np.ndarray:
         return np.rint((np.asarray(p, dtype=float) - self.origin_m) / self.cell_m).astype(int)
@@ -184,26 +184,30 @@ class PassageMap:
         return cost
 
     def cost_to_go(self, points_m: np.ndarray) -> np.ndarray:
-        """(...,) cost-to-go at points (..., 2), bilinear between cell centres (inf in or near
-        a wall, outside the band about the route, or outside the grid)."""
+        """(...,) cost-to-go at points (..., 2), bilinear between the reachable ones of the
+        four cell centres around each point (inf where none is: in or near a wall, outside
+        the band about the route, or outside the grid). A point between the last free cell
+        and a wall gets the value of the free cells beside it; whether it is itself far
+        enough from the walls is for the exact check to say."""
         p = np.asarray(points_m, dtype=float)
         u = (p - self.origin_m) / self.cell_m
         i0 = np.floor(u).astype(int)
         f = u - i0
         nx, ny = self.shape
-        out = np.zeros(p.shape[:-1])
-        with np.errstate(invalid="ignore"):
-            for di in (0, 1):
-                for dj in (0, 1):
-                    i, j = i0[..., 0] + di, i0[..., 1] + dj
-                    inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-                    c = np.where(inside, self.cost_m[np.clip(i, 0, nx - 1),
-                                                     np.clip(j, 0, ny - 1)], np.inf)
-                    wx = f[..., 0] if di else 1.0 - f[..., 0]
-                    wy = f[..., 1] if dj else 1.0 - f[..., 1]
-                    w = wx * wy
-                    out = out + np.where(w > 0, w * c, 0.0)
-        return out
+        total = np.zeros(p.shape[:-1])
+        weight = np.zeros(p.shape[:-1])
+        for di in (0, 1):
+            for dj in (0, 1):
+                i, j = i0[..., 0] + di, i0[..., 1] + dj
+                inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+                c = np.where(inside, self.cost_m[np.clip(i, 0, nx - 1), np.clip(j, 0, ny - 1)],
+                             np.inf)
+                w = (f[..., 0] if di else 1.0 - f[..., 0]) * (f[..., 1] if dj else 1.0 - f[..., 1])
+                w = np.where(np.isfinite(c), w + 1e-12, 0.0)
+                total += w * np.where(np.isfinite(c), c, 0.0)
+                weight += w
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(weight > 0, total / np.maximum(weight, 1e-300), np.inf)
 
     def reachable(self, point_m: np.ndarray) -> bool:
         """True when the goal can be reached from ``point_m`` through free cells."""
