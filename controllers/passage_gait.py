@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.clearance import Walls, chain_clearance, worst
+from controllers.clearance import Walls, chain_clearance, link_clearances, worst
 from controllers.corrector import references
 from controllers.gait import ChainState, Stage, SupportMode, body_pose, limits_from
 from controllers.gaits import ENDS, MIDDLE, GaitSettings, Goto, fit_lengths, inchworm_stage
@@ -217,11 +217,14 @@ class PassageGait:
 
     def check_trajectory(self, points_m: np.ndarray) -> str | None:
         """None when every sampled chain (N, 4, 2, controller frame) keeps ``required_m``
-        from the walls, else why not (the controller then asks ``instead_of``)."""
+        from the walls (less the planner's sampling step; a link already nearer keeps its
+        distance), else why not (the controller then asks ``instead_of``)."""
         pts = np.asarray(points_m, dtype=float) + self.offset_m
         near = self.walls.near(pts[0, 0], float(np.sum(self.settings.l_max_m)) + 0.1)
-        w = worst(pts, near, self.passage.radius_m)
-        if w.value_m < self.passage.clearance_m - self.passage.sample_step_m:
+        needed = self._needed(pts[0], near) - self.passage.sample_step_m
+        short = link_clearances(pts, near, self.passage.radius_m).min(axis=0) < needed
+        if short.any():
+            w = worst(pts, near, self.passage.radius_m)
             return (f"would collide: link {w.link} comes {1e3 * w.value_m:.1f} mm from "
                     f"{w.wall} (clearance {1e3 * self.passage.clearance_m:.1f} mm required)")
         return None
@@ -593,8 +596,15 @@ class PassageGait:
                 return False
             self.last_holding_use = use
         near = self.walls.near(pts[0, 0], float(np.sum(self.settings.l_max_m)) + 0.05)
-        return bool(chain_clearance(pts, near, self.passage.radius_m).min()
-                    >= self.passage.clearance_m)
+        return bool(np.all(link_clearances(pts, near, self.passage.radius_m).min(axis=0)
+                           >= self._needed(pts[0], near)))
+
+    def _needed(self, now: np.ndarray, near: Walls) -> np.ndarray:
+        """(3,) the clearance each link must keep in a stage: ``clearance_m``, or, for a link
+        the tracking errors have already brought nearer a wall, no nearer than it is now
+        (less a hair): a stage may leave such a link where it is, or move it away."""
+        current = link_clearances(now, near, self.passage.radius_m)
+        return np.minimum(self.passage.clearance_m, current - 1e-4)
 
 
 def holding_use(points_m: np.ndarray, fixed: tuple[bool, ...], drag_ratio: float) -> np.ndarray:

@@ -94,11 +94,13 @@ class PassageMap:
         self._lines = [_lines(self.shape, d) for d in ((1, 0), (0, 1), (1, 1), (1, -1))]
         self.cost_m = self._cost_to_go(self.free)
         self.route_m = np.zeros((0, 2))
+        self._in_band = np.ones(self.shape, dtype=bool)
         if self.start_m is not None:
             route = self.route(self.start_m[-1])
             if len(route):
                 self.route_m = np.concatenate([self.start_m[:-1], self._shortcut(route)])
-                self.cost_m = self._cost_to_go(self.free & self._tube(grid))
+                self._in_band = self._tube(grid)
+                self.cost_m = self._cost_to_go(self.free & self._in_band)
 
     def _centres(self) -> np.ndarray:
         xs = self.origin_m[0] + self.cell_m * np.arange(self.shape[0])
@@ -185,10 +187,10 @@ class PassageMap:
 
     def cost_to_go(self, points_m: np.ndarray) -> np.ndarray:
         """(...,) cost-to-go at points (..., 2), bilinear between the reachable ones of the
-        four cell centres around each point (inf where none is: in or near a wall, outside
-        the band about the route, or outside the grid). A point between the last free cell
-        and a wall gets the value of the free cells beside it; whether it is itself far
-        enough from the walls is for the exact check to say."""
+        four cell centres around each point: inf where none is (in or near a wall, outside
+        the grid) or where one lies beyond the band about the route. A point between the
+        last free cell and a wall gets the value of the free cells beside it; whether it is
+        itself far enough from the walls is for the exact check to say."""
         p = np.asarray(points_m, dtype=float)
         u = (p - self.origin_m) / self.cell_m
         i0 = np.floor(u).astype(int)
@@ -196,6 +198,7 @@ class PassageMap:
         nx, ny = self.shape
         total = np.zeros(p.shape[:-1])
         weight = np.zeros(p.shape[:-1])
+        outside = np.zeros(p.shape[:-1], dtype=bool)  # a corner beyond the band about the route
         for di in (0, 1):
             for dj in (0, 1):
                 i, j = i0[..., 0] + di, i0[..., 1] + dj
@@ -203,11 +206,13 @@ class PassageMap:
                 c = np.where(inside, self.cost_m[np.clip(i, 0, nx - 1), np.clip(j, 0, ny - 1)],
                              np.inf)
                 w = (f[..., 0] if di else 1.0 - f[..., 0]) * (f[..., 1] if dj else 1.0 - f[..., 1])
+                outside |= (w > 0) & ~(inside & self._in_band[np.clip(i, 0, nx - 1),
+                                                            np.clip(j, 0, ny - 1)])
                 w = np.where(np.isfinite(c), w + 1e-12, 0.0)
                 total += w * np.where(np.isfinite(c), c, 0.0)
                 weight += w
         with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(weight > 0, total / np.maximum(weight, 1e-300), np.inf)
+            return np.where((weight > 0) & ~outside, total / np.maximum(weight, 1e-300), np.inf)
 
     def reachable(self, point_m: np.ndarray) -> bool:
         """True when the goal can be reached from ``point_m`` through free cells."""
