@@ -57,6 +57,10 @@ FAMILIES = ("reach", "pull", "shift", "middle")
 _NONE = (np.zeros((0, 4, 2)), np.zeros(0))
 END_M = 0.1
 """The head is at the end of the passage when its cost-to-go is below this."""
+GOTO_HOLDING_USE = 0.6
+"""Holding bound of the open-plane ``Goto``'s own stages: its turns swing both ends about the
+middle pair, estimated 0.52 from mid-stroke lengths, where they keep every fixed support
+within 0.5 % of l^0 (tests/test_gaits.py, 20 seeded goals)."""
 
 
 @dataclass(frozen=True)
@@ -272,9 +276,9 @@ class PassageGait:
                 # pair is as long as the swinging arms, not shorter
                 self._goto._pending = None
                 stage = self._goto._recenter(start, forward=True)
-            elif not self._stage_clear(stage, start) and stage.modes == MIDDLE:
+            elif not self._stage_clear(stage, start, GOTO_HOLDING_USE) and stage.modes == MIDDLE:
                 stage = self._goto.instead_of(stage, start, "")  # a quarter of the step
-            if stage is not None and self._stage_clear(stage, start):
+            if stage is not None and self._stage_clear(stage, start, GOTO_HOLDING_USE):
                 self._final = True
                 return self._take("goto", stage)
             self._final = False
@@ -570,9 +574,11 @@ class PassageGait:
         return _points_stage(start, cand.modes, frame, self.settings,
                              f"{cand.family} (passage)", duration)
 
-    def _stage_clear(self, stage: Stage, start: ChainState) -> bool:
+    def _stage_clear(self, stage: Stage, start: ChainState, max_use: float | None = None
+                     ) -> bool:
         """The stage's reference path (the corrector's, sampled every ``sample_step_m`` of
-        support motion) is possible and keeps ``required_m`` from every wall."""
+        support motion) is possible, keeps ``required_m`` from every wall, and its fixed
+        supports hold (``holding_use`` at most ``max_use``, the settings' by default)."""
         try:
             task = stage.corrector_task(start, *limits_from(start, self.settings.l_min_m,
                                                             self.settings.l_max_m))
@@ -592,7 +598,7 @@ class PassageGait:
         pts = traj.points() + self.offset_m
         if sum(stage.fixed) >= 2:  # the fixed pair must hold the free supports' drag (eq. 3)
             use = float(holding_use(pts, stage.fixed, self.passage.drag_ratio).max())
-            if use > self.passage.max_holding_use:
+            if use > (self.passage.max_holding_use if max_use is None else max_use):
                 return False
             self.last_holding_use = use
         near = self.walls.near(pts[0, 0], float(np.sum(self.settings.l_max_m)) + 0.05)
