@@ -19,7 +19,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "controllers.correction_blocks", "controllers.corrector", "controllers.regions",
         "controllers.link_control", "controllers.gait", "controllers.planner",
         "controllers.configuration_space", "controllers.gaits", "controllers.clearance",
-        "controllers.passage_map", "controllers.passage_gait")),
+        "controllers.passage_map", "controllers.passage_search", "controllers.passage_gait")),
     ("model and physics", (
         "crawler_env.consts", "crawler_env.params", "crawler_env.builder", "crawler_env.physics",
         "crawler_env.holding", "crawler_env.io", "crawler_env.scenes")),
