@@ -86,6 +86,10 @@ CLI_CASES = [
      "[0, 10000]"),
     (["train", "--eval-freq", "1"], "eval_freq=1", "[10000, 1e9]"),
     (["train", "--torch-threads", "10000"], "--torch-threads=10000", f"[1, {os.cpu_count()}]"),
+    (["goto", "--scene", "bend", "--width", "5"], "--width=5.0", "(0, 1]"),
+    (["goto", "--scene", "bend", "--clearance", "1"], "--clearance=1.0", "[0, 0.05]"),
+    (["passages", "--scene", "bend", "--widths", "0.3", "--seeds", "1000"], "--seeds=1000",
+     "[1, 100]"),
 ]
 
 

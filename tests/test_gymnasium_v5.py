@@ -135,8 +135,10 @@ def test_model_object_count():
     env = gym.make(ENV_ID).unwrapped
     assert isinstance(env, MujocoEnv)
     m = env.model
+    # 21 geoms: the floor, 4 supports and their 4 visual pads, 6 link elements and the 6
+    # links' collision capsules (for the walls of a scene)
     assert (m.nq, m.nv, m.nu, m.nbody, m.njnt, m.ngeom, m.ncam, m.nlight) == (
-        13, 13, 5, 11, 13, 15, 1, 1)
+        13, 13, 5, 11, 13, 21, 1, 1)
 
 
 @pytest.mark.parametrize("env_id", IDS)
