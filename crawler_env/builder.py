@@ -2,7 +2,8 @@
 
 ``models/scene.xml`` loaded as it is and ``build_model(RobotParams())`` are the same model
 (the XML holds the defaults; a test compares every array). A scene file of one's own that
-includes ``crawler.xml`` (a corridor, obstacles) gets the same parameters applied.
+includes ``crawler.xml`` gets the same parameters applied, and so does a scene with walls
+built from its ``crawler_env.scenes.SceneParams`` (a corridor, a bend, obstacles at any width).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 
 from crawler_env import consts
 from crawler_env.params import RobotParams
+from crawler_env.scenes import SceneParams, build_scene_spec
 
 # Fraction of a link's mass in element 4 (outer tube carrying the linear drive).
 ELEMENT_4_MASS_FRACTION = 2.0 / 3.0
@@ -24,16 +26,24 @@ ZERO_STROKE_SLACK_M = 1e-9
 
 
 def build_spec(params: RobotParams | None = None,
-               xml_file: str | os.PathLike[str] | None = None) -> mujoco.MjSpec:
+               xml_file: str | os.PathLike[str] | None = None, *,
+               scene: SceneParams | None = None) -> mujoco.MjSpec:
     """Return the scene's ``MjSpec`` with every parameter of ``params`` applied.
 
     Args:
         params: The robot's parameters (``RobotParams()`` if None).
         xml_file: A scene that includes the robot (``models/scene.xml`` if None).
+        scene: A scene with walls from its parameters instead of ``xml_file``.
     """
     p = RobotParams() if params is None else params
-    path = consts.SCENE_XML if xml_file is None else resolve_scene(xml_file)
-    spec = mujoco.MjSpec.from_file(str(path))
+    if scene is not None:
+        if xml_file is not None:
+            raise ValueError("give a scene file (xml_file) or SceneParams (scene), not both")
+        scene.check_fits(p)
+        spec = build_scene_spec(scene)
+    else:
+        path = consts.SCENE_XML if xml_file is None else resolve_scene(xml_file)
+        spec = mujoco.MjSpec.from_file(str(path))
 
     spec.option.timestep = p.timestep_s
     spec.option.impratio = p.impratio
@@ -114,14 +124,18 @@ def resolve_scene(xml_file: str | os.PathLike[str]) -> Path:
 
 
 def build_model(params: RobotParams | None = None,
-                xml_file: str | os.PathLike[str] | None = None) -> mujoco.MjModel:
-    """Compile the scene for ``params`` (defaults if ``None``); supports start fixed (f_max)."""
+                xml_file: str | os.PathLike[str] | None = None, *,
+                scene: SceneParams | None = None) -> mujoco.MjModel:
+    """Compile the scene for ``params`` (defaults if ``None``); supports start fixed (f_max).
+    ``scene``: build a scene with walls from its parameters (``crawler_env.scenes``)."""
     p = RobotParams() if params is None else params
+    if scene is not None:
+        scene.check_fits(p)
     try:
-        model = build_spec(p, xml_file).compile()
+        model = build_spec(p, xml_file, scene=scene).compile()
     except ValueError as exc:  # MuJoCo's compile error, e.g. a scene that does not parse
         raise ValueError(f"the scene {str(xml_file or consts.SCENE_XML)!r} does not compile: "
-                         f"{exc}") from None
+                         f"{' '.join(str(exc).split())}") from None
     for i in range(3):
         exact = (-p.dl_min_m[i], p.dl_max_m[i])
         model.jnt_range[model.joint(consts.SLIDE_JOINTS[i]).id] = exact
@@ -132,33 +146,55 @@ def build_model(params: RobotParams | None = None,
 def element_extents(l0: float, l_max: float, r: float) -> tuple[float, float, float, float]:
     """Axial extents (from, to) of element 4 in its link frame and element 5 in its slide frame.
 
-    Element 4 spans 0.55 l^0 from O_i; element 5 is long enough to overlap it at l_max.
+    Element 4 spans 0.55 l^0 from O_i; element 5 is long enough to overlap it at l_max. The
+    collision capsules of the link span the same elements from O_i and to O_i+1
+    (``collision_extents``).
     """
     outer_to = 0.55 * l0
     inner_len = max(0.5 * l0, l_max - outer_to + 0.05 * l0)
     return r, outer_to, l0 - inner_len, l0 - r
 
 
+def collision_extents(l0: float, l_max: float, r: float) -> tuple[float, float, float, float]:
+    """Axial extents of the link's two collision capsules: element 4's from O_i (0), element
+    5's to O_i+1 (l^0 in its slide frame); with the radius r they cover the pads too."""
+    _, b4, a5, _ = element_extents(l0, l_max, r)
+    return 0.0, b4, a5, l0
+
+
 def fit_elements(model: mujoco.MjModel, l_max_m: np.ndarray) -> None:
-    """Resize the visual telescopes of a compiled model for new maximum lengths (run time)."""
+    """Resize the telescopes of a compiled model for new maximum lengths (run time): the
+    visual elements and the collision capsules (their bounding boxes too)."""
     l0 = model.numeric(consts.NUMERIC_L0).data
     r = model.geom_size[model.geom(consts.SUPPORT_GEOMS[0]).id, 0]
     for i in range(3):
         a4, b4, a5, b5 = element_extents(l0[i], l_max_m[i], r)
+        c4, d4, c5, d5 = collision_extents(l0[i], l_max_m[i], r)
         for name, (a, b) in ((consts.ELEMENT_4_GEOMS[i], (a4, b4)),
-                             (consts.ELEMENT_5_GEOMS[i], (a5, b5))):
+                             (consts.ELEMENT_5_GEOMS[i], (a5, b5)),
+                             (consts.LINK_COLLISION_4_GEOMS[i], (c4, d4)),
+                             (consts.LINK_COLLISION_5_GEOMS[i], (c5, d5))):
             gid = model.geom(name).id
-            model.geom_size[gid, 1] = 0.5 * (b - a)
+            half = 0.5 * (b - a)
+            model.geom_size[gid, 1] = half
             model.geom_pos[gid, 0] = 0.5 * (a + b)
-            model.geom_rbound[gid] = 0.5 * (b - a) + model.geom_size[gid, 0]
+            model.geom_rbound[gid] = half + model.geom_size[gid, 0]
+            model.geom_aabb[gid, 5] = half + model.geom_size[gid, 0]
 
 
 def _place_elements(spec: mujoco.MjSpec, i: int, l0: float, l_max: float, r: float) -> None:
-    """Size the two telescopic elements of link i so that they overlap at every length."""
+    """Size the two telescopic elements of link i so that they overlap at every length, and
+    its collision capsules (radius r) from O_i to O_i+1."""
     z = LINK_AXIS_HEIGHT_M
     a4, b4, a5, b5 = element_extents(l0, l_max, r)
     spec.geom(consts.ELEMENT_4_GEOMS[i]).fromto = [a4, 0.0, z, b4, 0.0, z]
     spec.geom(consts.ELEMENT_5_GEOMS[i]).fromto = [a5, 0.0, z, b5, 0.0, z]
+    c4, d4, c5, d5 = collision_extents(l0, l_max, r)
+    for name, (a, b) in ((consts.LINK_COLLISION_4_GEOMS[i], (c4, d4)),
+                         (consts.LINK_COLLISION_5_GEOMS[i], (c5, d5))):
+        geom = spec.geom(name)
+        geom.fromto = [a, 0.0, z, b, 0.0, z]
+        geom.size = [r, 0.0, 0.0]
 
 
 def _set_position_gains(act: mujoco.MjsActuator, kp: float, kv: float, limit: float) -> None:

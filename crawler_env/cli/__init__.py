@@ -29,6 +29,8 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "crawl_cmd",
     "goto_cmd",
     "goto_random_cmd",
+    "scenes_cmd",
+    "passages_cmd",
     "gait_sweep_cmd",
     "compare_gaits_cmd",
     "regions_cmd",
