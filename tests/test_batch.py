@@ -173,6 +173,16 @@ def ray_token(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("RAY_AUTH_TOKEN_PATH", str(token))
         yield token
+    _forget_ray_token()
+
+
+def _forget_ray_token() -> None:
+    """Drop the token Ray's loader cached from this module's file: a later local instance
+    (another test module, the same process) must read its own."""
+    with contextlib.suppress(ImportError, AttributeError):
+        from ray._private.authentication_test_utils import reset_auth_token_state
+
+        reset_auth_token_state()
 
 
 @pytest.fixture(scope="module")
