@@ -126,3 +126,13 @@ def test_the_paper_blocks_run_without_mujoco_or_gymnasium():
                                                ("crawler_env.cli.demo_cmd", 5)])
 def test_layer_table_reads_as_documented(module, layer):
     assert layer_of(module) == layer
+
+
+def test_the_readme_layer_table_names_every_module():
+    readme = (ROOT / "README.md").read_text()
+    table = readme[readme.index("| layer | modules | may import |"):]
+    table = table[:table.index("\n\n")]
+    names = {m.split(".")[1] for m in _sources() if m.count(".") == 1}
+    missing = sorted(n for n in names
+                     if not any(f"{a}{n}{b}" in table for a in "`/" for b in "`/"))
+    assert not missing, f"README's layer table lacks {missing}"
