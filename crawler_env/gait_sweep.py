@@ -9,14 +9,13 @@ turn rate is Δψ / T). The fastest usable setting of a gait is the shortest T f
 
 from __future__ import annotations
 
-import csv
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from crawler_env.io import atomic_open, atomic_path
+from crawler_env.io import atomic_path, write_dataclass_csv
 
 SLIP_BOUND_REL = 0.005
 """Largest slip of a fixed support, relative to l^0, that a usable setting allows."""
@@ -89,14 +88,8 @@ def fastest_within_bound(points: list[SweepPoint], gait: str) -> SweepPoint | No
 
 
 def write_csv(points: list[SweepPoint], path: str | Path) -> Path:
-    with atomic_open(path, newline="") as fh:
-        names = list(asdict(points[0]))
-        w = csv.writer(fh)
-        w.writerow(names)
-        for p in points:
-            w.writerow(["" if v is None else f"{v:.6g}" if isinstance(v, float) else v
-                        for v in asdict(p).values()])
-    return Path(path)
+    """A row per point (``io.write_dataclass_csv``)."""
+    return write_dataclass_csv(points, path)
 
 
 def plot(points: list[SweepPoint], path: str | Path) -> Path:

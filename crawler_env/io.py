@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import contextlib
+import csv
+import dataclasses
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 
 def _umask() -> int:
@@ -48,3 +50,17 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs) -> Iter
         raise ValueError(f"atomic_open supports write modes only, got mode={mode!r}")
     with atomic_path(path) as tmp, open(tmp, mode, **kwargs) as fh:
         yield fh
+
+
+def write_dataclass_csv(rows: Sequence[Any], path: str | os.PathLike[str]) -> Path:
+    """Write dataclass instances as CSV, atomically: a header of the field names, floats to six
+    significant digits, None as an empty cell."""
+    if not rows:
+        raise ValueError(f"no rows to write to {path}")
+    with atomic_open(path, newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(field.name for field in dataclasses.fields(rows[0]))
+        for row in rows:
+            w.writerow(["" if v is None else f"{v:.6g}" if isinstance(v, float) else v
+                        for v in dataclasses.astuple(row)])
+    return Path(path)

@@ -82,7 +82,6 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--x and --y are required without --scene")
     from crawler_env.cli.crawl_cmd import _record_path
     from crawler_env.crawl import goto_summary, plot_paths, run_gait
-    from crawler_env.io import atomic_open
     from crawler_env.video import FrameGrabber
 
     max_time = 180.0 if args.max_time is None else args.max_time
@@ -101,15 +100,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if grab is not None:
             grab.close()
-    if record is not None:
-        summary["outputs"]["recording"] = str(record)
-    with atomic_open(args.out / "goto.json") as fh:
-        json.dump(summary, fh, indent=2)
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        _print(summary)
-    return 0 if summary["reached"] else 1
+    return _report(args, summary, record)
 
 
 def _run_scene(args: argparse.Namespace) -> int:
@@ -117,7 +108,6 @@ def _run_scene(args: argparse.Namespace) -> int:
     from crawler_env import passages
     from crawler_env.cli.crawl_cmd import _record_path
     from crawler_env.crawl import plot_paths
-    from crawler_env.io import atomic_open
     from crawler_env.video import FrameGrabber
 
     given = (args.x, args.y)
@@ -150,6 +140,13 @@ def _run_scene(args: argparse.Namespace) -> int:
     finally:
         if grab is not None:
             grab.close()
+    return _report(args, summary, record)
+
+
+def _report(args: argparse.Namespace, summary: dict, record: Path | None) -> int:
+    """Write ``goto.json``, print the summary (or its JSON); exit code 0 when reached, else 1."""
+    from crawler_env.io import atomic_open
+
     if record is not None:
         summary["outputs"]["recording"] = str(record)
     with atomic_open(args.out / "goto.json") as fh:
