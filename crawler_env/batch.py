@@ -252,9 +252,24 @@ def _run_local(fn, items, backend, tick, retries) -> list:
 
 # --- process pool --------------------------------------------------------------------------------
 
-def _ignore_sigint() -> None:
+WORKER_THREADS_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+"""Thread counts a pool worker sets to 1 unless the caller's environment sets one of them (as
+Ray does for its workers): a worker per core with a thread pool per core each oversubscribes the
+cores; the policies' small MLPs ran several times slower so."""
+
+
+def _init_worker(threads_env: dict[str, str]) -> None:
+    """A pool worker's start: Ctrl-C left to the parent; the caller's thread counts where it
+    sets any, else 1 for each (the forkserver keeps the environment it started with, so the
+    caller's come as arguments)."""
     # Ctrl-C in a terminal reaches the whole process group; the parent stops the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for key in WORKER_THREADS_ENV:
+        os.environ.pop(key, None)
+    os.environ.update(threads_env or dict.fromkeys(WORKER_THREADS_ENV, "1"))
+    torch = sys.modules.get("torch")
+    if torch is not None and not threads_env:
+        torch.set_num_threads(1)
 
 
 def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
@@ -284,10 +299,12 @@ def _run_pool(fn, items, backend, tick, retries) -> list:
     # forkserver: workers start from a clean interpreter, not a fork of a threaded parent
     # (torch, Ray); they inherit sys.path, so they import the same packages as this process.
     ctx = multiprocessing.get_context("forkserver")
+    threads_env = {k: os.environ[k] for k in WORKER_THREADS_ENV if k in os.environ}
     empty_breaks = 0  # pools that broke before running anything (a worker that cannot start)
     while todo:
         pool = cf.ProcessPoolExecutor(max_workers=min(backend.workers, len(todo)),
-                                      mp_context=ctx, initializer=_ignore_sigint)
+                                      mp_context=ctx, initializer=_init_worker,
+                                      initargs=(threads_env,))
         running: dict[cf.Future, int] = {}
         lost: list[int] = []
         broken = False

@@ -74,6 +74,12 @@ def _dies_once(arg: tuple[int, str, str]) -> int:
     return 10 * x
 
 
+def _threads(_: int) -> tuple[str | None, int]:
+    import torch
+
+    return os.environ.get("OMP_NUM_THREADS"), torch.get_num_threads()
+
+
 def _always_dies(x: int) -> int:
     if x == 1:
         os.kill(os.getpid(), signal.SIGKILL)
@@ -281,6 +287,14 @@ def test_the_process_pool_gives_the_local_results_bit_for_bit(jobs):
 def test_the_pool_keeps_the_order_of_the_items_when_late_ones_finish_first():
     items = [(i, 0.4 if i < 2 else 0.01) for i in range(8)]
     assert run_batch(_sleep_then_return, items, backend=Backend("process", 2)) == list(range(8))
+
+
+def test_pool_workers_run_torch_on_one_thread_unless_the_caller_says_otherwise(monkeypatch):
+    pytest.importorskip("torch")
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    assert run_batch(_threads, range(2), backend=Backend("process", 2)) == [("1", 1)] * 2
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")
+    assert run_batch(_threads, range(2), backend=Backend("process", 2)) == [("2", 2)] * 2
 
 
 def test_a_killed_pool_worker_costs_no_item(tmp_path):
