@@ -18,8 +18,9 @@ running is run again, up to ``retries`` times. An exception raised by ``fn`` pro
 note naming the item. Ctrl-C cancels what is outstanding, stops the workers and re-raises.
 
 Ray is an optional extra (``pip install 'telescopic-crawler[cluster]'``), imported only when a
-Ray backend runs. Where the caller has connected already (``ray.init``), that connection is used
-as it is and left open.
+Ray backend runs. Where the caller has connected already (``ray.init``, or ``session``), that
+connection is used as it is and left open: several batches in one ``with session(backend):``
+start Ray (and its workers' imports) once.
 """
 
 from __future__ import annotations
@@ -197,6 +198,12 @@ def run_batch(fn: Callable[[Any], Any], items: Iterable[Any], *, backend: Backen
     runner = _run_pool if backend.kind == "process" else _run_local
     with _progress_bar(progress, len(items), on_result) as tick:
         return runner(fn, items, backend, tick, retries)
+
+
+def session(backend: Backend = LOCAL) -> contextlib.AbstractContextManager:
+    """A context in which every ``run_batch`` on a Ray ``backend`` shares one connection (a
+    local instance started once and stopped at the end); nothing for the other backends."""
+    return _ray_session(backend) if backend.kind == "ray" else contextlib.nullcontext()
 
 
 def _note_item(exc: BaseException, index: int, items: list) -> BaseException:
@@ -540,7 +547,7 @@ def _ray_loop(ray, fn, items, backend, tick, retries) -> list:
     next_i = 0
     try:
         while next_i < n or pending:
-            while next_i < n and len(pending) < backend.workers:
+            while next_i < n and len(pending) < 2 * backend.workers:
                 pending[task.remote(fn_ref, items[next_i])] = next_i
                 next_i += 1
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=_POLL_S)

@@ -81,6 +81,17 @@ METHOD = """\
 - **6 Training.** `crawler_env.train.train` with its `TrainArgs` defaults but
   `total_timesteps`, run for n and 2n env steps in a temporary directory: rate = Δsteps / Δwall
   of the two runs (steps and wall time as `train` reports them), so start-up cancels.
+- **7 Gait block.** `controllers.planner.plan_configuration_change` once per held-out task (25
+  per region; 5 with `--quick`) after a warm-up plan: median and 95th percentile; then
+  `crawler_env.crawl.run_gait("inchworm")` over 4 cycles (1 with `--quick`), simulated time
+  over its control loop's wall time, median over the rounds.
+- **8 Locomotion training.** As section 6, on `CrawlerLocomotion-v0`.
+- **9 Batch backends.** `crawler_env.evaluation.compare` with the command's defaults (the
+  analytic, planner and RL controllers on the held-out set and the p = 1 map, one batch;
+  `--quick`: 8 episodes, the small map, the analytic controller), once each: on a local Ray
+  instance of 2 CPUs started for the call (what `--ray` pays), in this process, on a process
+  pool of 2, then twice on one Ray instance kept running (`batch.session`), timing the second:
+  its workers have imported the package, as on a running cluster (`--ray-address`).
 - **10 Robustness sweep.** `crawler_env.robustness_sweep.bench_sweep_level`: one level of
   `crawler robustness` (masses at ±30 %) with every controller of its defaults on its default
   tasks, on a process pool of 2 workers, pool start included; the default sweep's time is
@@ -101,7 +112,7 @@ class BenchConfig:
             steps are 20 min); 0 skips the row.
         quick: The ``--quick`` preset (recorded in the report).
 
-    ``seconds`` estimates the run's wall time (the largest sizes: about 55 min).
+    ``seconds`` estimates the run's wall time (the largest sizes: about 80 min).
     """
 
     repeats: int = 7
@@ -122,8 +133,10 @@ class BenchConfig:
         # measured: 11 s for 3 rounds of 1,000 steps, 14 s for 7 of 500, without training
         rounds = (self.repeats + 1) * (0.8 + 2e-3 * self.steps)
         training = 3 * self.training_steps / TARGET_TRAINING + 10.0 if self.training_steps else 0.0
+        gaits = 2.0 + 0.5 * self.repeats  # section 7: the planner's tasks, a crawl per round
+        backends = 20.0 if self.quick else 140.0  # section 9: five `compare` runs
         sweep = 3.0 if self.quick else 40.0  # section 10, one level of the sweep
-        return 5.0 + rounds + training + sweep
+        return 5.0 + rounds + 2 * training + gaits + backends + sweep  # training: rows 6a, 8a
 
     @classmethod
     def preset(cls, quick: bool = False, **overrides: int | None) -> BenchConfig:

@@ -145,10 +145,15 @@ def evaluate_controller(name: str, tasks: Sequence[ReconfigurationTask], *,
     backend, in the order of ``tasks``."""
     from crawler_env.batch import LOCAL, run_batch
 
-    jobs = [EpisodeJob(name, task, None if model is None else str(model),
+    return run_batch(run_job, _jobs(name, tasks, model, options, env_kwargs),
+                     backend=backend or LOCAL, progress=progress)
+
+
+def _jobs(name: str, tasks: Sequence[ReconfigurationTask], model: str | None = None,
+          options: dict | None = None, env_kwargs: dict | None = None) -> list[EpisodeJob]:
+    return [EpisodeJob(name, task, None if model is None else str(model),
                        tuple(sorted((options or {}).items())),
                        tuple(sorted((env_kwargs or {}).items()))) for task in tasks]
-    return run_batch(run_job, jobs, backend=backend or LOCAL, progress=progress)
 
 
 PHI_GRID_DEG = (10, 30, 50, 70, 90, 110, 130, 150, 170)
@@ -162,17 +167,22 @@ def compare(controllers: Sequence[str], *, model: str | None = None, episodes: i
             grid: str = "paper", backend=None, progress: bool = True) -> dict:
     """The held-out evaluation and the p = 1 success map of several registered controllers
     (``crawler compare``): {"summaries": {name: summarize(...)}, "maps": {name: rows of
-    success}, "phi_star_deg", "dl1m"}. ``model`` goes to the controllers that take one."""
+    success}, "phi_star_deg", "dl1m"}. ``model`` goes to the controllers that take one. The
+    episodes of every controller are one batch (one pool or Ray session for all)."""
     from controllers.registry import CONTROLLERS
+    from crawler_env.batch import LOCAL, run_batch
 
     phis, dls = (PHI_GRID_DEG, DL1M_GRID) if grid == "paper" else SMALL_GRID
     grid_tasks = [ReconfigurationTask.from_paper(phi, dl, 1.0) for dl in dls for phi in phis]
     held_out = held_out_tasks(n_per_region=episodes // len(REGIONS))
+    tasks = [*held_out, *grid_tasks]
+    jobs = [job for name in controllers for job in _jobs(
+        name, tasks, model if CONTROLLERS[name].takes_model else None)]
+    everything = run_batch(run_job, jobs, backend=backend or LOCAL,
+                           progress="episodes" if progress else False)
     summaries, maps = {}, {}
-    for name in controllers:
-        runs = evaluate_controller(name, [*held_out, *grid_tasks],
-                                   model=model if CONTROLLERS[name].takes_model else None,
-                                   backend=backend, progress=name if progress else False)
+    for k, name in enumerate(controllers):
+        runs = everything[k * len(tasks):(k + 1) * len(tasks)]
         summaries[name] = summarize(runs[:len(held_out)])
         cells = runs[len(held_out):]
         maps[name] = [[cells[i * len(phis) + j].success for j in range(len(phis))]

@@ -178,13 +178,14 @@ def ray_token(tmp_path_factory):
     token.chmod(0o600)
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("RAY_AUTH_TOKEN_PATH", str(token))
+        _forget_ray_token()  # a token an earlier local instance cached in this process
         yield token
     _forget_ray_token()
 
 
 def _forget_ray_token() -> None:
-    """Drop the token Ray's loader cached from this module's file: a later local instance
-    (another test module, the same process) must read its own."""
+    """Drop the token Ray's loader caches per process: this module's head and a local instance
+    of another test module (the same process) each authenticate with their own."""
     with contextlib.suppress(ImportError, AttributeError):
         from ray._private.authentication_test_utils import reset_auth_token_state
 

@@ -13,7 +13,7 @@ import pytest
 from crawler_env import benchmarks, cli
 
 ROW_KEYS = ("1a", "1b", "2a", "2b", "2c", "2d", "2e", "2f", "2g", "3a", "3b", "3c", "4a", "4b",
-            "4d", "5a", "5b", "5c", "6a", "7a", "7b", "7c", "8a", "9a", "9b", "9c",
+            "4d", "5a", "5b", "5c", "6a", "7a", "7b", "7c", "8a", "9a", "9b", "9c", "9d",
             "10a", "10b")
 STATUSES = {"PASS", "MISS", "INFO", "SKIP"}
 

@@ -30,7 +30,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "closed loop; PPO training throughput (when crawler_env.train exists). Prints a "
             "table of medians and ratios with PASS/MISS against the issue's targets, and writes "
             "it with the machine and the command to --out. Progress goes to stderr, after an "
-            "estimate of the run's time (the largest sizes take about 55 min). Exit code 0 "
+            "estimate of the run's time (the largest sizes take about 80 min). Exit code 0 "
             "whatever the targets; 2 for bad options."))
     p.add_argument("--quick", action="store_true",
                    help=f"small sizes for a check in under a minute ({quick.repeats} rounds, "
