@@ -121,6 +121,9 @@ class TrainArgs:
                              lo=0.0, hi=100.0, lo_open=True)
     w_success: float = _arg(100.0, "env reward: bonus on success (above what hovering near the "
                                    "target could collect)", lo=0.0, hi=1e6)
+    goal_spread: float = _arg(1.0, "CrawlerGoal: share of the goal distribution drawn (a "
+                                   "curriculum: distance, bearing and heading scaled)",
+                              lo=0.0, hi=1.0, lo_open=True)
     eval_freq: int = _arg(200_000, "environment steps between evaluations (0 = none; else at "
                                    f"least {EPISODE_STEPS} x n_eval_episodes)", lo=0,
                           hi=1_000_000_000)
@@ -317,7 +320,7 @@ def env_kwargs_of(args: TrainArgs) -> dict:
 
     takes = inspect.signature(env_class(args.env).__init__).parameters
     kwargs: dict = {"action_mode": args.action_mode}
-    for name in ("w_near", "near_scale", "w_success"):
+    for name in ("w_near", "near_scale", "w_success", "goal_spread"):
         if name in takes:
             kwargs[name] = getattr(args, name)
     return kwargs

@@ -121,6 +121,23 @@ def test_goal_draws_follow_the_documented_distribution():
     assert 0.25 <= min(r) and max(r) <= 3.0 and np.mean(r) == pytest.approx(1.625, abs=0.15)
 
 
+def test_goal_spread_narrows_the_draw_and_one_is_the_documented_distribution():
+    full, default = make(GOAL_ENV_ID, goal_spread=1.0), make(GOAL_ENV_ID)
+    narrow = make(GOAL_ENV_ID, goal_spread=0.2)
+    for seed in range(100):
+        full.reset(seed=seed)
+        default.reset(seed=seed)
+        assert full.unwrapped.goal == default.unwrapped.goal  # bit for bit
+        narrow.reset(seed=seed)
+        gx, gy, heading_rad = narrow.unwrapped.goal
+        assert 0.25 <= math.hypot(gx, gy) / BL_M <= 0.25 + 0.2 * 2.75 + 1e-12
+        assert abs(math.atan2(gy, gx)) <= 0.2 * math.pi + 1e-12
+        assert abs(heading_rad) <= 0.2 * math.pi + 1e-12
+    for bad in (0.0, 1.5, math.nan):
+        with pytest.raises(ValueError, match="goal_spread"):
+            make(GOAL_ENV_ID, goal_spread=bad)
+
+
 # --- the hybrid action --------------------------------------------------------------------------
 
 def test_hybrid_action_drives_the_same_simulation_as_the_box():

@@ -106,9 +106,11 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
 
     ## Goals
     Drawn at reset (task "goal"): distance uniform in ``GOAL_DISTANCE_BL`` = [0.25, 3] BL,
-    bearing and heading uniform in [−180°, 180°); or ``reset(options={"goal": (x_m, y_m,
-    heading_deg)})`` with |(x, y)| <= 3 BL. A scene with walls (``scene=SceneParams(...)`` or
-    a file from ``models/scenes``) sets its own goal, the far end of its passage.
+    bearing and heading uniform in [−180°, 180°) (with ``goal_spread`` k < 1, a curriculum's
+    narrower draw: distance in [0.25, 0.25 + 2.75 k] BL, bearing and heading within ±180 k°);
+    or ``reset(options={"goal": (x_m, y_m, heading_deg)})`` with |(x, y)| <= 3 BL. A scene
+    with walls (``scene=SceneParams(...)`` or a file from ``models/scenes``) sets its own goal,
+    the far end of its passage.
 
     ## Info
     ``x_m``, ``y_m``, ``heading_deg`` (the pose), ``distance_to_goal_bl``,
@@ -126,6 +128,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     | goal_tol_bl, goal_tol_heading_deg | 0.03, 3 | success tolerances (task "goal") |
     | w_forward, w_progress, w_heading | 10, 10, 2 | reward weights, each in [0, 1e6] |
     | w_slip, w_effort, w_limit, w_success | 100, 1, 1, 100 | reward weights, each in [0, 1e6] |
+    | goal_spread | 1 | share of the goal distribution drawn (task "goal"), in (0, 1] |
     | (the robot base's) | | ``xml_file``, ``scene``, ``robot_params``, ``action_mode``, ... |
 
     ## Version history
@@ -144,12 +147,12 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
                  goal_tol_heading_deg: float = 3.0, w_forward: float = 10.0,
                  w_progress: float = 10.0, w_heading: float = 2.0, w_slip: float = 100.0,
                  w_effort: float = 1.0, w_limit: float = 1.0, w_success: float = 100.0,
-                 **kwargs: Any) -> None:
+                 goal_spread: float = 1.0, **kwargs: Any) -> None:
         utils.EzPickle.__init__(
             self, task=task, goal=goal, episode_time_s=episode_time_s, goal_tol_bl=goal_tol_bl,
             goal_tol_heading_deg=goal_tol_heading_deg, w_forward=w_forward,
             w_progress=w_progress, w_heading=w_heading, w_slip=w_slip, w_effort=w_effort,
-            w_limit=w_limit, w_success=w_success, **kwargs)
+            w_limit=w_limit, w_success=w_success, goal_spread=goal_spread, **kwargs)
         self.task = check_choice("task", task, TASKS)
         self.fixed_goal = None if goal is None else check_vector("goal", goal, 3)
         self.episode_time_s = check_scalar("episode_time_s", episode_time_s, 0.0, MAX_TIME_S,
@@ -160,6 +163,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
         self._w = tuple(check_scalar(f"w_{name}", w, 0.0, 1e6) for name, w in zip(
             REWARD_TERMS, (w_forward, w_progress, w_heading, w_slip, w_effort, w_limit,
                            w_success), strict=True))
+        self.goal_spread = check_scalar("goal_spread", goal_spread, 0.0, 1.0, lo_open=True)
         CrawlerEnv.__init__(self, **kwargs)
         info = scenes.scene_info(self.model)
         self._scene_goal = None if info is None else info.goal
@@ -205,8 +209,10 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
             return check_goal(options.get("goal", self.fixed_goal), bl)
         if self._scene_goal is not None:  # a scene with walls carries its own goal
             return check_goal(self._scene_goal, bl)
-        r = float(self.np_random.uniform(*GOAL_DISTANCE_BL)) * bl
-        bearing, heading = self.np_random.uniform(-math.pi, math.pi, 2)
+        lo, hi = GOAL_DISTANCE_BL
+        k = self.goal_spread
+        r = float(self.np_random.uniform(lo, lo + k * (hi - lo))) * bl
+        bearing, heading = self.np_random.uniform(-k * math.pi, k * math.pi, 2)
         return r * math.cos(bearing), r * math.sin(bearing), float(heading)
 
     def _reset_observation(self) -> np.ndarray:
