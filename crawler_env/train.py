@@ -57,6 +57,18 @@ MAX_LAYERS = 8
 MAX_SEED = (2**32 - 1) // TRAIN_SEED_STRIDE - 256  # seed * 1000 + rank stays below 2**32
 
 
+def _stored_timesteps(model_zip: Path) -> int:
+    """``num_timesteps`` of a Stable-Baselines3 model file (its ``data`` entry); 0 if unreadable."""
+    import json
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(model_zip) as z:
+            return int(json.loads(z.read("data"))["num_timesteps"])
+    except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile):
+        return 0
+
+
 def _arg(default, help: str, *, lo: float | None = None, hi: float | None = None,
          lo_open: bool = False, **kw):
     """A field with its help and, for numbers, its allowed range (checked and shown)."""
@@ -188,11 +200,11 @@ class TrainArgs:
     @property
     def steps_to_train(self) -> int:
         """``total_timesteps`` less the steps of the ``resume`` checkpoint (its name's N in
-        ``*_<N>_steps.zip``; 0 when the name does not say)."""
+        ``*_<N>_steps.zip``, else the ``num_timesteps`` it stores; 0 when neither says)."""
         done = 0
         if self.resume is not None:
             m = re.search(r"_(\d+)_steps\.zip$", str(self.resume))
-            done = int(m.group(1)) if m else 0
+            done = int(m.group(1)) if m else _stored_timesteps(Path(self.resume))
         return max(0, self.total_timesteps - done)
 
     @property

@@ -229,3 +229,15 @@ def test_success_rate_in_counts_only_the_given_regions():
     assert success_rate_in(summary) == pytest.approx(2 / 3)
     assert success_rate_in(summary, (4,)) == 0.5
     assert np.isnan(success_rate_in(summarize(rows[3:])))
+
+
+def test_steps_to_train_counts_what_the_resumed_checkpoint_has_done(tmp_path):
+    import shutil
+
+    shipped = Path(__file__).resolve().parents[1] / "controllers/policies/ppo_goal/model.zip"
+    args = TrainArgs(env="CrawlerGoal-v0", resume=str(shipped), total_timesteps=9_000_000)
+    assert args.steps_to_train == 9_000_000 - 8_003_584  # the steps stored in model.zip
+    renamed = tmp_path / "ppo_crawler_500_steps.zip"
+    shutil.copy(shipped, renamed)
+    named = TrainArgs(env="CrawlerGoal-v0", resume=str(renamed), total_timesteps=2_000)
+    assert named.steps_to_train == 1_500  # the checkpoint's name says
