@@ -99,6 +99,20 @@ def parse_args(parser: argparse.ArgumentParser,
     return args
 
 
+def comma_floats(flag: str, text: str, lo: float, hi: float, *, lo_open: bool = False
+                 ) -> tuple[float, ...]:
+    """The numbers of a comma-separated option value, each checked against [lo, hi]."""
+    try:
+        values = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError as exc:
+        raise ValueError(f"{flag} must be numbers separated by commas ({exc})") from None
+    if not values:
+        raise ValueError(f"{flag} names no value")
+    for v in values:
+        check_scalar(flag, v, lo, hi, lo_open=lo_open)
+    return values
+
+
 def announce(command: str, text: str) -> None:
     """Print ``command: text`` on stderr now (an up-front estimate, a note on Ctrl-C)."""
     print(f"{command}: {text}", file=sys.stderr, flush=True)

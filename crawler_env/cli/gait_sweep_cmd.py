@@ -32,9 +32,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from controllers.gaits import GAITS, STAGE_TIME_RANGE_S
-    from controllers.validation import check_scalar
     from crawler_env import gait_sweep
     from crawler_env.batch import backend_from_args, run_batch
+    from crawler_env.budget import comma_floats
 
     gaits = tuple(g.strip() for g in args.gaits.split(",") if g.strip())
     allowed = sorted(set(GAITS) - {"goto"})
@@ -43,14 +43,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--gaits: unknown gait {g!r}; allowed: {allowed}")
     if not gaits:
         raise ValueError("--gaits names no gait")
-    try:
-        times = tuple(float(t) for t in args.stage_times.split(",") if t.strip())
-    except ValueError as exc:
-        raise ValueError(f"--stage-times must be numbers separated by commas ({exc})") from None
-    if not times:
-        raise ValueError("--stage-times names no stage time")
-    for t in times:
-        check_scalar("--stage-times", t, *STAGE_TIME_RANGE_S)
+    times = comma_floats("--stage-times", args.stage_times, *STAGE_TIME_RANGE_S)
     backend = backend_from_args(args)
     items = gait_sweep.grid(gaits, times)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -39,19 +39,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.validation import check_int, check_scalar
+    from controllers.validation import check_int
     from crawler_env import passage_sweep, scenes
     from crawler_env.batch import backend_from_args, run_batch
-    from crawler_env.budget import announce
+    from crawler_env.budget import announce, comma_floats
 
-    try:
-        widths = tuple(float(w) for w in args.widths.split(",") if w.strip())
-    except ValueError as exc:
-        raise ValueError(f"--widths must be numbers separated by commas ({exc})") from None
-    if not widths:
-        raise ValueError("--widths names no width")
+    widths = comma_floats("--widths", args.widths, 0.0, 1.0, lo_open=True)
     for w in widths:
-        check_scalar("--widths", w, 0.0, 1.0, lo_open=True)
         scenes.SceneParams(args.scene, w)  # the scene's own largest width
     seeds = tuple(range(args.seeds)) if scenes.SCENES[args.scene].seeded else (0,)
     items = passage_sweep.grid(args.scene, widths, seeds, args.clearance)
