@@ -547,7 +547,7 @@ def _ray_loop(ray, fn, items, backend, tick, retries) -> list:
     next_i = 0
     try:
         while next_i < n or pending:
-            while next_i < n and len(pending) < 2 * backend.workers:
+            while next_i < n and len(pending) < backend.workers:
                 pending[task.remote(fn_ref, items[next_i])] = next_i
                 next_i += 1
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=_POLL_S)
