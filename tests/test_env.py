@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import gymnasium as gym
@@ -11,6 +12,7 @@ from gymnasium.utils.env_checker import check_env
 
 import crawler_env
 from crawler_env import ENV_ID, RobotParams, physics
+from crawler_env.envs import ENVS
 from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.physics import PAPER_MODES
 
@@ -150,6 +152,15 @@ def test_bad_task_options_raise(options, match):
     env = gym.make(ENV_ID)
     with pytest.raises(ValueError, match=match):
         env.reset(options=options)
+
+
+@pytest.mark.parametrize("env_id", sorted(ENVS))
+def test_every_task_refuses_an_unknown_reset_option_naming_what_it_takes(env_id):
+    env = gym.make(env_id)
+    allowed = sorted(env.unwrapped.reset_options)
+    assert "perturbation" in allowed
+    with pytest.raises(ValueError, match=re.escape(f"['speed']; allowed: {allowed}")):
+        env.reset(seed=0, options={"speed": 2})
 
 
 def test_target_that_moves_o4_is_rejected():

@@ -124,6 +124,9 @@ class CrawlerEnv(MujocoEnv):
     physics_hook: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None
     """Called after every physics step when set (e.g. to watch the contacts with walls
     between two control steps); None steps the frames in one call."""
+    reset_options: frozenset[str] = frozenset({"perturbation"})
+    """The ``reset(options=...)`` keys the task takes (each task adds its own); others are
+    refused."""
     reward_terms: tuple[str, ...] = ()
     """Names of the reward terms; ``info`` holds ``reward_<term>`` for each."""
     observation_structure: dict[str, slice] = {}  # noqa: RUF012 - set by each task
@@ -414,7 +417,12 @@ class CrawlerEnv(MujocoEnv):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Gymnasium's reset; ``options["perturbation"]`` (a ``Perturbation``) sets the
-        plant of this episode alone, in place of the env's ``perturbation``/``randomize``."""
+        plant of this episode alone, in place of the env's ``perturbation``/``randomize``;
+        keys outside ``reset_options`` are refused."""
+        unknown = set(options or {}) - self.reset_options
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; allowed: "
+                             f"{sorted(self.reset_options)}")
         self._reset_options = {} if options is None else dict(options)
         self._reset_perturbation = self._reset_options.pop("perturbation", None)
         if self._reset_perturbation is not None:

@@ -61,6 +61,7 @@ class CrawlerHoldEnv(CrawlerEnv, utils.EzPickle):
     - v0: initial release.
     """
 
+    reset_options = frozenset({"phi_star_deg", "perturbation"})
     reward_terms = REWARD_TERMS
     observation_structure = {  # noqa: RUF012
         "l_rel": slice(0, 3), "phi_error": slice(3, 6), "dl_rel": slice(6, 9),
@@ -88,10 +89,6 @@ class CrawlerHoldEnv(CrawlerEnv, utils.EzPickle):
         return spaces.Box(-np.inf, np.inf, (18,), np.float64)
 
     def _reset_task(self, options: dict[str, Any]):
-        unknown = set(options) - {"phi_star_deg"}
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; allowed: "
-                             "['phi_star_deg']")
         phi_star = (check_scalar("phi_star_deg", options["phi_star_deg"], 0.0, 180.0,
                                  lo_open=True, hi_open=True) if "phi_star_deg" in options
                     else float(self.np_random.uniform(*PHI_STAR_RANGE_DEG)))

@@ -135,6 +135,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     - v0: initial release.
     """
 
+    reset_options = RESET_OPTIONS
     reward_terms = REWARD_TERMS
     observation_structure = {  # noqa: RUF012
         "l_rel": slice(0, 3), "phi": slice(3, 6), "theta": slice(6, 8), "dl_rel": slice(8, 11),
@@ -185,13 +186,6 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
         return self.action_space
 
     # --- reset ------------------------------------------------------------------------------------
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        unknown = set(options or {}) - RESET_OPTIONS
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; allowed: "
-                             f"{sorted(RESET_OPTIONS)}")
-        return super().reset(seed=seed, options=options)
 
     def _reset_task(self, options: dict[str, Any]):
         self.goal = self._choose_goal(options)

@@ -254,6 +254,7 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
       0, ``near_scale`` 0.1, ``w_success`` 10).
     """
 
+    reset_options = RESET_OPTIONS
     reward_terms = REWARD_TERMS
     observation_structure = {  # noqa: RUF012
         "l_rel": slice(0, 3), "phi": slice(3, 6), "dl_rel": slice(6, 9), "dphi": slice(9, 12),
@@ -326,13 +327,6 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
         return spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float64)
 
     # --- reset ------------------------------------------------------------------------------------
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        unknown = set(options or {}) - RESET_OPTIONS
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; allowed: "
-                             f"{sorted(RESET_OPTIONS)}")
-        return super().reset(seed=seed, options=options)
 
     def _reset_task(self, options: dict[str, Any]):
         self.task = self._choose_task(options)
