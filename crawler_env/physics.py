@@ -5,8 +5,9 @@ Used alike by the environment, the controllers' adapters, the recorder and the t
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -179,34 +180,33 @@ def support_positions(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return data.site_xpos[Indices.of(model).support_sites, :2].copy()
 
 
-def support_normal_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-    """Normal force on each support from the floor [N], shape (4,) (0 when not in contact)."""
-    idx = Indices.of(model)
-    out = np.zeros(4)
-    wrench = np.zeros(6)
-    geom_to_support = {int(g): k for k, g in enumerate(idx.support_geoms)}
+def _support_contacts(model: mujoco.MjModel, data: mujoco.MjData
+                      ) -> Iterator[tuple[int, Any, np.ndarray]]:
+    """(support k, contact, its force in the contact frame: normal, then tangential) for each
+    contact of a support's pad."""
+    geom_to_support = {int(g): k for k, g in enumerate(Indices.of(model).support_geoms)}
     for i in range(data.ncon):
         con = data.contact[i]
         k = geom_to_support.get(int(con.geom1), geom_to_support.get(int(con.geom2)))
         if k is not None:
+            wrench = np.zeros(6)
             mujoco.mj_contactForce(model, data, i, wrench)
-            out[k] += wrench[0]
+            yield k, con, wrench
+
+
+def support_normal_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Normal force on each support from the floor [N], shape (4,) (0 when not in contact)."""
+    out = np.zeros(4)
+    for k, _, wrench in _support_contacts(model, data):
+        out[k] += wrench[0]
     return out
 
 
 def friction_use(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """(4,) |tangential force| / (μ · normal force) of each support's contact: 1 where the
     friction cone is saturated (the support slides or is about to), 0 without contact."""
-    idx = Indices.of(model)
     out = np.zeros(4)
-    wrench = np.zeros(6)
-    geom_to_support = {int(g): k for k, g in enumerate(idx.support_geoms)}
-    for i in range(data.ncon):
-        con = data.contact[i]
-        k = geom_to_support.get(int(con.geom1), geom_to_support.get(int(con.geom2)))
-        if k is None:
-            continue
-        mujoco.mj_contactForce(model, data, i, wrench)
+    for k, con, wrench in _support_contacts(model, data):
         mu = con.friction[0]
         if wrench[0] > 1e-9 and mu > 0:
             out[k] = max(out[k], float(np.hypot(wrench[1], wrench[2]) / (mu * wrench[0])))
