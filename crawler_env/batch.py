@@ -279,6 +279,17 @@ def _init_worker(threads_env: dict[str, str]) -> None:
         torch.set_num_threads(1)
 
 
+def worker_pool(workers: int) -> cf.ProcessPoolExecutor:
+    """The process pool of ``Backend("process")``: ``workers`` forkserver processes (a clean
+    interpreter each, not a fork of a threaded parent such as torch or Ray; they inherit
+    sys.path, so they import the same packages as this process), Ctrl-C left to the parent,
+    one thread each for torch and the BLAS unless the caller sets a thread count."""
+    threads_env = {k: os.environ[k] for k in WORKER_THREADS_ENV if k in os.environ}
+    return cf.ProcessPoolExecutor(max_workers=workers,
+                                  mp_context=multiprocessing.get_context("forkserver"),
+                                  initializer=_init_worker, initargs=(threads_env,))
+
+
 def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
     """Cancel what is queued and end the worker processes (SIGTERM, then SIGKILL).
 
@@ -303,15 +314,9 @@ def _run_pool(fn, items, backend, tick, retries) -> list:
     results: list[Any] = [None] * n
     attempts = [0] * n
     todo = collections.deque(range(n))
-    # forkserver: workers start from a clean interpreter, not a fork of a threaded parent
-    # (torch, Ray); they inherit sys.path, so they import the same packages as this process.
-    ctx = multiprocessing.get_context("forkserver")
-    threads_env = {k: os.environ[k] for k in WORKER_THREADS_ENV if k in os.environ}
     empty_breaks = 0  # pools that broke before running anything (a worker that cannot start)
     while todo:
-        pool = cf.ProcessPoolExecutor(max_workers=min(backend.workers, len(todo)),
-                                      mp_context=ctx, initializer=_init_worker,
-                                      initargs=(threads_env,))
+        pool = worker_pool(min(backend.workers, len(todo)))
         running: dict[cf.Future, int] = {}
         lost: list[int] = []
         broken = False

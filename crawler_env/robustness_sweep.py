@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -177,16 +176,6 @@ def jobs(controllers: Sequence[str], conds: Sequence[tuple[str, float]], tasks: 
     return out
 
 
-def run_sweep_job(job: EpisodeJob) -> EpisodeMetrics:
-    """``run_job`` with torch on one thread once a policy has loaded it: the policies' small
-    MLPs ran 9x slower on two threads of a shared 2-core machine (3.7 ms against 0.41 ms per
-    action), with the same actions to the bit."""
-    torch = sys.modules.get("torch")
-    if torch is not None and torch.get_num_threads() != 1:
-        torch.set_num_threads(1)
-    return run_job(job)
-
-
 def run_sweep(controllers: Sequence[str] = CONTROLLERS, kinds: Sequence[str] | None = None,
               levels: dict[str, Sequence[float]] | None = None, *,
               n_per_region: int = DEFAULT_PER_REGION, quick: bool = False, backend=None,
@@ -202,7 +191,7 @@ def run_sweep(controllers: Sequence[str] = CONTROLLERS, kinds: Sequence[str] | N
     conds = conditions(kinds, levels, quick)
     tasks = sweep_tasks(n_per_region)
     start = time.perf_counter()
-    results = run_batch(run_sweep_job, jobs(controllers, conds, tasks), backend=backend or LOCAL,
+    results = run_batch(run_job, jobs(controllers, conds, tasks), backend=backend or LOCAL,
                         progress=progress)
     wall = time.perf_counter() - start
     return summarize(controllers, conds, tasks, results, wall)
@@ -414,10 +403,8 @@ def bench_sweep_level(cfg) -> list:
     most) whose workers have built every controller first (untimed, as the sweep does once);
     the default sweep is projected as the pool's start plus this × its number of levels
     (nominal included). ``--quick``: the analytic controllers on the quick tasks."""
-    import concurrent.futures as cf
-    import multiprocessing
-
     from controllers.registry import load_controller
+    from crawler_env.batch import worker_pool
     from crawler_env.benchmarks import Row, _status
     from crawler_env.budget import CORES
 
@@ -433,14 +420,13 @@ def bench_sweep_level(cfg) -> list:
     items = jobs(names, [(BENCH_KIND, BENCH_LEVEL)], tasks)
     workers = max(1, min(CORES, 2))
     begin = time.perf_counter()
-    with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("forkserver")
-                                ) as pool:
+    with worker_pool(workers) as pool:
         # warm-up: every worker builds every controller (one short episode each)
         warm = [EpisodeJob(name, tasks[0], seed=0) for name in names for _ in range(workers)]
-        list(pool.map(run_sweep_job, warm))
+        list(pool.map(run_job, warm))
         start_s = time.perf_counter() - begin
         t0 = time.perf_counter()
-        list(pool.map(run_sweep_job, items, chunksize=1))
+        list(pool.map(run_job, items, chunksize=1))
         wall = time.perf_counter() - t0
     levels = len(conditions(list(KINDS)))
     projected = start_s + wall * levels
