@@ -37,3 +37,12 @@ def test_non_editable_install_finds_the_model_outside_the_repo(tmp_path):
     assert run.returncode == 0, run.stderr[-2000:]
     path, sizes, scene = run.stdout.split("\n")[:3]
     assert path.startswith(str(site)) and sizes == "13 13 5" and scene == "13"
+
+
+def test_ci_runs_the_readmes_test_command_verbatim():
+    readme = (ROOT / "README.md").read_text()
+    quickstart = readme[readme.index("## Quickstart"):readme.index("## Commands")]
+    commands = [b.split("```", 1)[0].strip() for b in quickstart.split("```bash\n")[1:]]
+    assert len(commands) == 2 and commands[1].endswith("python -m pytest"), commands
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert commands[1] in ci  # a line of its own, unchanged
