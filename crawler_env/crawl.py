@@ -30,6 +30,7 @@ from controllers.gaits import (
 from controllers.validation import check_scalar
 from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, consts, make, physics
 from crawler_env.io import atomic_path
+from crawler_env.params import DEFAULT_BODY_LENGTH_M
 from crawler_env.rollout import StepHook, rollout
 
 GRAVITY_M_PER_S2 = 9.81
@@ -113,7 +114,7 @@ def gait_settings(params, stage_time_s: float, settle_s: float,
     return GaitSettings(l_min_m=params.l_min_m, l_max_m=params.l_max_m,
                         stage_time_s=stage_time_s, settle_s=settle_s,
                         turn_rate_rad_per_s=turn_rate_rad_per_s,
-                        body_length_m=float(sum(params.l0_m)))
+                        body_length_m=params.body_length_m)
 
 
 def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s: float = 0.3,
@@ -316,7 +317,7 @@ GOTO_DISTANCE_BL = (0.25, 2.95)
 """Range of the distance of ``random_goals`` (inside the goal env's 3 BL)."""
 
 
-def random_goals(n: int, seed: int = GOTO_RANDOM_SEED, body_length_m: float = 0.6
+def random_goals(n: int, seed: int = GOTO_RANDOM_SEED, body_length_m: float = DEFAULT_BODY_LENGTH_M
                  ) -> list[tuple[float, float, float]]:
     """``n`` seeded goals (x_m, y_m, heading_deg): distance uniform in ``GOTO_DISTANCE_BL``
     BL, bearing and heading uniform."""

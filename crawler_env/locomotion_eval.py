@@ -23,6 +23,7 @@ import numpy as np
 
 from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, make
 from crawler_env.envs.locomotion import GOAL_DISTANCE_BL
+from crawler_env.params import DEFAULT_BODY_LENGTH_M
 from crawler_env.rollout import rollout
 
 GOAL_SEED = 20_201_120
@@ -134,7 +135,7 @@ def run_episode(env, controller, job: LocomotionJob, on_step=None) -> Locomotion
         steps=episode.steps, wall_time_s=episode.wall_time_s)
 
 
-def held_out_goals(n: int, body_length_m: float = 0.6, seed: int = GOAL_SEED
+def held_out_goals(n: int, body_length_m: float = DEFAULT_BODY_LENGTH_M, seed: int = GOAL_SEED
                    ) -> list[tuple[float, float, float]]:
     """``n`` goals (x_m, y_m, heading_deg) from the goal env's distribution, seeded."""
     rng = np.random.default_rng(seed)
@@ -146,7 +147,7 @@ def held_out_goals(n: int, body_length_m: float = 0.6, seed: int = GOAL_SEED
     return goals
 
 
-def map_goals(body_length_m: float = 0.6, step_bl: float = MAP_STEP_BL
+def map_goals(body_length_m: float = DEFAULT_BODY_LENGTH_M, step_bl: float = MAP_STEP_BL
               ) -> list[tuple[float, float, float]]:
     """The success maps' goals: a square grid of positions within the goal range, heading 0."""
     ticks = np.arange(-3.0, 3.0 + 1e-9, step_bl)
@@ -209,7 +210,8 @@ def as_dicts(episodes: Sequence[LocomotionMetrics]) -> list[dict]:
     return [asdict(e) for e in episodes]
 
 
-def plot_maps(maps: dict[str, list[LocomotionMetrics]], path, body_length_m: float = 0.6):
+def plot_maps(maps: dict[str, list[LocomotionMetrics]], path,
+              body_length_m: float = DEFAULT_BODY_LENGTH_M):
     """One panel per controller: each goal of the grid as a dot, reached or not."""
     import matplotlib
 

@@ -116,6 +116,11 @@ class RobotParams:
             raise ValueError(f"warmstart must be True or False, got {self.warmstart!r}")
 
     @property
+    def body_length_m(self) -> float:
+        """BL = Σ l_i^0, the unit of the locomotion tasks' distances and speeds."""
+        return float(sum(self.l0_m))
+
+    @property
     def l_max_m(self) -> tuple[float, float, float]:
         """l_i,max = l_i^0 + Δl_i,max, eq. (18)."""
         return tuple(l + d for l, d in zip(self.l0_m, self.dl_max_m, strict=True))
@@ -142,3 +147,8 @@ class RobotParams:
         dl = tuple(l * float(f) for l, f in zip(self.l0_m, paper_limits(dl1m, p), strict=True))
         dl_min = tuple(min(d, MAX_SHORTENING_REL * l) for d, l in zip(dl, self.l0_m, strict=True))
         return self.replace(dl_max_m=dl, dl_min_m=dl_min)
+
+
+DEFAULT_BODY_LENGTH_M: float = round(RobotParams().body_length_m, 9)
+"""BL of the default robot (``models/crawler.xml``), 0.6 m: the nominal value, rounded off the
+float sum's last bit so that goals drawn in BL keep the values they were published with."""

@@ -62,7 +62,7 @@ def run_point(item: tuple[str, float, int, float]) -> PassagePoint:
         warnings.simplefilter("ignore", RuntimeWarning)
         task = passages.prepare(scene, width_m=width, seed=seed, clearance_m=clearance)
         s = passages.summary(passages.run(task))
-    bl = float(sum(task.params.l0_m))
+    bl = task.params.body_length_m
     c = s["collisions"]
     passed = bool(s["reached"] and c["count"] == 0
                   and s["max_slip_fixed_rel"] <= SLIP_BOUND_REL)

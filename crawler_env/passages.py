@@ -97,7 +97,7 @@ def prepare(scene: str, *, width_m: float | None = None, seed: int = 0,
             raise ValueError(f"scene {str(scene)!r} carries no goal (numeric "
                              f"{scenes.NUMERIC_GOAL!r}); give one with --x, --y")
         goal = info.goal
-    bl = float(sum(p.l0_m))
+    bl = p.body_length_m
     gx, gy, gh = check_goal(goal, bl)
     walls = scenes.walls_of(model)
     settings = PassageSettings(radius_m=p.support_radius_m, clearance_m=clearance)
