@@ -30,7 +30,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help=f"comma-separated, of {names} (default {','.join(DEFAULT)})")
     add_bounded(p, "--goals", type=int, lo=1, hi=2000, default=40, metavar="N",
                 help="held-out goals per controller, in {range} (default 40; a goal episode "
-                     "takes about 0.5 s with the gait block, 3 s with the RL policy)")
+                     "takes about 0.5 s with the gait block, 9 s with the RL policy, whose "
+                     "episodes run their full 60 s)")
     add_bounded(p, "--map-step", type=float, lo=0.25, hi=3.0, default=0.8, metavar="BL",
                 help="spacing of the success maps' goal grid [BL], in {range} (default 0.8; "
                      "3 skips the maps but for a few cells)")
