@@ -17,7 +17,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from controllers.gait import Gait, body_pose
+from controllers.gait import Gait
 from controllers.gait_controller import GaitController
 from controllers.gaits import (
     GAITS,
@@ -305,11 +305,6 @@ def plot_paths(result: CrawlResult, path: str | Path, walls=None, route=None,
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return Path(path)
-
-
-def pose_of(points: np.ndarray) -> tuple[float, float, float]:
-    """The robot's pose from O1..O4 (``controllers.gait.body_pose``)."""
-    return body_pose(points)
 
 
 GOTO_RANDOM_SEED = 2020

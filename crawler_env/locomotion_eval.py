@@ -161,13 +161,14 @@ def map_goals(body_length_m: float = DEFAULT_BODY_LENGTH_M, step_bl: float = MAP
     return out
 
 
-def jobs_for(controller: str, *, goals: Sequence[tuple[float, float, float]],
-             forward_seeds: Sequence[int] = FORWARD_SEEDS, model: str | None = None
+def jobs_for(controller: str, goals: Sequence[tuple[float, float, float]], *,
+             forward_model: str | None = None, goal_model: str | None = None
              ) -> list[LocomotionJob]:
-    """The forward episodes and one goal episode per goal for ``controller``."""
-    return ([LocomotionJob(controller, LOCOMOTION_ENV_ID, None, seed, model)
-             for seed in forward_seeds]
-            + [LocomotionJob(controller, GOAL_ENV_ID, goal, 0, model) for goal in goals])
+    """The forward episodes (``FORWARD_SEEDS``) and one goal episode per goal for
+    ``controller``, each task with its own policy file (None: the shipped one)."""
+    return ([LocomotionJob(controller, LOCOMOTION_ENV_ID, None, seed, forward_model)
+             for seed in FORWARD_SEEDS]
+            + [LocomotionJob(controller, GOAL_ENV_ID, goal, 0, goal_model) for goal in goals])
 
 
 def summarize(episodes: Sequence[LocomotionMetrics]) -> dict:

@@ -66,11 +66,9 @@ def run(args: argparse.Namespace) -> int:
     goals, grid = le.held_out_goals(args.goals), le.map_goals(step_bl=args.map_step)
     jobs = []
     for name in names:
-        fwd = None if models["forward"] is None or name != "rl" else str(models["forward"])
-        goal = None if models["goal"] is None or name != "rl" else str(models["goal"])
-        jobs += [le.LocomotionJob(name, "CrawlerLocomotion-v0", None, s, fwd)
-                 for s in le.FORWARD_SEEDS]
-        jobs += [le.LocomotionJob(name, "CrawlerGoal-v0", g, 0, goal) for g in goals + grid]
+        own = {f"{task}_model": None if path is None or name != "rl" else str(path)
+               for task, path in models.items()}
+        jobs += le.jobs_for(name, goals + grid, **own)
     args.out.mkdir(parents=True, exist_ok=True)
     results = run_batch(le.run_job, jobs, backend=backend, progress="episodes")
     summaries, maps, held_out = {}, {}, {}
