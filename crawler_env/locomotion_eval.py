@@ -316,7 +316,6 @@ def record_forward(controller: str, rrd_path=None, gif_path=None, model: str | N
     options = {"env": LOCOMOTION_ENV_ID} if controller == "rl" else {}
     spec = load_controller(controller, model, **options)
     env = make(LOCOMOTION_ENV_ID, **spec.env_kwargs)
-    grab = None
     try:
         if rrd_path is not None:
             from crawler_env.recording import RerunRecorder
@@ -328,11 +327,9 @@ def record_forward(controller: str, rrd_path=None, gif_path=None, model: str | N
             return run_episode(env, ctrl, job)
         from crawler_env.video import FrameGrabber
 
-        grab = FrameGrabber(until_s=gif_seconds)
-        metrics = run_episode(env, ctrl, job, on_step=grab)
-        grab.save(gif_path)
+        with FrameGrabber(until_s=gif_seconds) as grab:
+            metrics = run_episode(env, ctrl, job, on_step=grab)
+            grab.save(gif_path)
         return metrics
     finally:
-        if grab is not None:
-            grab.close()
         env.close()

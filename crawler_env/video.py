@@ -63,6 +63,12 @@ class FrameGrabber:
             self._renderer.close()
             self._renderer = None
 
+    def __enter__(self) -> FrameGrabber:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
     def save(self, path: str | Path) -> Path:
         """Write the frames as a looping GIF (one shared palette)."""
         from PIL import Image

@@ -9,6 +9,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -197,6 +198,25 @@ def test_crawl_json_has_every_key_and_writes_plot_and_recording(crawler, tmp_pat
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert json.loads((tmp_path / "shift-right.json").read_text())["gait"] == "shift-right"
     assert (tmp_path / "shift-right.rrd").stat().st_size > 0
+
+
+def test_crawl_gif_holds_a_frame_every_sixth_of_a_simulated_second(crawler, tmp_path, capsys):
+    from PIL import Image
+
+    assert crawler(["crawl", "--gait", "shift-right", "--cycles", "1", "--gif", "--no-record",
+                    "--json", "--out", str(tmp_path)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    gif = Path(s["outputs"]["gif"])
+    assert gif == tmp_path / "shift-right.gif" and "recording" not in s["outputs"]
+    with Image.open(gif) as im:
+        assert im.size == (400, 300) and im.info["loop"] == 0
+        frames = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            frames.append(np.asarray(im.convert("RGB"), dtype=np.int16))
+    sim_s = sum(st["duration_s"] for st in s["stages"])
+    assert abs(len(frames) - sim_s * 12 / 2) <= 2  # 12 fps at twice real time
+    assert np.abs(frames[-1] - frames[0]).mean() > 0.5  # the chain moved in the picture
 
 
 def test_crawl_list_names_every_gait(crawler, capsys):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 
@@ -67,17 +68,13 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--gait NAME is required (crawler crawl --list names the gaits)")
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / f"{args.gait}.rrd")
-    grab = FrameGrabber() if args.gif else None
-    try:
+    with FrameGrabber() if args.gif else contextlib.nullcontext() as grab:
         result = run_gait(args.gait, cycles=args.cycles, stage_time_s=args.stage_time,
                           settle_s=args.settle, record=record, on_step=grab)
         summary = result.summary()
         summary["outputs"] = {"plot": str(plot_paths(result, args.out / f"{args.gait}.png"))}
         if grab is not None:
             summary["outputs"]["gif"] = str(grab.save(args.out / f"{args.gait}.gif"))
-    finally:
-        if grab is not None:
-            grab.close()
     if record is not None:
         summary["outputs"]["recording"] = str(record)
     with atomic_open(args.out / f"{args.gait}.json") as fh:

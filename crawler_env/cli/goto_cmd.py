@@ -4,6 +4,7 @@ open plane or through a scene with walls (``--scene``)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 
@@ -89,17 +90,13 @@ def run(args: argparse.Namespace) -> int:
     check_goal_in_time(goal, max_time, args.stage_time)
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / "goto.rrd")
-    grab = FrameGrabber(speedup=4.0) if args.gif else None
-    try:
+    with FrameGrabber(speedup=4.0) if args.gif else contextlib.nullcontext() as grab:
         result = run_gait("goto", stage_time_s=args.stage_time, settle_s=0.2, goal=goal,
                           max_time_s=max_time, record=record, on_step=grab)
         summary = goto_summary(result)
         summary["outputs"] = {"plot": str(plot_paths(result, args.out / "goto.png"))}
         if grab is not None:
             summary["outputs"]["gif"] = str(grab.save(args.out / "goto.gif"))
-    finally:
-        if grab is not None:
-            grab.close()
     return _report(args, summary, record)
 
 
@@ -120,8 +117,8 @@ def _run_scene(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     moving = not task.refusal
     record = _record_path(args.out / "goto.rrd") if moving and not args.no_record else None
-    grab = FrameGrabber(speedup=4.0) if args.gif and moving else None
-    try:
+    frames = FrameGrabber(speedup=4.0) if args.gif and moving else contextlib.nullcontext()
+    with frames as grab:
         result = passages.run(task, stage_time_s=args.stage_time, max_time_s=max_time,
                               record=record, on_step=grab)
         summary = passages.summary(result)
@@ -137,9 +134,6 @@ def _run_scene(args: argparse.Namespace) -> int:
                 route=task.map.route_m, title=title))
         if grab is not None:
             summary["outputs"]["gif"] = str(grab.save(args.out / "goto.gif"))
-    finally:
-        if grab is not None:
-            grab.close()
     return _report(args, summary, record)
 
 
