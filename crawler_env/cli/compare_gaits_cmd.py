@@ -72,11 +72,12 @@ def run(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     results = run_batch(le.run_job, jobs, backend=backend, progress="episodes")
     summaries, maps, held_out = {}, {}, {}
+    goal_set, grid_set = set(goals), set(grid)
     for name in names:
         mine = [r for r in results if r.controller == name]
-        held = [r for r in mine if r.goal is None or tuple(r.goal) in set(goals)]
+        held = [r for r in mine if r.goal is None or tuple(r.goal) in goal_set]
         held_out[name] = held
-        maps[name] = [r for r in mine if r.goal is not None and tuple(r.goal) in set(grid)]
+        maps[name] = [r for r in mine if r.goal is not None and tuple(r.goal) in grid_set]
         summaries[name] = le.summarize(held)
     patterns = {name: le.support_pattern(
         name, None if name != "rl" or models["forward"] is None else str(models["forward"]))
