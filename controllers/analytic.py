@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from controllers.angle_laws import AngleLaw
-from controllers.corrector import ReferenceTrajectory, evaluate
+from controllers.corrector import CorrectorTask, ReferenceTrajectory, evaluate
 from controllers.gait import ChainState, ConfigurationChange
 from controllers.link_control import servo_setpoint
 from controllers.measurement import close_start
@@ -323,23 +323,7 @@ class AnalyticController:
             self.motion_impossible = True
             self.message = f"motion impossible: {str(exc).split(':')[0]} from the measured start"
         else:
-            traj = None
-        if traj is not None:
-            pass
-        elif self.planner == "paper":
-            traj = evaluate(task, tau, stage.law)
-            self.motion_impossible, self.message = not traj.feasible, traj.message
-            if traj.feasible:
-                self._check_drive_ranges(traj)
-        else:
-            self.planned = plan_configuration_change(task, self.params.hinge_range_rad)
-            if self.planned.feasible:
-                traj = self.planned.references(tau)
-                self.motion_impossible, self.message = False, "ok"
-            else:
-                traj = evaluate(task, tau, stage.law)
-                self.motion_impossible = True
-                self.message = f"motion impossible: {self.planned.message}"
+            traj = self._plan(task, tau, stage.law)
         self.trajectory = traj
         self._phi_target = obs[o["phi_target"]].copy()
         self._o4 = task.o4
@@ -352,6 +336,24 @@ class AnalyticController:
         else:
             self.links.set_references(traj.l, traj.phi, traj.o1, ctrl_lo, ctrl_hi)
         return traj
+
+    def _plan(self, task: CorrectorTask, tau: np.ndarray, law: str | AngleLaw
+              ) -> ReferenceTrajectory:
+        """The reference-input block: the paper's corrector with its laws, or the gait block's
+        planner; sets ``motion_impossible`` and ``message``."""
+        if self.planner == "paper":
+            traj = evaluate(task, tau, law)
+            self.motion_impossible, self.message = not traj.feasible, traj.message
+            if traj.feasible:
+                self._check_drive_ranges(traj)
+            return traj
+        self.planned = plan_configuration_change(task, self.params.hinge_range_rad)
+        if self.planned.feasible:
+            self.motion_impossible, self.message = False, "ok"
+            return self.planned.references(tau)
+        self.motion_impossible = True
+        self.message = f"motion impossible: {self.planned.message}"
+        return evaluate(task, tau, law)
 
     def _check_drive_ranges(self, traj: ReferenceTrajectory) -> None:
         """Gait-block constraint the corrector does not know: the rotary drives' range.
