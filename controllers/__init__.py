@@ -4,8 +4,9 @@ Only the light, numpy-only modules are imported here; modules that need MuJoCo a
 by name where they are used.
 """
 
-from controllers.angle_laws import ANGLE_LAWS, AngleLaw, linear, quintic
-from controllers.corrector import (
+from controllers import _moved
+from controllers.paper.angle_laws import ANGLE_LAWS, AngleLaw, linear, quintic
+from controllers.paper.corrector import (
     STAGE_LINK1,
     STAGE_LINK2,
     STAGE_LINK3,
@@ -16,7 +17,9 @@ from controllers.corrector import (
     paper_task,
     plan,
 )
-from controllers.regions import classify, region_boundaries
+from controllers.paper.regions import classify, region_boundaries
+
+_moved.install()  # the old module paths of 0.2 (controllers/_moved.py)
 
 __all__ = [
     "ANGLE_LAWS",

@@ -1,4 +1,4 @@
-"""Time ``controllers.configuration_space.reachability`` on the paper's task family.
+"""Time ``controllers.gait.configuration_space.reachability`` on the paper's task family.
 
 Draws tasks of the physical family (``ReconfigurationTask.sample``: φ* in [10°, 170°], Δl_1m in
 [0.05, 0.9], p in [0.2, 2], shortening capped at 0.9 l^0) until each bucket holds ``--n``:
@@ -22,10 +22,10 @@ import time
 
 import numpy as np
 
-from controllers.configuration_space import N_L, N_PHI, CSpacePath, reachability
-from controllers.corrector import CorrectorTask, plan
+from controllers.gait.configuration_space import N_L, N_PHI, CSpacePath, reachability
+from controllers.paper.corrector import CorrectorTask, plan
 from crawler_env.envs.reconfigure import ReconfigurationTask
-from crawler_env.params import RobotParams
+from crawler_env.model.params import RobotParams
 
 HINGE_RANGE_RAD = RobotParams().hinge_range_rad
 BUCKETS = ("region 4", "phi* <= 22 deg", "other")

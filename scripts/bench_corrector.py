@@ -1,4 +1,4 @@
-"""Print timings of the reference-input block (``crawler_env.benchmarks.corrector_timings``).
+"""Print timings of the reference-input block (``crawler_env.bench.corrector.corrector_timings``).
 
 Usage: python scripts/bench_corrector.py [--quick]
 """
@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from crawler_env.benchmarks import corrector_timings
+from crawler_env.bench.corrector import corrector_timings
 
 
 def main() -> None:

@@ -15,10 +15,10 @@ import json
 import numpy as np
 
 import crawler_env
-from controllers.registry import load_controller
-from crawler_env.budget import add_bounded, parse_args
 from crawler_env.cli import OneLineParser
-from crawler_env.rollout import rollout
+from crawler_env.common.budget import add_bounded, parse_args
+from crawler_env.control.registry import load_controller
+from crawler_env.runs.rollout import rollout
 
 
 class _Random:

@@ -2,11 +2,11 @@
 """Choose the checkpoint of a training run to ship, on validation tasks (never the held-out set).
 
 Every ``--every``-th checkpoint from ``--from-steps`` on is evaluated deterministically on
-``crawler_env.evaluation.validation_tasks`` (10 per corrector region by default) and ranked by
+``crawler_env.runs.evaluation.validation_tasks`` (10 per corrector region by default) and ranked by
 success on regions 2, 1 and 3 (where the paper's laws plan), then by overall success, then by the
 most steps. With ``--randomize NAME`` each checkpoint also runs the tasks of regions 2, 1, 3 on
-plants drawn from that domain randomisation (``crawler_env.mismatch.RANDOMIZATIONS``, one seeded
-draw per task), and the rank is by the mean of the nominal and the randomised success there.
+plants drawn from that domain randomisation (``crawler_env.model.mismatch.RANDOMIZATIONS``, one
+seeded draw per task), and the rank is by the mean of the nominal and the randomised success there.
 Prints a table and writes ``RUN_DIR/selection.json``.
 
 Usage: python scripts/select_checkpoint.py RUN_DIR [--from-steps N] [--every K] [--per-region M]
@@ -23,10 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.rl_policy import load_policy
-from crawler_env.budget import MAX_WORKERS, add_bounded, announce, parse_args
 from crawler_env.cli import OneLineParser
-from crawler_env.evaluation import (
+from crawler_env.common.budget import MAX_WORKERS, add_bounded, announce, parse_args
+from crawler_env.common.io import atomic_open
+from crawler_env.control.rl_policy import load_policy
+from crawler_env.model.mismatch import GRAVITY_M_S2, RANDOMIZATIONS
+from crawler_env.rl.train import EVAL_EPISODE_S, checkpoints
+from crawler_env.runs.evaluation import (
     MAX_PER_REGION,
     evaluate,
     run_episode,
@@ -34,9 +37,6 @@ from crawler_env.evaluation import (
     summarize,
     validation_tasks,
 )
-from crawler_env.io import atomic_open
-from crawler_env.mismatch import GRAVITY_M_S2, RANDOMIZATIONS
-from crawler_env.train import EVAL_EPISODE_S, checkpoints
 
 SELECTION_SEED = 4242  # the randomised plants of --randomize (the sweep's are its own)
 

@@ -7,9 +7,9 @@ Usage: python scripts/soak.py [STEPS]
 import json
 import sys
 
-from crawler_env.budget import add_bounded, announce, parse_args
+from crawler_env.bench.soak import MAX_STEPS, soak
 from crawler_env.cli import OneLineParser
-from crawler_env.soak import MAX_STEPS, soak
+from crawler_env.common.budget import add_bounded, announce, parse_args
 
 if __name__ == "__main__":
     parser = OneLineParser(description=__doc__.split("\n\n")[0])

@@ -21,12 +21,12 @@ import json
 import numpy as np
 
 from crawler_env import RobotParams
-from crawler_env.benchmarks import DEMO_TASK
-from crawler_env.budget import add_bounded, parse_args
+from crawler_env.bench.env import DEMO_TASK
 from crawler_env.cli import OneLineParser
+from crawler_env.common.budget import add_bounded, parse_args
 from crawler_env.envs.reconfigure import ReconfigurationTask
-from crawler_env.holding import free_slide_m, hold_creep_m
-from crawler_env.maneuver import run_maneuver
+from crawler_env.model.holding import free_slide_m, hold_creep_m
+from crawler_env.runs.maneuver import run_maneuver
 
 VARIANTS = {  # label: RobotParams changes
     "PGS (shipped)": {},

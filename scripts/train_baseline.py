@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Train the RL baseline (see crawler_env/train.py; same as ``crawler train``)."""
+"""Train the RL baseline (see crawler_env/rl/train.py; same as ``crawler train``)."""
 
 import sys
 

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from crawler_env import make
-from crawler_env.budget import add_bounded, parse_args
 from crawler_env.cli import OneLineParser
+from crawler_env.common.budget import add_bounded, parse_args
 from crawler_env.envs import ENVS
 
 EPISODE_STEPS = 50

@@ -23,8 +23,8 @@ def sleeper(arg: tuple[str, int]) -> int:
 
 
 def main() -> None:
-    from crawler_env.batch import Backend, run_batch
-    from crawler_env.io import atomic_open
+    from crawler_env.common.io import atomic_open
+    from crawler_env.runs.batch import Backend, run_batch
 
     kind, workers, address, out, markers = sys.argv[1:6]
     backend = Backend(kind, int(workers), None if address == "-" else address)

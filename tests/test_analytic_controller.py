@@ -7,11 +7,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.analytic import AnalyticController
-from controllers.link_control import error_response, lyapunov, pd_feedforward, servo_setpoint
-from crawler_env import ENV_ID, physics
+from controllers.paper.link_control import error_response, lyapunov, pd_feedforward, servo_setpoint
+from crawler_env import ENV_ID
+from crawler_env.control.analytic import AnalyticController
 from crawler_env.envs.reconfigure import ReconfigurationTask
-from crawler_env.maneuver import run_maneuver
+from crawler_env.model import physics
+from crawler_env.runs.maneuver import run_maneuver
 
 L0 = 0.2
 

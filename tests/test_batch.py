@@ -20,9 +20,9 @@ from pathlib import Path
 
 import pytest
 
-from crawler_env import batch
-from crawler_env.batch import Backend, WorkerLostError, run_batch
 from crawler_env.cli import main
+from crawler_env.runs import batch
+from crawler_env.runs.batch import Backend, WorkerLostError, run_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 RAY_EXE = Path(sys.executable).with_name("ray")
@@ -39,7 +39,7 @@ def _toy(x: int) -> tuple[int, float, float]:
 
 
 def _envelope_point(args):
-    from crawler_env.envelope import _run_point
+    from crawler_env.sweeps.envelope import _run_point
 
     return _run_point(args)
 
@@ -47,8 +47,8 @@ def _envelope_point(args):
 def _episode(task):
     """One held-out episode of the analytic controller with a 1 s maneuver."""
     import crawler_env
-    from controllers.analytic import AnalyticController
-    from crawler_env.evaluation import run_episode
+    from crawler_env.control.analytic import AnalyticController
+    from crawler_env.runs.evaluation import run_episode
 
     env = crawler_env.make(crawler_env.ENV_ID, action_mode="absolute", maneuver_time_s=1.0)
     try:
@@ -100,8 +100,8 @@ def _trial_dies_after_checkpoint(args):
     """Train to the first checkpoint, then kill the worker, once; afterwards a normal trial."""
     import dataclasses
 
-    from crawler_env.train import train
-    from crawler_env.tune import run_trial
+    from crawler_env.rl.train import train
+    from crawler_env.rl.tune import run_trial
 
     marker = Path(args.run_dir).with_suffix(".died")
     if not marker.exists():
@@ -253,7 +253,7 @@ def test_retries_are_bounded():
 
 
 def test_the_core_package_does_not_import_ray():
-    code = ("import sys, crawler_env, crawler_env.batch, crawler_env.tune; "
+    code = ("import sys, crawler_env, crawler_env.runs.batch, crawler_env.rl.tune; "
             "from crawler_env.cli import build_parser; build_parser(); "
             "print('ray' in sys.modules)")
     run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
@@ -270,7 +270,7 @@ ENVELOPE_POINTS = [(1.0, 0.6, 0.1, (30.0, 0.25, 1.0)), (1.0, 0.2, 0.1, (30.0, 0.
 @pytest.fixture(scope="module")
 def jobs():
     """name: (fn, items, results in this process), the reference for every backend."""
-    from crawler_env.evaluation import held_out_tasks
+    from crawler_env.runs.evaluation import held_out_tasks
 
     tasks = held_out_tasks(n_per_region=1)  # one per corrector region
     return {name: (fn, items, run_batch(fn, items)) for name, fn, items in (
@@ -460,7 +460,7 @@ def test_tune_trains_each_seed_and_continues_from_the_checkpoints(tmp_path, caps
 
 def test_a_trial_whose_worker_died_resumes_from_its_checkpoint(tmp_path):
     pytest.importorskip("stable_baselines3")
-    from crawler_env.tune import make_trials
+    from crawler_env.rl.tune import make_trials
 
     trials = make_trials([5], [1e-3], tmp_path, total_timesteps=512, **TINY_TRAIN)
     [row] = run_batch(_trial_dies_after_checkpoint, trials, backend=Backend("process", 1))
@@ -473,7 +473,7 @@ def test_tune_runs_a_trial_on_a_ray_head(ray_head, tmp_path):
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO
 
-    from crawler_env.tune import make_trials, tune
+    from crawler_env.rl.tune import make_trials, tune
 
     trials = make_trials([3], [3e-4], tmp_path / "ray", total_timesteps=512, **TINY_TRAIN)
     [row] = tune(trials, tmp_path / "ray", backend=Backend("ray", 1, ray_head))

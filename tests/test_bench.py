@@ -10,7 +10,8 @@ import types
 
 import pytest
 
-from crawler_env import benchmarks, cli
+from crawler_env import cli
+from crawler_env.bench import common, training
 
 ROW_KEYS = ("1a", "1b", "2a", "2b", "2c", "2d", "2e", "2f", "2g", "3a", "3b", "3c", "4a", "4b",
             "4d", "5a", "5b", "5c", "6a", "7a", "7b", "7c", "8a", "9a", "9b", "9c", "9d",
@@ -85,15 +86,15 @@ def test_help_explains_every_option(bench_main, capsys):
 
 def test_config_validation_names_the_field():
     with pytest.raises(ValueError, match="repeats"):
-        benchmarks.BenchConfig(repeats=0)
-    assert benchmarks.BenchConfig.preset(True, repeats=5).repeats == 5
-    assert benchmarks.BenchConfig.preset(True).training_steps == 0
+        common.BenchConfig(repeats=0)
+    assert common.BenchConfig.preset(True, repeats=5).repeats == 5
+    assert common.BenchConfig.preset(True).training_steps == 0
 
 
 def test_training_row_is_skipped_when_the_module_is_missing(monkeypatch):
-    monkeypatch.setitem(sys.modules, "crawler_env.train", None)  # import raises
-    assert benchmarks.measure_training_throughput(100) is None
-    (row,) = benchmarks.bench_training(benchmarks.BenchConfig(training_steps=100))
+    monkeypatch.setitem(sys.modules, "crawler_env.rl.train", None)  # import raises
+    assert common.measure_training_throughput(100) is None
+    (row,) = training.bench_training(common.BenchConfig(training_steps=100))
     assert row.status == "SKIP" and "not available" in row.note
 
 
@@ -110,29 +111,29 @@ def test_training_row_calls_train_with_its_defaults(monkeypatch):
         steps = args.total_timesteps + 24
         return {"trained_steps": steps, "wall_time_s": 1.0 + steps / 1000.0}
 
-    fake = types.ModuleType("crawler_env.train")
+    fake = types.ModuleType("crawler_env.rl.train")
     fake.TrainArgs, fake.train = TrainArgs, train
-    monkeypatch.setitem(sys.modules, "crawler_env.train", fake)
-    rate = benchmarks.measure_training_throughput(1000)
+    monkeypatch.setitem(sys.modules, "crawler_env.rl.train", fake)
+    rate = common.measure_training_throughput(1000)
     assert [a.total_timesteps for a in calls] == [1000, 2000]
     assert all(a.seed == 7 for a in calls)  # every other field keeps its default
     assert rate == pytest.approx(1000.0)  # the start-up cancels
-    (row,) = benchmarks.bench_training(benchmarks.BenchConfig(training_steps=1000))
+    (row,) = training.bench_training(common.BenchConfig(training_steps=1000))
     assert row.status in {"PASS", "MISS"} and row.value > 0
     # The row says what the host took meanwhile: /proc/stat before and after (here 25 of 200
     # jiffies stolen), or nothing where there is no /proc/stat.
     readings = iter([[0] * 10, [100, 0, 50, 25, 0, 0, 0, 25, 0, 0]])
-    monkeypatch.setattr(benchmarks, "cpu_times", lambda: next(readings))
-    (row,) = benchmarks.bench_training(benchmarks.BenchConfig(training_steps=1000))
+    monkeypatch.setattr(training, "cpu_times", lambda: next(readings))
+    (row,) = training.bench_training(common.BenchConfig(training_steps=1000))
     assert row.note.endswith("; CPU steal 12.5 % during this row")
-    monkeypatch.setattr(benchmarks, "cpu_times", lambda: None)
-    (row,) = benchmarks.bench_training(benchmarks.BenchConfig(training_steps=1000))
+    monkeypatch.setattr(training, "cpu_times", lambda: None)
+    (row,) = training.bench_training(common.BenchConfig(training_steps=1000))
     assert "steal" not in row.note
 
 
 def test_steal_share_reads_proc_stat_deltas():
     before = [100, 0, 50, 800, 0, 0, 0, 50, 0, 0]
     after = [200, 0, 100, 900, 0, 0, 0, 100, 0, 0]  # 300 jiffies, 50 of them stolen
-    assert benchmarks.steal_share(before, after) == pytest.approx(50 / 300)
-    assert benchmarks.steal_share(None, after) is None
-    assert benchmarks.steal_share(before, before) is None
+    assert common.steal_share(before, after) == pytest.approx(50 / 300)
+    assert common.steal_share(None, after) is None
+    assert common.steal_share(before, before) is None

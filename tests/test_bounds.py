@@ -25,8 +25,8 @@ import pytest
 
 import crawler_env
 from crawler_env import RobotParams
-from crawler_env.budget import bounds_of
 from crawler_env.cli import build_parser, main
+from crawler_env.common.budget import bounds_of
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [
@@ -268,7 +268,7 @@ def test_an_absurd_robot_parameter_is_refused(changes, value, allowed):
     ({"seed": 2**40}, "seed=1099511627776", "[0, 4294711]"),
 ])
 def test_an_absurd_training_argument_is_refused(changes, value, allowed):
-    from crawler_env.train import TrainArgs
+    from crawler_env.rl.train import TrainArgs
 
     with pytest.raises(ValueError) as exc:
         TrainArgs(**changes)
@@ -281,7 +281,7 @@ def test_an_absurd_training_argument_is_refused(changes, value, allowed):
     ({"training_steps": 10**12}, "training_steps=1000000000000", "[0, 1e6]"),
 ])
 def test_an_absurd_benchmark_size_is_refused(changes, value, allowed):
-    from crawler_env.benchmarks import BenchConfig
+    from crawler_env.bench.common import BenchConfig
 
     with pytest.raises(ValueError) as exc:
         BenchConfig(**changes)
@@ -289,51 +289,51 @@ def test_an_absurd_benchmark_size_is_refused(changes, value, allowed):
 
 
 def _plan():
-    from controllers.corrector import paper_task, plan
+    from controllers.paper.corrector import paper_task, plan
 
     plan(paper_task(30.0, 0.2, 1.0), 10**9)
 
 
 def _phi_grid():
-    from controllers.regions import phi_grid_deg
+    from controllers.paper.regions import phi_grid_deg
 
     phi_grid_deg(10.0, 170.0, 1e-9)
 
 
 def _sweep():
-    from controllers.regions import boundary_sweep
+    from controllers.paper.regions import boundary_sweep
 
     boundary_sweep(np.linspace(0.2, 2.0, 100), np.linspace(10.0, 170.0, 20001))
 
 
 def _held_out():
-    from crawler_env.evaluation import held_out_tasks
+    from crawler_env.runs.evaluation import held_out_tasks
 
     held_out_tasks(10**6)
 
 
 def _soak():
-    from crawler_env.soak import soak
+    from crawler_env.bench.soak import soak
 
     soak(10**12)
 
 
 def _envelope():
-    from crawler_env.envelope import sweep
+    from crawler_env.sweeps.envelope import sweep
 
     sweep([1.0], [0.5], [0.1], workers=10**6)
 
 
 def _sharded():
-    from crawler_env.train import make_env_fn
-    from crawler_env.vec_env import ShardedVecEnv
+    from crawler_env.rl.train import make_env_fn
+    from crawler_env.rl.vec_env import ShardedVecEnv
 
     ShardedVecEnv([make_env_fn(i, 0) for i in range(17)], 17)  # the thunks are not run
 
 
 def _recorder():
     pytest.importorskip("rerun")
-    from crawler_env.recording import RerunRecorder
+    from crawler_env.viz.recording import RerunRecorder
 
     env = crawler_env.make(crawler_env.ENV_ID)
     try:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from controllers.angle_laws import ANGLE_LAWS
+from controllers.paper.angle_laws import ANGLE_LAWS
 from crawler_env.cli import main
 from crawler_env.cli.corrector_cmd import LAWS
 

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from controllers.configuration_space import reachability, search_path
-from controllers.corrector import CorrectorTask, paper_task, plan
+from controllers.gait.configuration_space import reachability, search_path
+from controllers.paper.corrector import CorrectorTask, paper_task, plan
 
 HINGE = 3.05          # RobotParams().hinge_range_rad
 TAU = np.linspace(0.0, 1.0, 20001)

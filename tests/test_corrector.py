@@ -20,8 +20,8 @@ from controllers import (
     plan,
     quintic,
 )
-from controllers.correction_blocks import wrap_angle
-from controllers.corrector import STAGE_OPEN, comparator, motion_message
+from controllers.paper.correction_blocks import wrap_angle
+from controllers.paper.corrector import STAGE_OPEN, comparator, motion_message
 
 N = 2001  # fine enough that a stage switch lands within one sample of its true τ
 

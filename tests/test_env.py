@@ -11,10 +11,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import crawler_env
-from crawler_env import ENV_ID, RobotParams, physics
+from crawler_env import ENV_ID, RobotParams
 from crawler_env.envs import ENVS
 from crawler_env.envs.reconfigure import ReconfigurationTask
-from crawler_env.physics import PAPER_MODES
+from crawler_env.model import physics
+from crawler_env.model.physics import PAPER_MODES
 
 TASK_30 = {"phi_star_deg": 30.0, "dl1m": 0.25, "p": 1.0}
 
@@ -91,7 +92,7 @@ def test_reset_places_the_task_start_and_limits():
     np.testing.assert_allclose(obs[3:6], task.phi_initial_rad, atol=1e-12)
     np.testing.assert_allclose(obs[15:21], [0.25] * 6)
     np.testing.assert_allclose(obs[22:26], [1, 0, 0, 1])
-    slides = [u.model.joint(n).id for n in crawler_env.consts.SLIDE_JOINTS]
+    slides = [u.model.joint(n).id for n in crawler_env.model.consts.SLIDE_JOINTS]
     np.testing.assert_allclose(u.model.jnt_range[slides], [[-0.05, 0.05]] * 3)
     assert info["task_region"] == 1  # φ* = 30°, Δl_1m = 0.25, p = 1: Fig. 11b
 
@@ -217,7 +218,7 @@ def test_delta_action_mode_moves_setpoints_at_the_rate_limit():
         obs, _, _, _, info = env.step(np.array([1, 0, 0, 0, 0], np.float32))
     assert u.data.ctrl[0] == pytest.approx(0.05) and info["reward_limit"] < 0
     with pytest.raises(ValueError, match="absolute"):
-        from controllers.analytic import AnalyticController
+        from crawler_env.control.analytic import AnalyticController
 
         AnalyticController.for_env(env)
     with pytest.raises(ValueError, match="action_mode"):
@@ -225,7 +226,7 @@ def test_delta_action_mode_moves_setpoints_at_the_rate_limit():
 
 
 def test_success_requires_the_fixed_supports_to_hold():
-    from crawler_env.maneuver import run_maneuver
+    from crawler_env.runs.maneuver import run_maneuver
 
     task = ReconfigurationTask.from_paper(**TASK_30)
     held = run_maneuver(task, env_kwargs={"success_tol_slip_rel": 0.01})

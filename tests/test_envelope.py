@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from crawler_env import envelope
+from crawler_env.sweeps import envelope
 
 
 def test_slip_grows_as_the_maneuver_speeds_up_and_f_max_drops(tmp_path):

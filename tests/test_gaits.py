@@ -1,7 +1,7 @@
 """The gait block in closed-loop physics: crawling, turning, shifting, going to a goal pose.
 
 Each run is a ``CrawlerLocomotion`` episode driven by the gait controller; the measures are
-those of ``crawler crawl`` (``crawler_env.crawl``).
+those of ``crawler crawl`` (``crawler_env.runs.crawl``).
 """
 
 from __future__ import annotations
@@ -14,12 +14,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.corrector import evaluate
-from controllers.gait import PAPER_MODES, ChainState, Stage, SupportMode, limits_from
-from controllers.gait_controller import GaitController
-from controllers.gaits import GAITS, TURN_PER_CYCLE_RAD, Inchworm
+from controllers.gait.catalogue import GAITS, TURN_PER_CYCLE_RAD, Inchworm
+from controllers.gait.stages import PAPER_MODES, ChainState, Stage, SupportMode, limits_from
+from controllers.paper.corrector import evaluate
 from crawler_env import LOCOMOTION_ENV_ID, cli, make
-from crawler_env.crawl import (
+from crawler_env.control.gait_controller import GaitController
+from crawler_env.envs.reconfigure import ReconfigurationTask
+from crawler_env.model.params import RobotParams
+from crawler_env.runs.crawl import (
     GOTO_TOL_BL,
     GOTO_TOL_DEG,
     gait_settings,
@@ -27,8 +29,6 @@ from crawler_env.crawl import (
     random_goals,
     run_gait,
 )
-from crawler_env.envs.reconfigure import ReconfigurationTask
-from crawler_env.params import RobotParams
 
 SLIP_BOUND_REL = 0.005  # every fixed support within 0.5 % of l^0 in every stage
 BL_M = float(sum(RobotParams().l0_m))
@@ -291,7 +291,7 @@ def test_stages_of_the_gaits_fix_the_supports_they_name():
 # --- the speed/slip trade-off ---------------------------------------------------------------------
 
 def _point(t: float, slip: float, impossible: int = 0):
-    from crawler_env.gait_sweep import SweepPoint
+    from crawler_env.sweeps.gaits import SweepPoint
 
     return SweepPoint(gait="g", stage_time_s=t, body_lengths_per_cycle=0.4,
                       predicted_body_lengths_per_cycle=0.4, speed_body_lengths_per_s=1 / t,
@@ -301,7 +301,7 @@ def _point(t: float, slip: float, impossible: int = 0):
 
 
 def test_the_fastest_setting_is_the_shortest_from_which_every_slower_one_holds():
-    from crawler_env.gait_sweep import fastest_within_bound
+    from crawler_env.sweeps.gaits import fastest_within_bound
 
     points = [_point(0.5, 0.001), _point(1.0, 0.02), _point(1.5, 0.004), _point(2.0, 0.001)]
     assert fastest_within_bound(points, "g").stage_time_s == 1.5  # 0.5 s holds by chance

@@ -25,8 +25,9 @@ from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils.env_checker import check_env
 
 import crawler_env
-from crawler_env import ENV_ID, HOLD_ENV_ID, consts
+from crawler_env import ENV_ID, HOLD_ENV_ID
 from crawler_env.envs import ENVS, env_class
+from crawler_env.model import consts
 
 IDS = list(ENVS)
 ROOT = Path(__file__).resolve().parents[1]

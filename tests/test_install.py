@@ -30,7 +30,7 @@ def test_non_editable_install_finds_the_model_outside_the_repo(tmp_path):
     code = (f"import sys; sys.path.insert(0, {str(site)!r}); "
             "import crawler_env; from crawler_env import consts; "
             "m = crawler_env.build_model(); print(consts.SCENE_XML); print(m.nq, m.nv, m.nu); "
-            "import mujoco; from crawler_env.scenes import SceneParams; "
+            "import mujoco; from crawler_env.model.scenes import SceneParams; "
             "b = mujoco.MjModel.from_xml_path(str(SceneParams('bend').path)); print(b.nq)")
     run = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, capture_output=True,
                          text=True, timeout=120)

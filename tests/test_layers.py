@@ -1,8 +1,10 @@
-"""Imports run one way: no module imports from a layer above its own (README, "Layout")."""
+"""Imports run one way: no module imports from a layer above its own, and no import runs in
+a circle (docs/layout.md)."""
 
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -11,36 +13,30 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# Layer of every module of the two packages, bottom to top. A module may import its own layer
-# and the layers below. The README's layout section shows the same table.
+# The layers, bottom to top: each is a folder (a few are one module), and a module takes its layer
+# from where it stands (the longest prefix decides). A module may import its own layer and the
+# layers below. docs/layout.md shows the same table.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("paper blocks (pure numpy)", (
-        "controllers", "controllers.validation", "controllers.paper", "controllers.angle_laws",
-        "controllers.correction_blocks", "controllers.corrector", "controllers.regions",
-        "controllers.link_control", "controllers.gait", "controllers.planner",
-        "controllers.configuration_space", "controllers.gaits", "controllers.measurement",
-        "controllers.clearance", "controllers.passage_map", "controllers.passage_search",
-        "controllers.passage_gait")),
-    ("model and physics", (
-        "crawler_env.consts", "crawler_env.params", "crawler_env.builder", "crawler_env.physics",
-        "crawler_env.holding", "crawler_env.io", "crawler_env.mismatch", "crawler_env.scenes")),
-    ("tasks and environments", ("crawler_env", "crawler_env.envs", "crawler_env.wrappers")),
-    ("controllers", ("controllers.registry", "controllers.analytic", "controllers.rl_policy",
-                     "controllers.gait_controller")),
-    ("rollouts, training, analysis, recording", (
-        "crawler_env.budget", "crawler_env.rollout", "crawler_env.maneuver",
-        "crawler_env.evaluation",
-        "crawler_env.envelope", "crawler_env.train", "crawler_env.vec_env",
-        "crawler_env.recording", "crawler_env.benchmarks", "crawler_env.soak",
-        "crawler_env.paper_figures", "crawler_env.batch", "crawler_env.tune",
-        "crawler_env.planner_maps", "crawler_env.bench_gait_block",
-        "crawler_env.crawl", "crawler_env.video",
-        "crawler_env.gait_sweep", "crawler_env.locomotion_eval",
-        "crawler_env.robustness_sweep", "crawler_env.passages", "crawler_env.passage_sweep")),
+    ("shared checks (pure numpy)", ("controllers.validation", "controllers._moved")),
+    ("paper blocks (pure numpy)", ("controllers", "controllers.paper")),
+    ("gait block (pure numpy)", ("controllers.gait",)),
+    ("passages (pure numpy)", ("controllers.passages",)),
+    ("common helpers", ("crawler_env.common",)),
+    ("model and physics", ("crawler_env.model",)),
+    ("tasks and environments", ("crawler_env", "crawler_env.envs")),
+    ("closed-loop controllers", ("crawler_env.control",)),
+    ("visualisation", ("crawler_env.viz",)),
+    ("runs", ("crawler_env.runs",)),
+    ("reinforcement learning", ("crawler_env.rl",)),
+    ("sweeps", ("crawler_env.sweeps",)),
+    ("benchmark types", ("crawler_env.bench.common",)),
+    ("benchmark", ("crawler_env.bench",)),
     ("command line", ("crawler_env.cli",)),
 )
+NUMPY_LAYERS = 4  # the first four: what the paper blocks are, testable without MuJoCo
 PURE = ("numpy", "math", "cmath", "enum", "itertools", "dataclasses", "typing", "collections",
-        "__future__", "functools", "time", "heapq")  # what the paper blocks may import
+        "__future__", "functools", "time", "heapq",
+        "importlib", "sys", "types", "warnings")  # what the paper blocks may import
 
 
 def _module_name(path: Path) -> str:
@@ -52,7 +48,7 @@ def _module_name(path: Path) -> str:
 
 def _sources() -> dict[str, Path]:
     files = [*ROOT.glob("controllers/**/*.py"), *ROOT.glob("crawler_env/**/*.py")]
-    return {_module_name(p): p for p in files if "policies" not in p.parts}
+    return {_module_name(p): p for p in files}
 
 
 def layer_of(module: str) -> int:
@@ -100,7 +96,7 @@ def test_no_module_imports_from_a_layer_above_its_own():
 
 def test_the_paper_blocks_import_only_numpy_and_the_standard_library():
     for module, path in _sources().items():
-        if layer_of(module) != 0:
+        if layer_of(module) >= NUMPY_LAYERS:
             continue
         for node in ast.walk(ast.parse(path.read_text())):
             names = ([a.name for a in node.names] if isinstance(node, ast.Import)
@@ -112,27 +108,115 @@ def test_the_paper_blocks_import_only_numpy_and_the_standard_library():
 
 
 def test_the_paper_blocks_run_without_mujoco_or_gymnasium():
-    code = ("import sys; import controllers, controllers.corrector, controllers.regions, "
-            "controllers.gait, controllers.link_control, controllers.paper; "
+    numpy_only = sorted(m for m in _sources() if layer_of(m) < NUMPY_LAYERS)
+    code = (f"import sys; import {', '.join(numpy_only)}; "
             "bad = [m for m in ('mujoco', 'gymnasium', 'torch') if m in sys.modules]; "
             "assert not bad, bad")
-    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=60)
+    subprocess.run([sys.executable, "-W", "error::DeprecationWarning", "-c", code], check=True,
+                   cwd=ROOT, timeout=60)
 
 
-@pytest.mark.parametrize(("module", "layer"), [("controllers.corrector", 0),
-                                               ("crawler_env.physics", 1),
-                                               ("crawler_env.envs.base", 2),
-                                               ("controllers.analytic", 3),
-                                               ("crawler_env.cli.demo_cmd", 5)])
-def test_layer_table_reads_as_documented(module, layer):
-    assert layer_of(module) == layer
+def test_every_layer_is_a_folder_or_a_module_and_folders_do_not_straddle_layers():
+    sources = _sources()
+    for _, prefixes in LAYERS:
+        for prefix in prefixes:
+            assert prefix in sources, f"{prefix} is neither a package nor a module"
+    # A module's layer is its folder's: every module of a folder sits in the folder's layer,
+    # unless the folder's layer names that module itself (the benchmark's bottom module).
+    named = {prefix for _, prefixes in LAYERS for prefix in prefixes}
+    for module, path in sources.items():
+        if module in named or path.name == "__init__.py":
+            continue
+        package = module.rpartition(".")[0]
+        assert layer_of(module) == layer_of(package), (
+            f"{module} is in layer {LAYERS[layer_of(module)][0]!r}, its folder in "
+            f"{LAYERS[layer_of(package)][0]!r}")
 
 
-def test_the_readme_layer_table_names_every_module():
-    readme = (ROOT / "README.md").read_text()
-    table = readme[readme.index("| layer | modules | may import |"):]
-    table = table[:table.index("\n\n")]
-    names = {m.split(".")[1] for m in _sources() if m.count(".") == 1}
-    missing = sorted(n for n in names
-                     if not any(f"{a}{n}{b}" in table for a in "`/" for b in "`/"))
-    assert not missing, f"README's layer table lacks {missing}"
+@pytest.mark.parametrize(("module", "layer"), [
+    ("controllers.paper.corrector", "paper blocks (pure numpy)"),
+    ("controllers.gait.planner", "gait block (pure numpy)"),
+    ("crawler_env.model.physics", "model and physics"),
+    ("crawler_env.envs.base", "tasks and environments"),
+    ("crawler_env.control.analytic", "closed-loop controllers"),
+    ("crawler_env.control.new_controller", "closed-loop controllers"),
+    ("crawler_env.bench.common", "benchmark types"),
+    ("crawler_env.bench.suite", "benchmark"),
+    ("crawler_env.cli.demo_cmd", "command line")])
+def test_a_module_takes_its_layer_from_its_folder(module, layer):
+    assert LAYERS[layer_of(module)][0] == layer
+
+
+def _import_graph() -> dict[str, set[str]]:
+    sources = _sources()
+    graph = {m: set() for m in sources}
+    for module, path in sources.items():
+        for imported, _ in _imports(path, sources):
+            # "from pkg import name" names pkg.name where that is a module, else pkg itself
+            if imported in sources and imported != module:
+                graph[module].add(imported)
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_there_is_no_import_circle():
+    assert _cycles(_import_graph()) == []
+
+
+def test_the_circle_check_finds_a_circle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def _layer_table() -> dict[str, str]:
+    """``{folder: its row}`` of the layer table in docs/layout.md."""
+    text = (ROOT / "docs" / "layout.md").read_text()
+    table = text[text.index("| layer | modules | may import |"):]
+    rows = table[:table.index("\n\n")].splitlines()[2:]
+    out = {}
+    for row in rows:
+        for folder in re.findall(r"`((?:controllers|crawler_env)/[\w/]*)`:", row):
+            out[folder.rstrip("/")] = row
+    return out
+
+
+def test_the_layer_table_names_every_module_in_its_folders_row():
+    table = _layer_table()
+    missing = []
+    for module, path in _sources().items():
+        folder = str(path.parent.relative_to(ROOT))
+        if path.name == "__init__.py" or folder == "crawler_env/cli":
+            continue
+        if f"`{path.stem}`" not in table.get(folder, ""):
+            missing.append(module)
+    assert not missing, f"docs/layout.md's layer table lacks {missing}"

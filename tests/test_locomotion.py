@@ -13,8 +13,8 @@ from stable_baselines3.common import env_checker as sb3_env_checker
 
 from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, make
 from crawler_env.envs.locomotion import FRICTION_THRESHOLD
-from crawler_env.physics import SupportMode
-from crawler_env.wrappers import HybridAction
+from crawler_env.envs.wrappers import HybridAction
+from crawler_env.model.physics import SupportMode
 
 IDS = (LOCOMOTION_ENV_ID, GOAL_ENV_ID)
 BL_M = 0.6
@@ -178,8 +178,8 @@ def test_hybrid_action_passes_check_env_and_refuses_bad_actions():
 # --- the gait block against the RL policy ---------------------------------------------------------
 
 def test_gait_block_forward_episode_measures_what_crawl_measures():
-    from crawler_env import locomotion_eval as le
-    from crawler_env.crawl import run_gait
+    from crawler_env.runs import locomotion_eval as le
+    from crawler_env.runs.crawl import run_gait
 
     gait = le.run_job(le.LocomotionJob("gait", LOCOMOTION_ENV_ID, None))
     crawl = run_gait("inchworm", cycles=6, stage_time_s=1.3, settle_s=0.2).summary()
@@ -190,7 +190,7 @@ def test_gait_block_forward_episode_measures_what_crawl_measures():
 
 
 def test_shipped_forward_policy_crawls_at_least_as_fast_as_the_gait_block():
-    from crawler_env import locomotion_eval as le
+    from crawler_env.runs import locomotion_eval as le
 
     rl = le.run_job(le.LocomotionJob("rl", LOCOMOTION_ENV_ID, None))
     gait = le.run_job(le.LocomotionJob("gait", LOCOMOTION_ENV_ID, None))
@@ -199,7 +199,7 @@ def test_shipped_forward_policy_crawls_at_least_as_fast_as_the_gait_block():
 
 
 def test_held_out_goals_are_seeded_and_in_range():
-    from crawler_env import locomotion_eval as le
+    from crawler_env.runs import locomotion_eval as le
 
     a, b = le.held_out_goals(50), le.held_out_goals(50)
     assert a == b and a != le.held_out_goals(50, seed=1)
@@ -242,8 +242,8 @@ def test_compare_gaits_refuses_controllers_of_the_other_task(tmp_path, monkeypat
 def test_training_on_the_locomotion_env_records_it_loads_and_resumes(tmp_path):
     import json
 
-    from controllers.rl_policy import load_policy
-    from crawler_env.train import TrainArgs, latest_checkpoint, train
+    from crawler_env.control.rl_policy import load_policy
+    from crawler_env.rl.train import TrainArgs, latest_checkpoint, train
 
     tiny = dict(env=LOCOMOTION_ENV_ID, n_envs=1, n_steps=256, batch_size=128, n_epochs=1,
                 eval_freq=0, checkpoint_freq=256, progress_bar=False, net_arch=(16, 16),
@@ -269,7 +269,7 @@ def test_warm_start_keeps_the_weights_and_re_estimates_only_the_goal_entries(tmp
     import sys
     from pathlib import Path
 
-    from controllers.rl_policy import shipped_policy_dir
+    from crawler_env.control.rl_policy import shipped_policy_dir
 
     root = Path(__file__).resolve().parents[1]
     source = shipped_policy_dir(LOCOMOTION_ENV_ID)

@@ -1,4 +1,4 @@
-"""Plant perturbations (crawler_env.mismatch): applied to the plant only, exactly, seeded."""
+"""Plant perturbations (crawler_env.model.mismatch): applied to the plant only, exactly, seeded."""
 
 from __future__ import annotations
 
@@ -9,19 +9,19 @@ import numpy as np
 import pytest
 
 import crawler_env
-from controllers.analytic import AnalyticController
-from controllers.measurement import CLOSURE_RTOL, close_start
+from controllers.paper.measurement import CLOSURE_RTOL, close_start
 from crawler_env import build_model
-from crawler_env.mismatch import (
+from crawler_env.control.analytic import AnalyticController
+from crawler_env.model.mismatch import (
     RANDOMIZATIONS,
     MismatchRanges,
     Perturbation,
     PlantPerturber,
     floor_factor,
 )
-from crawler_env.params import RobotParams
-from crawler_env.physics import unit
-from crawler_env.rollout import rollout
+from crawler_env.model.params import RobotParams
+from crawler_env.model.physics import unit
+from crawler_env.runs.rollout import rollout
 
 TASK = {"phi_star_deg": 60.0, "dl1m": 0.25, "p": 1.0}
 EVERYTHING = MismatchRanges(mass_rel=0.3, f_max_rel=0.3, f_min_rel=0.3, floor_rel=0.3,
@@ -240,8 +240,8 @@ def test_domain_randomised_training_records_its_ranges_and_evaluates_on_the_nomi
     import dataclasses
     import json
 
-    from controllers.rl_policy import load_policy
-    from crawler_env.train import TrainArgs, train
+    from crawler_env.control.rl_policy import load_policy
+    from crawler_env.rl.train import TrainArgs, train
 
     run = tmp_path / "dr"
     train(TrainArgs(total_timesteps=256, seed=0, run_dir=str(run), randomize="moderate",

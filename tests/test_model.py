@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from crawler_env import RobotParams, build_model, consts, physics
+from crawler_env import RobotParams, build_model
+from crawler_env.model import consts, physics
 
 
 def _step_random(model: mujoco.MjModel, seconds: float, seed: int) -> mujoco.MjData:

@@ -1,7 +1,7 @@
 """Through narrow passages: scenes with walls, the passage planner and ``crawler goto --scene``.
 
 Physics runs are ``CrawlerGoal`` episodes in a scene driven by the passage gait block; wall
-contacts are counted after every physics step (``crawler_env.passages.WallContacts``).
+contacts are counted after every physics step (``crawler_env.runs.passages.WallContacts``).
 """
 
 from __future__ import annotations
@@ -13,19 +13,21 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.clearance import (
+from controllers.gait.catalogue import MIDDLE, GaitSettings
+from controllers.gait.stages import ChainState, Stage
+from controllers.passages.clearance import (
     Walls,
     bend_bound_m,
     chain_clearance,
     ladder_length_m,
     link_clearances,
 )
-from controllers.gait import ChainState, Stage
-from controllers.gait_controller import GaitController
-from controllers.gaits import MIDDLE, GaitSettings
-from controllers.passage_gait import PassageGait, holding_use
-from crawler_env import GOAL_ENV_ID, RobotParams, build_model, cli, consts, make, passages, scenes
-from crawler_env.scenes import SCENES, SceneParams, layout, scene_xml, walls_of
+from controllers.passages.gait import PassageGait, holding_use
+from crawler_env import GOAL_ENV_ID, RobotParams, build_model, cli, make
+from crawler_env.control.gait_controller import GaitController
+from crawler_env.model import consts, scenes
+from crawler_env.model.scenes import SCENES, SceneParams, layout, scene_xml, walls_of
+from crawler_env.runs import passages
 
 P = RobotParams()
 BL_M = float(sum(P.l0_m))
@@ -167,7 +169,7 @@ def test_the_planners_clearance_is_mujocos_distance_between_capsules_and_walls()
     idx = {n: model.joint(n).qposadr[0] for n in ("root_x", "root_y", "root_yaw", "hinge_2",
                                                    "hinge_3", "slide_1", "slide_2", "slide_3")}
     rng = np.random.default_rng(4)
-    from crawler_env import physics
+    from crawler_env.model import physics
 
     checked = 0
     for _ in range(40):
@@ -327,8 +329,8 @@ def test_a_stage_that_would_collide_goes_back_to_the_gait_block():
 def test_the_planners_stages_keep_clear_of_the_walls_in_the_bend():
     """Kinematically (every stage reaching its target exactly), the plan rounds the bend and
     every sampled chain of every stage's reference keeps the clearance."""
-    from controllers.corrector import references
-    from controllers.gait import limits_from
+    from controllers.gait.stages import limits_from
+    from controllers.paper.corrector import references
 
     task = passages.prepare("bend", width_m=0.2)
     settings = GaitSettings(l_min_m=P.l_min_m, l_max_m=P.l_max_m, body_length_m=BL_M,

@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from controllers.corrector import CorrectorTask, evaluate
-from controllers.planner import (
+from controllers.gait.planner import (
     HINGE_MARGIN_RAD,
     VERIFY_SAMPLES,
     law_grid,
     plan_configuration_change,
 )
+from controllers.paper.corrector import CorrectorTask, evaluate
 from crawler_env.cli import main
 from crawler_env.envs.reconfigure import ReconfigurationTask
 
@@ -177,7 +177,7 @@ def test_a_rigid_chain_target_it_cannot_reach_is_reported_unreachable():
 
 
 def test_the_bound_and_the_planner_agree_on_a_grid():
-    from controllers.configuration_space import reachability
+    from controllers.gait.configuration_space import reachability
 
     agree = total = 0
     for phi in (12.0, 20.0, 30.0, 60.0, 120.0):
@@ -200,8 +200,8 @@ def test_the_planner_controller_executes_what_the_paper_calls_impossible(phi_sta
     """A region-4 task and a φ* <= 22° task: planned and executed in physics, the supports
     held (slip within 0.5 % of l^0), the target reached."""
     import crawler_env
-    from controllers.analytic import AnalyticController
-    from crawler_env.rollout import rollout
+    from crawler_env.control.analytic import AnalyticController
+    from crawler_env.runs.rollout import rollout
 
     env = crawler_env.make(crawler_env.ENV_ID, action_mode="absolute")
     controller = AnalyticController.for_env(env, planner="planner", observer=True)

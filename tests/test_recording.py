@@ -15,15 +15,16 @@ pytest.importorskip("rerun")
 from rerun.chunk import RrdReader
 
 import crawler_env
-from controllers.analytic import AnalyticController
-from controllers.registry import ControllerSpec
-from crawler_env import ENV_ID, consts, physics
-from crawler_env import recording as rec
+from crawler_env import ENV_ID
 from crawler_env.cli import main
 from crawler_env.cli.playback_cmd import rerun_command
+from crawler_env.control.analytic import AnalyticController
+from crawler_env.control.registry import ControllerSpec
 from crawler_env.envs.reconfigure import REWARD_TERMS, ReconfigurationTask
-from crawler_env.maneuver import run_maneuver
-from crawler_env.recording import RerunRecorder
+from crawler_env.model import consts, physics
+from crawler_env.runs.maneuver import run_maneuver
+from crawler_env.viz import recording as rec
+from crawler_env.viz.recording import RerunRecorder
 
 TASK = ReconfigurationTask.from_paper(30.0, 0.25, 1.0)  # stages 2 → 1 → 2
 IMPOSSIBLE = ReconfigurationTask.from_paper(30.0, 0.05, 1.0)  # region 4
@@ -290,7 +291,7 @@ def test_record_analytic(tmp_path, capsys):
 
 
 def test_record_rl_without_the_policy_module_is_one_line(tmp_path, capsys, monkeypatch):
-    monkeypatch.setitem(sys.modules, "controllers.rl_policy", None)  # import fails
+    monkeypatch.setitem(sys.modules, "crawler_env.control.rl_policy", None)  # import fails
     assert main(["record", "--controller", "rl", "--out", str(tmp_path / "rl.rrd")]) == 2
     err = capsys.readouterr().err
     assert "the rl controller is not available" in err and len(err.strip().splitlines()) == 1
@@ -305,9 +306,9 @@ def test_record_rl_uses_the_policy_interface(tmp_path, capsys, monkeypatch):
             calls.append(deterministic)
             return np.zeros(5, dtype=np.float32), None
 
-    module = types.ModuleType("controllers.rl_policy")
+    module = types.ModuleType("crawler_env.control.rl_policy")
     module.spec = lambda model: ControllerSpec(make=lambda env: Hold())
-    monkeypatch.setitem(sys.modules, "controllers.rl_policy", module)
+    monkeypatch.setitem(sys.modules, "crawler_env.control.rl_policy", module)
     path = tmp_path / "rl.rrd"
     main(["record", "--controller", "rl", "--time", "0.2", "--settle", "0", "--out", str(path)])
     assert calls == [True] * 10

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from controllers import classify, paper_task, plan, region_boundaries
-from controllers.regions import (
+from controllers.paper.regions import (
     DEFAULT_TOL,
     REGION_SAMPLES,
     _bisect,

@@ -12,11 +12,11 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from controllers.rl_policy import load_policy
 from crawler_env.cli import main
+from crawler_env.control.rl_policy import load_policy
 from crawler_env.envs.reconfigure import OBS_SIZE
-from crawler_env.evaluation import evaluate, held_out_tasks, success_rate_in, summarize
-from crawler_env.train import TrainArgs, latest_checkpoint, train
+from crawler_env.rl.train import TrainArgs, latest_checkpoint, train
+from crawler_env.runs.evaluation import evaluate, held_out_tasks, success_rate_in, summarize
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = dict(n_envs=1, n_steps=256, batch_size=128, n_epochs=2, eval_freq=0, checkpoint_freq=0,
@@ -167,7 +167,7 @@ class _RandomPolicy:
 
 
 def test_shipped_policy_loads_and_beats_a_random_policy_clearly():
-    policy = load_policy()  # controllers/policies/ppo_crawler, shipped in the package
+    policy = load_policy()  # crawler_env/control/policies/ppo_crawler, shipped in the package
     tasks = held_out_tasks(n_per_region=2)
     rl_summary = summarize(evaluate(lambda env: policy, tasks, env_kwargs=policy.env_kwargs))
     rand_summary = summarize(evaluate(lambda env: _RandomPolicy(), tasks,
@@ -180,7 +180,7 @@ def test_shipped_policy_loads_and_beats_a_random_policy_clearly():
 
 
 def test_validation_tasks_are_disjoint_from_the_held_out_set():
-    from crawler_env.evaluation import validation_tasks
+    from crawler_env.runs.evaluation import validation_tasks
 
     held, val = held_out_tasks(n_per_region=5), validation_tasks(n_per_region=5)
     key = lambda t: (t.phi_star_deg, t.dl1m, t.p)  # noqa: E731
@@ -219,7 +219,7 @@ def test_process_count_is_one_per_core_unless_given():
 
 
 def test_success_rate_in_counts_only_the_given_regions():
-    from crawler_env.evaluation import EpisodeMetrics
+    from crawler_env.runs.evaluation import EpisodeMetrics
 
     fields = {f: 0.0 for f in ("final_phi_error_deg", "final_l_error_rel", "max_slip_fixed_rel",
                                "energy_j", "episode_time_s")}
@@ -234,7 +234,8 @@ def test_success_rate_in_counts_only_the_given_regions():
 def test_steps_to_train_counts_what_the_resumed_checkpoint_has_done(tmp_path):
     import shutil
 
-    shipped = Path(__file__).resolve().parents[1] / "controllers/policies/ppo_goal/model.zip"
+    shipped = (Path(__file__).resolve().parents[1]
+               / "crawler_env/control/policies/ppo_goal/model.zip")
     args = TrainArgs(env="CrawlerGoal-v0", resume=str(shipped), total_timesteps=9_000_000)
     assert args.steps_to_train == 9_000_000 - 8_003_584  # the steps stored in model.zip
     renamed = tmp_path / "ppo_crawler_500_steps.zip"

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from crawler_env import ENV_ID
-from crawler_env.soak import soak
+from crawler_env.bench.soak import soak
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -83,7 +83,7 @@ def _digest_of(path: Path) -> str:
 @pytest.mark.slow
 def test_training_killed_mid_way_resumes_from_its_last_checkpoint(tmp_path):
     pytest.importorskip("stable_baselines3")
-    from crawler_env.train import latest_checkpoint
+    from crawler_env.rl.train import latest_checkpoint
 
     run = tmp_path / "run"
     cmd = [sys.executable, str(ROOT / "scripts" / "train_baseline.py"), "--run-dir", str(run),

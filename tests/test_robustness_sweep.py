@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from crawler_env.batch import Backend, run_batch
 from crawler_env.cli import main
-from crawler_env.evaluation import EpisodeJob, run_job
-from crawler_env.robustness_sweep import (
+from crawler_env.runs.batch import Backend, run_batch
+from crawler_env.runs.evaluation import EpisodeJob, run_job
+from crawler_env.sweeps.robustness import (
     KINDS,
     SWEEP_SEED,
     conditions,

@@ -11,9 +11,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from crawler_env import RobotParams, build_model, consts, physics
-from crawler_env.holding import apply_at_o1, free_slide_m, hold_creep_m, push_o1, settled
-from crawler_env.physics import SupportMode
+from crawler_env import RobotParams, build_model
+from crawler_env.model import consts, physics
+from crawler_env.model.holding import apply_at_o1, free_slide_m, hold_creep_m, push_o1, settled
+from crawler_env.model.physics import SupportMode
 
 
 def test_contact_uses_the_configured_coefficient():

@@ -11,8 +11,8 @@ pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from crawler_env.train import make_env_fn
-from crawler_env.vec_env import ShardedVecEnv
+from crawler_env.rl.train import make_env_fn
+from crawler_env.rl.vec_env import ShardedVecEnv
 
 SHORT = {"maneuver_time_s": 1.0, "settle_time_s": 0.5, "action_mode": "delta"}  # 75 steps
 

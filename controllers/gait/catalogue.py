@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.gait import ChainState, Stage, SupportMode, body_pose
+from controllers.gait.stages import ChainState, Stage, SupportMode, body_pose
 from controllers.validation import check_int, check_scalar
 
 F, X = SupportMode.FREE, SupportMode.FIXED

@@ -20,7 +20,7 @@ sheet's).
 
 Paths. The grid path (bidirectional breadth-first search by boolean dilation) is densified
 along the chart (each edge interpolated in (φ1, l1, l2, l3): closed configurations within the
-box), then ``controllers.cspace_path.certify`` shortcuts, rounds and re-verifies it. A
+box), then ``controllers.gait.cspace_path.certify`` shortcuts, rounds and re-verifies it. A
 "reachable" verdict is certified by that path, checked at every sample against closure,
 lengths and hinge range; "unreachable" means no grid path at the resolution of the last grid
 searched inside the searched range of φ1, or a grid path along which no smooth path could be
@@ -42,9 +42,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.correction_blocks import angle_turns
-from controllers.corrector import CorrectorTask
-from controllers.cspace_path import Chain, CSpacePath, Limits, certify, length_scale
+from controllers.gait.cspace_path import Chain, CSpacePath, Limits, certify, length_scale
+from controllers.paper.correction_blocks import angle_turns
+from controllers.paper.corrector import CorrectorTask
 from controllers.validation import check_scalar
 
 __all__ = ["MAX_NODES", "N_L", "N_PHI", "CSpacePath", "Reachability", "reachability",

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.angle_laws import AngleLaw, quintic
-from controllers.corrector import CorrectorTask
+from controllers.paper.angle_laws import AngleLaw, quintic
+from controllers.paper.corrector import CorrectorTask
 
 CLOSURE_TOL = 1e-9
 """Closure |O1 + Σ l_i u(φ_i) − O4| / L every sample of a path meets."""

@@ -14,7 +14,7 @@ final position". This planner does that for the maneuver with O1 and O4 fixed, i
 4. non-monotone paths, through waypoints where a link turns past its target and back: any
    path through the (s1, s3) plane around the square;
 5. a search in the closed chain's configuration space in which the planner also chooses the
-   lengths (``controllers.configuration_space``), which is also the kinematic bound: when it
+   lengths (``controllers.gait.configuration_space``), which is also the kinematic bound: when it
    finds no path the task is unreachable at its resolution.
 
 Candidates 2-4 are checked with the paper's corrector (2 → 1 → 3, eq. 12-30) batched over a
@@ -34,9 +34,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.angle_laws import linear
-from controllers.correction_blocks import STAGE_SINGULAR
-from controllers.corrector import CorrectorTask, ReferenceTrajectory, evaluate, references
+from controllers.paper.angle_laws import linear
+from controllers.paper.correction_blocks import STAGE_SINGULAR
+from controllers.paper.corrector import CorrectorTask, ReferenceTrajectory, evaluate, references
 from controllers.validation import check_int, check_scalar
 
 GRID_POINTS = 81
@@ -386,7 +386,7 @@ def plan_configuration_change(task: CorrectorTask, hinge_range_rad: float, *,
                     message=f"no plan with the paper's corrector and the laws tried "
                             f"({checked} candidates"
                             f"{', the budget' if checked >= budget else ''})")
-    from controllers import configuration_space as cs
+    from controllers.gait import configuration_space as cs
 
     checked += 1
     bound = cs.reachability(task, r_own)

@@ -26,8 +26,8 @@ from typing import Protocol
 
 import numpy as np
 
-from controllers.angle_laws import resolve_law
-from controllers.corrector import CorrectorTask, Laws
+from controllers.paper.angle_laws import resolve_law
+from controllers.paper.corrector import CorrectorTask, Laws
 from controllers.validation import check_array, check_scalar
 
 

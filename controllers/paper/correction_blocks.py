@@ -1,9 +1,9 @@
 """The blocks of the reference-input formation block (paper, Fig. 4-5), vectorised.
 
-Pure functions of arrays, shared by the single-task path (``controllers.corrector``) and the
-batched region sweeps (``controllers.regions``): per-task constants broadcast against the
+Pure functions of arrays, shared by the single-task path (``controllers.paper.corrector``) and the
+batched region sweeps (``controllers.paper.regions``): per-task constants broadcast against the
 samples, (N,) for one task or (B, N) for a batch. Points of the plane are complex numbers
-x + iy; angles are in radians. See ``controllers.corrector`` for the reading of the algorithm.
+x + iy; angles are in radians. See ``controllers.paper.corrector`` for the reading of the algorithm.
 """
 
 from __future__ import annotations

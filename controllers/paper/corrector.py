@@ -1,9 +1,10 @@
 """The reference-input formation block (paper, sections 5-6): the three-stage length corrector.
 
-The gait block prescribes the angles of the side links 1 and 3 (``controllers.angle_laws``);
+The gait block prescribes the angles of the side links 1 and 3 (``controllers.paper.angle_laws``);
 this block turns them into reference lengths l_i* and angles φ_i* that keep the end supports
 O1 and O4 fixed (eq. 4). Its parts, named as in the paper's Fig. 4-5 (the vectorised blocks are
-in ``controllers.correction_blocks``; this module holds the task, the trajectory and ``plan``):
+in ``controllers.paper.correction_blocks``; this module holds the task, the trajectory and
+``plan``):
 
 * geometry module - initial lengths, limits (eq. 18) and the fixed support O4 (eq. 6-7);
 * correction block for link 2 - stage "2": side links at l^0, link 2 closes the chain
@@ -52,8 +53,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.angle_laws import AngleLaw, law_angles, resolve_law
-from controllers.correction_blocks import (
+from controllers.paper.angle_laws import AngleLaw, law_angles, resolve_law
+from controllers.paper.correction_blocks import (
     STAGE_LINK1,
     STAGE_LINK2,
     STAGE_LINK3,
@@ -72,7 +73,7 @@ from controllers.correction_blocks import (
     side_link_units,
     stage_codes,
 )
-from controllers.paper import paper_angles_rad, paper_limits
+from controllers.paper.experiment import paper_angles_rad, paper_limits
 from controllers.validation import check_array, check_int, check_scalar
 
 __all__ = [
@@ -251,7 +252,7 @@ class CorrectorTask:
 
 
 def paper_task(phi_star_deg: float, dl1m: float, p: float, l0: float = 1.0) -> CorrectorTask:
-    """Build the maneuver of the paper's experiment (section 8, ``controllers.paper``).
+    """Build the maneuver of the paper's experiment (section 8, ``controllers.paper.experiment``).
 
     O1 = (0, 0), φ^0n = (φ* − π, 0, 0), φ^0k = (0, 0, φ* − π), all l_i^0 = ``l0``, symmetric
     limits Δl_i,max = Δl_i,min with Δl_1m = Δl_3m = ``dl1m`` and Δl_2m = ``dl1m / p`` (eq. 47).

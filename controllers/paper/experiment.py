@@ -20,6 +20,8 @@ DL1M_RANGE: tuple[float, float] = (0.05, 0.9)
 each link, see ``MAX_SHORTENING_REL``)."""
 P_RANGE: tuple[float, float] = (0.2, 2.0)
 """p = Δl_1m / Δl_2m of the paper's sweep."""
+FIG9_P: tuple[float, ...] = (0.5, 1.0, 2.0)
+"""p of the three panels of Fig. 9."""
 
 MIN_LENGTH_FRACTION = 0.1
 """The physical robot keeps every link at least this fraction of l^0 long."""

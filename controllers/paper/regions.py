@@ -39,7 +39,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controllers.correction_blocks import (
+from controllers.paper.correction_blocks import (
     STAGES_BY_SEVERITY,
     Link2Block,
     length_limits,
@@ -50,8 +50,8 @@ from controllers.correction_blocks import (
     stage_codes,
     support_o4,
 )
-from controllers.corrector import DEFAULT_EPS_L, MAX_SAMPLES
-from controllers.paper import paper_angles_rad, paper_limits
+from controllers.paper.corrector import DEFAULT_EPS_L, MAX_SAMPLES
+from controllers.paper.experiment import paper_angles_rad, paper_limits
 from controllers.validation import check_array, check_int, check_scalar, format_duration
 
 REGION_SAMPLES = 401

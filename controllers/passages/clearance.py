@@ -1,7 +1,7 @@
 """Clearance of the chain from the walls of a scene: planar geometry the gait block reads.
 
 The walls are boxes standing on the floor (``Walls``: centre, half sizes and yaw of each,
-read from the compiled model by ``crawler_env.scenes.walls_of``); the links' collision
+read from the compiled model by ``crawler_env.model.scenes.walls_of``); the links' collision
 geoms are capsules of radius r from O_i to O_i+1, so in the plane a link is clear of a wall
 by (distance from the segment O_i O_i+1 to the rectangle) − r. ``chain_clearance`` gives
 that for many configurations at once (the stage planner's candidates, a stage's reference

@@ -2,13 +2,14 @@
 
 The paper's gait block "evaluates the state of the surface: the free space, the shape of the
 surface, the location, size and configuration of obstacles" before it chooses the next
-target configuration. Here the surface is the scene's walls (``controllers.clearance.Walls``,
-read from the compiled model) and its map (``controllers.passage_map.PassageMap``: the free
-space and the cost-to-go along the passage). At every stage boundary, from the measured
-chain, ``PassageGait`` chooses one stage:
+target configuration. Here the surface is the scene's walls
+(``controllers.passages.clearance.Walls``, read from the compiled model) and its map
+(``controllers.passages.map.PassageMap``: the free space and the cost-to-go along the passage).
+At every stage boundary, from the measured chain, ``PassageGait`` chooses one stage:
 
 * **inchworm** on a straight stretch: the straight chain extends with its tail fixed as far as
-  the walls allow, then pulls up with its head fixed (``controllers.gaits.inchworm_stage``);
+  the walls allow, then pulls up with its head fixed
+  (``controllers.gait.catalogue.inchworm_stage``);
 * **reach** (O1, O2 fixed): links 2 and 3 swing and stretch to put O3 and O4 ahead, around a
   corner if there is one;
 * **pull** (O3, O4 fixed): links 1 and 2 swing and shorten to bring O1 and O2 up behind;
@@ -19,7 +20,7 @@ chain, ``PassageGait`` chooses one stage:
   ``Goto`` gait (crawl, turn, step onto the goal pose), each of its stages checked too.
 
 Reach, pull and shift fold the chain around corners with the rotary drives and shorten the
-links where the passage is tight (the telescopic drives); ``controllers.passage_search``
+links where the passage is tight (the telescopic drives); ``controllers.passages.search``
 proposes them, ranked. The best ones are then checked over their whole reference trajectory
 (the corrector's, sampled so that no support moves more than ``sample_step_m`` between
 samples): possible, clear of the walls and held by the fixed supports; the first that passes
@@ -36,13 +37,13 @@ import time
 
 import numpy as np
 
-from controllers.clearance import Walls, chain_clearance, link_clearances, worst
-from controllers.corrector import references
-from controllers.gait import ChainState, Stage, body_pose, limits_from
-from controllers.gaits import MIDDLE, GaitSettings, Goto, fit_lengths, inchworm_stage
-from controllers.gaits import points_stage as _points_stage
-from controllers.passage_map import PassageMap
-from controllers.passage_search import (
+from controllers.gait.catalogue import MIDDLE, GaitSettings, Goto, fit_lengths, inchworm_stage
+from controllers.gait.catalogue import points_stage as _points_stage
+from controllers.gait.stages import ChainState, Stage, body_pose, limits_from
+from controllers.paper.corrector import references
+from controllers.passages.clearance import Walls, chain_clearance, link_clearances, worst
+from controllers.passages.map import PassageMap
+from controllers.passages.search import (
     FAMILIES,
     SHIFT,
     Candidate,

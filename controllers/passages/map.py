@@ -1,6 +1,6 @@
 """The gait block's map of a scene: free space, the way to the goal, and progress along it.
 
-From the walls alone (``controllers.clearance.Walls``) a grid over the scene holds each
+From the walls alone (``controllers.passages.clearance.Walls``) a grid over the scene holds each
 cell's distance to the nearest wall; cells farther than the links' radius plus the required
 clearance are free. ``PassageMap`` then computes, from the goal outwards over the free cells
 (8-neighbour steps, a numpy relaxation of Dijkstra's recursion), the length of the best way
@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.clearance import Walls
+from controllers.passages.clearance import Walls
 from controllers.validation import check_scalar
 
 CELL_M = 0.01

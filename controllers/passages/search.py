@@ -4,10 +4,10 @@ For one family of stages (which supports are fixed, which move) ``StageSearch`` 
 combination of a few lengths and joint angles for the two moving supports (two links hanging
 from a fixed support, or one from each end), keeps those whose links stay
 ``PassageSettings.required_m`` from every wall, whose supports lie farther along the passage
-(lower cost-to-go of ``controllers.passage_map.PassageMap``) and in order along it, and whose
+(lower cost-to-go of ``controllers.passages.map.PassageMap``) and in order along it, and whose
 fixed supports can hold the move (``holding_use``), and ranks them by progress less the cost
 of swinging and bending the chain. A fine grid serves where the coarse one finds nothing.
-``controllers.passage_gait`` checks the best of them over their whole reference trajectory.
+``controllers.passages.gait`` checks the best of them over their whole reference trajectory.
 Pure numpy.
 """
 
@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.clearance import Walls
-from controllers.gait import SupportMode
-from controllers.gaits import ENDS, MIDDLE, GaitSettings
-from controllers.passage_map import PassageMap
+from controllers.gait.catalogue import ENDS, MIDDLE, GaitSettings
+from controllers.gait.stages import SupportMode
+from controllers.passages.clearance import Walls
+from controllers.passages.map import PassageMap
 from controllers.validation import check_int, check_scalar
 
 F, X = SupportMode.FREE, SupportMode.FIXED

@@ -1,5 +1,5 @@
-"""Benchmark rows of the gait block and what builds on it: planning time, gaits in closed loop,
-locomotion training, the batch backends (sections 7-9 of ``crawler bench``)."""
+"""Sections 7 and 9 of ``crawler bench``: the gait block (planning time, a gait in closed
+loop) and the batch backends (process pool and Ray)."""
 
 from __future__ import annotations
 
@@ -7,20 +7,29 @@ import time
 
 import numpy as np
 
-from crawler_env.benchmarks import BenchConfig, Row, _status, measure_training_throughput
+from crawler_env.bench.common import (
+    BenchConfig,
+    Row,
+    status,
+)
 
 TARGET_PLAN_MEDIAN_S = 0.050
+
+
 TARGET_PLAN_P95_S = 0.200
+
+
 TARGET_GAIT_REAL_TIME = 50.0  # simulated seconds per wall-clock second
-TARGET_LOCOMOTION_TRAINING = 2500.0  # PPO env steps per second
+
+
 TARGET_RAY_OVERHEAD = 1.20  # Ray over the process pool, same work
 
 
 def bench_planner(cfg: BenchConfig) -> list[Row]:
     """Section 7a-b: planning time of the gait block's planner on the held-out tasks."""
-    from controllers.planner import plan_configuration_change
-    from crawler_env.evaluation import held_out_tasks
-    from crawler_env.params import RobotParams
+    from controllers.gait.planner import plan_configuration_change
+    from crawler_env.model.params import RobotParams
+    from crawler_env.runs.evaluation import held_out_tasks
 
     tasks = [t.corrector_task(np.ones(3)) for t in held_out_tasks(5 if cfg.quick else 25)]
     hinge = RobotParams().hinge_range_rad
@@ -34,15 +43,15 @@ def bench_planner(cfg: BenchConfig) -> list[Row]:
     note = f"{len(tasks)} held-out tasks (every region), one plan each"
     return [Row("7a", "planner, median per task", 1e3 * median, "ms",
                 median / TARGET_PLAN_MEDIAN_S, "time / target", "<= 50 ms",
-                _status(median <= TARGET_PLAN_MEDIAN_S), note),
+                status(median <= TARGET_PLAN_MEDIAN_S), note),
             Row("7b", "planner, 95th percentile", 1e3 * p95, "ms", p95 / TARGET_PLAN_P95_S,
-                "time / target", "<= 200 ms", _status(p95 <= TARGET_PLAN_P95_S), note)]
+                "time / target", "<= 200 ms", status(p95 <= TARGET_PLAN_P95_S), note)]
 
 
 def bench_gaits(cfg: BenchConfig) -> list[Row]:
     """Section 7c: a gait in closed loop (``crawler crawl --gait inchworm``), simulated time
     per wall-clock second of its control loop."""
-    from crawler_env.crawl import run_gait
+    from crawler_env.runs.crawl import run_gait
 
     cycles = 1 if cfg.quick else 4
     rates = []
@@ -52,20 +61,8 @@ def bench_gaits(cfg: BenchConfig) -> list[Row]:
     rate = float(np.median(rates))
     return [Row("7c", "gait in closed loop, `crawler crawl --gait inchworm`", rate,
                 "sim s / s", rate / TARGET_GAIT_REAL_TIME, "rate / target", ">= 50",
-                _status(rate >= TARGET_GAIT_REAL_TIME),
+                status(rate >= TARGET_GAIT_REAL_TIME),
                 f"{cycles} cycles, median of {cfg.repeats}")]
-
-
-def bench_locomotion_training(cfg: BenchConfig) -> list[Row]:
-    """Section 8: PPO on ``CrawlerLocomotion-v0`` with the training script's defaults."""
-    name, target = "PPO training, CrawlerLocomotion-v0, TrainArgs defaults", ">= 2,500"
-    if cfg.training_steps == 0:
-        return [Row("8a", name, None, "steps/s", target=target, status="SKIP",
-                    note="skipped (training steps 0; --quick skips it by default)")]
-    rate = measure_training_throughput(cfg.training_steps, env="CrawlerLocomotion-v0")
-    return [Row("8a", name, rate, "steps/s", rate / TARGET_LOCOMOTION_TRAINING,
-                "rate / target", target, _status(rate >= TARGET_LOCOMOTION_TRAINING),
-                f"n = {cfg.training_steps}: rate from runs of n and 2n steps")]
 
 
 def bench_backends(cfg: BenchConfig) -> list[Row]:
@@ -74,8 +71,8 @@ def bench_backends(cfg: BenchConfig) -> list[Row]:
     in 1 process, on a process pool of 2, on a local Ray instance of 2 CPUs started for the run
     (``--ray``: its start and shutdown included) and on one already running with its workers
     up (what ``--ray-address`` finds on a cluster)."""
-    from crawler_env.batch import Backend, session
-    from crawler_env.evaluation import compare
+    from crawler_env.runs.batch import Backend, session
+    from crawler_env.runs.evaluation import compare
 
     kwargs = ({"controllers": ["analytic"], "episodes": 8, "grid": "small"} if cfg.quick
               else {"controllers": ["analytic", "planner", "rl"]})
@@ -109,10 +106,9 @@ def bench_backends(cfg: BenchConfig) -> list[Row]:
         return rows
     rows += [Row("9c", "crawler compare on a running Ray instance of 2 CPUs", warm_s, "s",
                  warm_s / two, "Ray / process pool", "<= 1.2",
-                 _status(warm_s / two <= TARGET_RAY_OVERHEAD),
+                 status(warm_s / two <= TARGET_RAY_OVERHEAD),
                  note + "; the instance and its workers up, as on a cluster"),
              Row("9d", "crawler compare --ray (a local instance of 2 CPUs)", cold_s, "s",
                  cold_s / two, "Ray / process pool", note=note + "; Ray's start and "
                  f"shutdown included: {cold_s - warm_s:.1f} s more than on a running one")]
     return rows
-

@@ -4,8 +4,8 @@ Each subcommand module defines ``add_parser(subparsers)`` and sets ``func`` on i
 Heavy imports (MuJoCo, matplotlib, torch, rerun) happen inside ``func`` so that
 ``crawler --help`` stays fast.  Errors in user input surface as ``ValueError`` (or
 ``FileNotFoundError``/``PermissionError`` for paths) and are printed as one line with exit code 2.
-Every numeric option is bounded (``crawler_env.budget.add_bounded``): its range is in its help
-and a value outside it is refused before any work. Ctrl-C prints one line, what was kept and
+Every numeric option is bounded (``crawler_env.common.budget.add_bounded``): its range is in its
+help and a value outside it is refused before any work. Ctrl-C prints one line, what was kept and
 where, and exits with code 130.
 """
 
@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from crawler_env.budget import add_bounded, check_bounds
+from crawler_env.common.budget import add_bounded, check_bounds
 
 # Order is the order shown by ``crawler --help``.
 _SUBCOMMANDS: tuple[str, ...] = (
@@ -51,7 +51,7 @@ _SUBCOMMANDS: tuple[str, ...] = (
 USAGE_ERROR = 2
 INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
 MAX_SEED = 2**32 - 1  # numpy's and Gymnasium's seeds
-ANGLE_LAW_NAMES = ("linear", "quintic")  # the keys of controllers.angle_laws.ANGLE_LAWS
+ANGLE_LAW_NAMES = ("linear", "quintic")  # the keys of controllers.paper.angle_laws.ANGLE_LAWS
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -63,8 +63,8 @@ class OneLineParser(argparse.ArgumentParser):
 
 def add_controller_arguments(p: argparse.ArgumentParser, *, default: str | None = None,
                              required: bool = False) -> None:
-    """``--controller NAME`` (from ``controllers.registry``) and ``--model PATH``."""
-    from controllers.registry import CONTROLLERS, controller_names
+    """``--controller NAME`` (from ``crawler_env.control.registry``) and ``--model PATH``."""
+    from crawler_env.control.registry import CONTROLLERS, controller_names
 
     names = controller_names()
     lines = "; ".join(f"{name}: {CONTROLLERS[name].description}" for name in names)

@@ -8,15 +8,15 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from crawler_env.budget import add_bounded
+from crawler_env.common.budget import add_bounded
 
 if TYPE_CHECKING:
-    from crawler_env.benchmarks import BenchConfig
+    from crawler_env.bench.common import BenchConfig
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``crawler bench``."""
-    from crawler_env.benchmarks import BenchConfig
+    from crawler_env.bench.common import BenchConfig
 
     full, quick = BenchConfig.preset(), BenchConfig.preset(quick=True)
     p = subparsers.add_parser(
@@ -27,7 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "against Gymnasium's Swimmer-v5 with the Python overhead of each (env.step time "
             "minus the physics time of the same steps); gymnasium.make_vec with 1 and 2 async "
             "workers; the corrector (one 1,000-sample plan, the Fig. 9 set); the `crawler demo` "
-            "closed loop; PPO training throughput (when crawler_env.train exists). Prints a "
+            "closed loop; PPO training throughput (when crawler_env.rl.train exists). Prints a "
             "table of medians and ratios with PASS/MISS against the issue's targets, and writes "
             "it with the machine and the command to --out. Progress goes to stderr, after an "
             "estimate of the run's time (the largest sizes take about 80 min). Exit code 0 "
@@ -69,8 +69,8 @@ def command_line(cfg: BenchConfig, out: Path) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the suite, print the table, write the report."""
     from controllers.validation import format_duration
-    from crawler_env import benchmarks
-    from crawler_env.budget import announce
+    from crawler_env import bench as benchmarks
+    from crawler_env.common.budget import announce
 
     cfg = benchmarks.BenchConfig.preset(args.quick, repeats=args.repeats, steps=args.steps,
                                         training_steps=args.training_steps)

@@ -9,9 +9,9 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from controllers.registry import controller_names
-    from crawler_env.batch import add_backend_arguments
     from crawler_env.cli.evaluate_cmd import add_episodes_argument
+    from crawler_env.control.registry import controller_names
+    from crawler_env.runs.batch import add_backend_arguments
 
     p = subparsers.add_parser(
         "compare", help="compare controllers (analytic, RL, ...) on the same tasks",
@@ -35,7 +35,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _names(text: str) -> list[str]:
-    from controllers.registry import controller_names
+    from crawler_env.control.registry import controller_names
 
     names = [n.strip() for n in text.split(",") if n.strip()]
     unknown = [n for n in names if n not in controller_names()]
@@ -46,11 +46,11 @@ def _names(text: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.registry import CONTROLLERS, load_controller
-    from crawler_env.batch import backend_from_args
     from crawler_env.cli.evaluate_cmd import announce_episodes, format_table
-    from crawler_env.evaluation import DL1M_GRID, PHI_GRID_DEG, SMALL_GRID, compare
-    from crawler_env.io import atomic_open
+    from crawler_env.common.io import atomic_open
+    from crawler_env.control.registry import CONTROLLERS, load_controller
+    from crawler_env.runs.batch import backend_from_args
+    from crawler_env.runs.evaluation import DL1M_GRID, PHI_GRID_DEG, SMALL_GRID, compare
 
     backend = backend_from_args(args)
     for name in args.controllers:  # a missing model fails before any work
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _learning_curve_of(model: Path | None) -> Path | None:
-    from controllers.rl_policy import shipped_policy_dir
+    from crawler_env.control.rl_policy import shipped_policy_dir
 
     folder = shipped_policy_dir() if model is None else (model if model.is_dir() else model.parent)
     curve = folder / "learning_curve.png"
@@ -98,8 +98,8 @@ def _plot_maps(phis, dls, maps: dict, path: Path) -> None:
     import numpy as np
     from matplotlib.colors import ListedColormap
 
-    from controllers.regions import region_boundaries
-    from crawler_env.io import atomic_path
+    from controllers.paper.regions import region_boundaries
+    from crawler_env.common.io import atomic_path
 
     phi_fine = np.arange(10.0, 170.5, 1.0)
     bounds = region_boundaries(1.0, phi_fine)

@@ -10,9 +10,9 @@ DEFAULT = ["gait", "rl"]
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from controllers.registry import controller_names
-    from crawler_env.batch import add_backend_arguments
-    from crawler_env.budget import add_bounded
+    from crawler_env.common.budget import add_bounded
+    from crawler_env.control.registry import controller_names
+    from crawler_env.runs.batch import add_backend_arguments
 
     names = controller_names("CrawlerGoal-v0")
     p = subparsers.add_parser(
@@ -46,10 +46,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.registry import controller_names, load_controller
-    from crawler_env import locomotion_eval as le
-    from crawler_env.batch import backend_from_args, run_batch
-    from crawler_env.io import atomic_open
+    from crawler_env.common.io import atomic_open
+    from crawler_env.control.registry import controller_names, load_controller
+    from crawler_env.runs import locomotion_eval as le
+    from crawler_env.runs.batch import backend_from_args, run_batch
 
     allowed = controller_names("CrawlerGoal-v0")
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         for name in names}
     recordings = []
     try:
-        import crawler_env.recording  # noqa: F401
+        import crawler_env.viz.recording  # noqa: F401
     except ImportError as exc:
         print(f"crawler compare-gaits: no recordings ({exc})")
     else:

@@ -5,13 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 
-from crawler_env.budget import add_bounded
 from crawler_env.cli import ANGLE_LAW_NAMES as LAWS
 from crawler_env.cli import DL1_MAX, P_MAX
+from crawler_env.common.budget import add_bounded
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from controllers.corrector import MAX_SAMPLES
+    from controllers.paper.corrector import MAX_SAMPLES
 
     p = subparsers.add_parser(
         "corrector", help="plan l*(t), φ*(t) for one task of the paper's experiment",
@@ -74,7 +74,7 @@ def _text(args: argparse.Namespace, traj, info: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.corrector import paper_task, plan
+    from controllers.paper.corrector import paper_task, plan
 
     traj = plan(paper_task(args.phi_star, args.dl1, args.p), args.samples, args.law)
     info = summary(traj)

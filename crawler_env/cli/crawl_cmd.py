@@ -12,8 +12,8 @@ MAX_CYCLES = 1000
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from controllers.gaits import GAITS, SETTLE_RANGE_S, STAGE_TIME_RANGE_S
-    from crawler_env.budget import add_bounded
+    from controllers.gait.catalogue import GAITS, SETTLE_RANGE_S, STAGE_TIME_RANGE_S
+    from crawler_env.common.budget import add_bounded
 
     gaits = [g for g in GAITS if g != "goto"]
     p = subparsers.add_parser(
@@ -54,10 +54,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.gaits import GAITS
-    from crawler_env.crawl import plot_paths, run_gait
-    from crawler_env.io import atomic_open
-    from crawler_env.video import FrameGrabber
+    from controllers.gait.catalogue import GAITS
+    from crawler_env.common.io import atomic_open
+    from crawler_env.runs.crawl import plot_paths, run_gait
+    from crawler_env.viz.video import FrameGrabber
 
     if args.list:
         for name in GAITS:
@@ -91,7 +91,7 @@ def _record_path(path: Path) -> Path | None:
     import sys
 
     try:
-        import crawler_env.recording  # noqa: F401
+        import crawler_env.viz.recording  # noqa: F401
     except ImportError as exc:
         print(f"crawler: no recording ({exc}; --no-record silences this)", file=sys.stderr)
         return None

@@ -49,10 +49,10 @@ def run(args: argparse.Namespace) -> int:
     import math
 
     from controllers.validation import format_duration
-    from crawler_env.budget import announce, format_megabytes, progress
+    from crawler_env.common.budget import announce, format_megabytes, progress
+    from crawler_env.common.io import atomic_open
     from crawler_env.envs.reconfigure import ReconfigurationTask
-    from crawler_env.io import atomic_open
-    from crawler_env.maneuver import BYTES_PER_SIM_S, SIM_S_PER_S, plot_maneuver, run_maneuver
+    from crawler_env.runs.maneuver import BYTES_PER_SIM_S, SIM_S_PER_S, plot_maneuver, run_maneuver
 
     task = ReconfigurationTask.from_paper(args.phi_star, args.dl1, args.p)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -95,7 +95,7 @@ def _recorder(path: Path, disabled: bool):
     if disabled:
         return None, None
     try:
-        from crawler_env.recording import RerunRecorder
+        from crawler_env.viz.recording import RerunRecorder
     except ImportError as exc:  # rerun-sdk is optional: note it, run the demo anyway
         print(f"crawler demo: no recording ({exc}; --no-record silences this)", file=sys.stderr)
         return None, None

@@ -6,7 +6,7 @@ import argparse
 import os
 from pathlib import Path
 
-from crawler_env.budget import MAX_WORKERS, add_bounded
+from crawler_env.common.budget import MAX_WORKERS, add_bounded
 
 PARTIAL = "envelope.partial.csv"  # the runs that finished before Ctrl-C
 
@@ -24,15 +24,15 @@ def _floats(text: str) -> list[float]:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.validation import format_duration, format_number
-    from crawler_env.batch import add_backend_arguments
-    from crawler_env.envelope import (
+    from crawler_env.envs.reconfigure import MAX_TIME_S
+    from crawler_env.runs.batch import add_backend_arguments
+    from crawler_env.runs.maneuver import SIM_S_PER_S
+    from crawler_env.sweeps.envelope import (
         MAX_F,
         MAX_POINTS,
         MAX_SIMULATED_S,
         SETTLE_S,
     )
-    from crawler_env.envs.reconfigure import MAX_TIME_S
-    from crawler_env.maneuver import SIM_S_PER_S
 
     p = subparsers.add_parser(
         "envelope", help="sweep T, f_max, f_min and map the slip of the fixed supports",
@@ -65,9 +65,9 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from controllers.validation import format_duration
-    from crawler_env import envelope
-    from crawler_env.batch import backend_from_args
-    from crawler_env.budget import announce, format_megabytes
+    from crawler_env.common.budget import announce, format_megabytes
+    from crawler_env.runs.batch import backend_from_args
+    from crawler_env.sweeps import envelope
 
     grid = envelope.sweep_grid(args.times, args.f_max, args.f_min)
     backend = backend_from_args(args)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from crawler_env.budget import add_bounded
 from crawler_env.cli import add_controller_arguments
+from crawler_env.common.budget import add_bounded
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -16,7 +16,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     "paper's family, the same number from each corrector region 2, 1, 3, 4) and "
                     "report success rate, final angle error, final length error, max slip of "
                     "the fixed supports, energy and episode time, overall and per region.")
-    from crawler_env.batch import add_backend_arguments
+    from crawler_env.runs.batch import add_backend_arguments
 
     add_controller_arguments(p, required=True)
     add_backend_arguments(p)
@@ -27,7 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def add_episodes_argument(p: argparse.ArgumentParser) -> None:
     """``--episodes N``: held-out episodes, split over the four corrector regions."""
-    from crawler_env.evaluation import MAX_PER_REGION
+    from crawler_env.runs.evaluation import MAX_PER_REGION
 
     add_bounded(p, "--episodes", type=int, lo=4, hi=4 * MAX_PER_REGION, default=100,
                 metavar="N",
@@ -40,9 +40,9 @@ def announce_episodes(command: str, controllers: list[str], episodes: int,
                       workers: int | None = 1) -> None:
     """Print how long ``episodes`` per controller will take on ``workers`` (measured
     per-episode times on one core)."""
-    from controllers.registry import CONTROLLERS
     from controllers.validation import format_duration
-    from crawler_env.budget import announce, format_megabytes
+    from crawler_env.common.budget import announce, format_megabytes
+    from crawler_env.control.registry import CONTROLLERS
 
     seconds = sum(CONTROLLERS[name].episode_s for name in controllers) * episodes
     seconds /= max(1, workers or 1)
@@ -53,9 +53,9 @@ def announce_episodes(command: str, controllers: list[str], episodes: int,
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.registry import load_controller
-    from crawler_env.batch import backend_from_args
-    from crawler_env.evaluation import evaluate_controller, held_out_tasks, summarize
+    from crawler_env.control.registry import load_controller
+    from crawler_env.runs.batch import backend_from_args
+    from crawler_env.runs.evaluation import evaluate_controller, held_out_tasks, summarize
 
     backend = backend_from_args(args)
     load_controller(args.controller, args.model)  # a missing model fails before any work

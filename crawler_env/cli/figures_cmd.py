@@ -5,13 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from crawler_env.budget import add_bounded
+from crawler_env.common.budget import add_bounded
 
 LONG_S = 5.0  # runs estimated to take longer print the estimate and a progress bar
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from crawler_env.paper_figures import MIN_P_STEP
+    from crawler_env.viz.paper_figures import MIN_P_STEP
 
     p = subparsers.add_parser(
         "figures", help="reproduce Figs. 9-12 as PNG + CSV",
@@ -35,10 +35,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.regions import REGION_SAMPLES, check_grid_step, sweep_bytes, sweep_seconds
+    from controllers.paper.regions import (
+        REGION_SAMPLES,
+        check_grid_step,
+        sweep_bytes,
+        sweep_seconds,
+    )
     from controllers.validation import format_duration
-    from crawler_env.budget import announce, format_megabytes, progress
-    from crawler_env.paper_figures import sweep_pairs, write_all
+    from crawler_env.common.budget import announce, format_megabytes, progress
+    from crawler_env.viz.paper_figures import sweep_pairs, write_all
 
     check_grid_step("--phi-step", args.phi_step, 10.0, 170.0)
     pairs = sum(sweep_pairs(args.phi_step, args.p_step))

@@ -7,8 +7,8 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from crawler_env import gait_sweep
-    from crawler_env.batch import add_backend_arguments
+    from crawler_env.runs.batch import add_backend_arguments
+    from crawler_env.sweeps import gaits as gait_sweep
 
     p = subparsers.add_parser(
         "gait-sweep", help="speed/slip trade-off of each gait over the stage time",
@@ -31,10 +31,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.gaits import GAITS, STAGE_TIME_RANGE_S
-    from crawler_env import gait_sweep
-    from crawler_env.batch import backend_from_args, run_batch
-    from crawler_env.budget import comma_floats
+    from controllers.gait.catalogue import GAITS, STAGE_TIME_RANGE_S
+    from crawler_env.common.budget import comma_floats
+    from crawler_env.runs.batch import backend_from_args, run_batch
+    from crawler_env.sweeps import gaits as gait_sweep
 
     gaits = tuple(g.strip() for g in args.gaits.split(",") if g.strip())
     allowed = sorted(set(GAITS) - {"goto"})

@@ -10,10 +10,10 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from controllers.gaits import STAGE_TIME_RANGE_S
-    from crawler_env.budget import add_bounded
-    from crawler_env.passages import CLEARANCE_RANGE_M, DEFAULT_CLEARANCE_M
-    from crawler_env.scenes import MAX_SEED, SCENES
+    from controllers.gait.catalogue import STAGE_TIME_RANGE_S
+    from crawler_env.common.budget import add_bounded
+    from crawler_env.model.scenes import MAX_SEED, SCENES
+    from crawler_env.runs.passages import CLEARANCE_RANGE_M, DEFAULT_CLEARANCE_M
 
     p = subparsers.add_parser(
         "goto", help="crawl to a goal pose (x, y, heading), on the plane or through a scene",
@@ -82,8 +82,8 @@ def run(args: argparse.Namespace) -> int:
     if args.x is None or args.y is None:
         raise ValueError("--x and --y are required without --scene")
     from crawler_env.cli.crawl_cmd import _record_path
-    from crawler_env.crawl import goto_summary, plot_paths, run_gait
-    from crawler_env.video import FrameGrabber
+    from crawler_env.runs.crawl import goto_summary, plot_paths, run_gait
+    from crawler_env.viz.video import FrameGrabber
 
     max_time = 180.0 if args.max_time is None else args.max_time
     goal = (args.x, args.y, args.heading)
@@ -102,10 +102,10 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_scene(args: argparse.Namespace) -> int:
     """``crawler goto --scene``: the passage planner in physics."""
-    from crawler_env import passages
     from crawler_env.cli.crawl_cmd import _record_path
-    from crawler_env.crawl import plot_paths
-    from crawler_env.video import FrameGrabber
+    from crawler_env.runs import passages
+    from crawler_env.runs.crawl import plot_paths
+    from crawler_env.viz.video import FrameGrabber
 
     given = (args.x, args.y)
     if (given[0] is None) != (given[1] is None):
@@ -139,7 +139,7 @@ def _run_scene(args: argparse.Namespace) -> int:
 
 def _report(args: argparse.Namespace, summary: dict, record: Path | None) -> int:
     """Write ``goto.json``, print the summary (or its JSON); exit code 0 when reached, else 1."""
-    from crawler_env.io import atomic_open
+    from crawler_env.common.io import atomic_open
 
     if record is not None:
         summary["outputs"]["recording"] = str(record)
@@ -185,10 +185,10 @@ def check_goal_in_time(goal: tuple[float, float, float], max_time_s: float,
     ``max_time_s`` to reach ``goal`` from the start pose (the origin, heading 0)."""
     import math
 
-    from controllers.gaits import Goto
-    from crawler_env.crawl import gait_settings
+    from controllers.gait.catalogue import Goto
     from crawler_env.envs.locomotion import check_goal
-    from crawler_env.params import RobotParams
+    from crawler_env.model.params import RobotParams
+    from crawler_env.runs.crawl import gait_settings
 
     def wrap(a: float) -> float:
         return (a + math.pi) % (2.0 * math.pi) - math.pi

@@ -8,8 +8,8 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from crawler_env.batch import add_backend_arguments
-    from crawler_env.budget import add_bounded
+    from crawler_env.common.budget import add_bounded
+    from crawler_env.runs.batch import add_backend_arguments
 
     p = subparsers.add_parser(
         "goto-random", help="crawler goto on N seeded random goals: success rate and time",
@@ -33,9 +33,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from crawler_env.batch import backend_from_args, run_batch
-    from crawler_env.crawl import GOTO_TOL_BL, GOTO_TOL_DEG, goto_item, random_goals
-    from crawler_env.io import atomic_open
+    from crawler_env.common.io import atomic_open
+    from crawler_env.runs.batch import backend_from_args, run_batch
+    from crawler_env.runs.crawl import GOTO_TOL_BL, GOTO_TOL_DEG, goto_item, random_goals
 
     backend = backend_from_args(args)
     goals = random_goals(args.goals, args.seed)
@@ -68,7 +68,7 @@ def _plot(goals, results, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from crawler_env.io import atomic_path
+    from crawler_env.common.io import atomic_path
 
     fig, ax = plt.subplots(figsize=(5, 5))
     for (x, y, h), r in zip(goals, results, strict=True):

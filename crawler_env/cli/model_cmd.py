@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from crawler_env.budget import add_bounded
 from crawler_env.cli import DL1_MAX, P_MAX
+from crawler_env.common.budget import add_bounded
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -29,8 +29,9 @@ def summary(params=None) -> dict:
 
     import mujoco
 
-    from crawler_env import build_model, consts
-    from crawler_env.params import RobotParams
+    from crawler_env import build_model
+    from crawler_env.model import consts
+    from crawler_env.model.params import RobotParams
 
     params = RobotParams() if params is None else params
     model = build_model(params)
@@ -52,7 +53,7 @@ def summary(params=None) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from crawler_env.params import RobotParams
+    from crawler_env.model.params import RobotParams
 
     params = RobotParams()
     if (args.dl1 is None) != (args.p is None):

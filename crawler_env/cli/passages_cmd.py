@@ -7,10 +7,10 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from crawler_env.batch import add_backend_arguments
-    from crawler_env.budget import add_bounded
-    from crawler_env.passages import CLEARANCE_RANGE_M, DEFAULT_CLEARANCE_M
-    from crawler_env.scenes import SCENES
+    from crawler_env.common.budget import add_bounded
+    from crawler_env.model.scenes import SCENES
+    from crawler_env.runs.batch import add_backend_arguments
+    from crawler_env.runs.passages import CLEARANCE_RANGE_M, DEFAULT_CLEARANCE_M
 
     p = subparsers.add_parser(
         "passages", help="sweep a scene's width: success, time and wall contacts",
@@ -40,9 +40,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from controllers.validation import check_int
-    from crawler_env import passage_sweep, scenes
-    from crawler_env.batch import backend_from_args, run_batch
-    from crawler_env.budget import announce, comma_floats
+    from crawler_env.common.budget import announce, comma_floats
+    from crawler_env.model import scenes
+    from crawler_env.runs.batch import backend_from_args, run_batch
+    from crawler_env.sweeps import passages as passage_sweep
 
     widths = comma_floats("--widths", args.widths, 0.0, 1.0, lo_open=True)
     for w in widths:

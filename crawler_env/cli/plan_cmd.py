@@ -19,8 +19,8 @@ def _three(text: str) -> list[float]:
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from controllers.planner import MAX_CANDIDATES
-    from crawler_env.budget import add_bounded
+    from controllers.gait.planner import MAX_CANDIDATES
+    from crawler_env.common.budget import add_bounded
 
     p = subparsers.add_parser(
         "plan", help="plan a configuration change: the paper's laws, or the laws, waypoints "
@@ -91,8 +91,8 @@ def task_from_args(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from controllers.planner import plan_configuration_change
-    from crawler_env.params import RobotParams
+    from controllers.gait.planner import plan_configuration_change
+    from crawler_env.model.params import RobotParams
 
     task = task_from_args(args)
     hinge = (RobotParams().hinge_range_rad if args.hinge_range is None

@@ -7,8 +7,8 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from crawler_env.batch import add_backend_arguments
-    from crawler_env.budget import add_bounded
+    from crawler_env.common.budget import add_bounded
+    from crawler_env.runs.batch import add_backend_arguments
 
     p = subparsers.add_parser(
         "plan-maps", help="maps of the planner's answer beside Fig. 9 (p = 0.5, 1, 2)",
@@ -30,8 +30,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import collections
 
-    from crawler_env import planner_maps
-    from crawler_env.batch import backend_from_args, run_batch
+    from crawler_env.runs.batch import backend_from_args, run_batch
+    from crawler_env.sweeps import planner_maps
 
     backend = backend_from_args(args)
     items = planner_maps.grid(args.phi_step, args.dl_step)

@@ -33,19 +33,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.registry import load_controller
     from controllers.validation import format_duration
     from crawler_env import ENV_ID, make
-    from crawler_env.budget import announce, progress
+    from crawler_env.common.budget import announce, progress
+    from crawler_env.control.registry import load_controller
     from crawler_env.envs.reconfigure import ReconfigurationTask
-    from crawler_env.maneuver import SIM_S_PER_S
-    from crawler_env.rollout import rollout
+    from crawler_env.runs.maneuver import SIM_S_PER_S
+    from crawler_env.runs.rollout import rollout
 
     if args.out.suffix != ".rrd":
         raise ValueError(f"--out {str(args.out)!r} must be a .rrd file")
     task = ReconfigurationTask.from_paper(args.phi_star, args.dl1, args.p)
     try:
-        from crawler_env.recording import RerunRecorder
+        from crawler_env.viz.recording import RerunRecorder
     except ImportError as exc:
         raise ValueError(str(exc)) from None
     spec = load_controller(args.controller, args.model, law=args.law)

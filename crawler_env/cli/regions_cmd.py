@@ -5,15 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 
-from crawler_env.budget import add_bounded
 from crawler_env.cli import P_MAX
+from crawler_env.common.budget import add_bounded
 
 LONG_S = 2.0  # sweeps estimated to take longer print the estimate and a progress bar
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from controllers.corrector import MAX_SAMPLES
-    from controllers.regions import (
+    from controllers.paper.corrector import MAX_SAMPLES
+    from controllers.paper.regions import (
         MAX_GRID_POINTS,
         MAX_SWEEP_EVALUATIONS,
         SECONDS_PER_EVALUATION,
@@ -56,7 +56,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.regions import (
+    from controllers.paper.regions import (
         REGION_SAMPLES,
         boundary_sweep,
         check_grid_step,
@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
         sweep_seconds,
     )
     from controllers.validation import format_duration
-    from crawler_env.budget import announce, format_megabytes, progress
+    from crawler_env.common.budget import announce, format_megabytes, progress
 
     if args.phi_star_min > args.phi_star_max:
         raise ValueError(f"--phi-star-min={args.phi_star_min:g} must be <= "

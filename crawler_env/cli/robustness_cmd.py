@@ -8,9 +8,9 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from crawler_env.batch import add_backend_arguments
-    from crawler_env.budget import CORES, add_bounded
-    from crawler_env.robustness_sweep import (
+    from crawler_env.common.budget import CORES, add_bounded
+    from crawler_env.runs.batch import add_backend_arguments
+    from crawler_env.sweeps.robustness import (
         CONTROLLERS,
         DEFAULT_PER_REGION,
         KINDS,
@@ -53,12 +53,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.registry import CONTROLLERS as REGISTRY
-    from controllers.registry import load_controller
     from controllers.validation import format_duration
-    from crawler_env.batch import backend_from_args
-    from crawler_env.budget import announce
-    from crawler_env.robustness_sweep import (
+    from crawler_env.common.budget import announce
+    from crawler_env.control.registry import CONTROLLERS as REGISTRY
+    from crawler_env.control.registry import load_controller
+    from crawler_env.runs.batch import backend_from_args
+    from crawler_env.sweeps.robustness import (
         DEFAULT_PER_REGION,
         QUICK_PER_REGION,
         conditions,

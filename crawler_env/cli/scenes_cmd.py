@@ -21,8 +21,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from crawler_env import scenes
-    from crawler_env.passages import DEFAULT_CLEARANCE_M
+    from crawler_env.model import scenes
+    from crawler_env.runs.passages import DEFAULT_CLEARANCE_M
 
     rows = []
     for name, kind in scenes.SCENES.items():

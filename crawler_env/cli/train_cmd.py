@@ -1,4 +1,4 @@
-"""``crawler train``: train the RL baseline (crawler_env/train.py)."""
+"""``crawler train``: train the RL baseline (crawler_env/rl/train.py)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import json
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from crawler_env.train import __doc__ as doc
-    from crawler_env.train import add_arguments
+    from crawler_env.rl.train import __doc__ as doc
+    from crawler_env.rl.train import add_arguments
 
     p = subparsers.add_parser(
         "train", help="train the RL baseline with Stable-Baselines3",
@@ -21,8 +21,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from crawler_env.budget import announce
-    from crawler_env.train import args_from_namespace, describe_estimate, train
+    from crawler_env.common.budget import announce
+    from crawler_env.rl.train import args_from_namespace, describe_estimate, train
 
     config = args_from_namespace(args)
     announce("crawler train", describe_estimate(config))

@@ -1,4 +1,4 @@
-"""``crawler tune``: training runs over seeds and learning rates (crawler_env/tune.py)."""
+"""``crawler tune``: training runs over seeds and learning rates (crawler_env/rl/tune.py)."""
 
 from __future__ import annotations
 
@@ -25,8 +25,8 @@ def _list_of(kind, what: str):
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from crawler_env.batch import add_backend_arguments
-    from crawler_env.train import TrainArgs, add_arguments
+    from crawler_env.rl.train import TrainArgs, add_arguments
+    from crawler_env.runs.batch import add_backend_arguments
 
     p = subparsers.add_parser(
         "tune", help="train the RL baseline over several seeds and learning rates",
@@ -51,9 +51,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from crawler_env.batch import backend_from_args
-    from crawler_env.train import TrainArgs
-    from crawler_env.tune import make_trials, tune
+    from crawler_env.rl.train import TrainArgs
+    from crawler_env.rl.tune import make_trials, tune
+    from crawler_env.runs.batch import backend_from_args
 
     backend = backend_from_args(args)
     trials = make_trials(args.seeds, args.learning_rates or [TrainArgs.learning_rate],

@@ -1,9 +1,9 @@
 """The analytic controller: the paper's three-level control system in closed loop.
 
-Level 1, the gait block (``controllers.gait``), gives the stage: support modes, target and
+Level 1, the gait block (``controllers.gait.stages``), gives the stage: support modes, target and
 angle laws; with ``planner="planner"`` it also chooses the laws, waypoints or lengths that
-make the motion possible (``controllers.planner``). Level 2, the reference-input block
-(``controllers.corrector``), plans l*(t), φ*(t) before the motion and reports "motion
+make the motion possible (``controllers.gait.planner``). Level 2, the reference-input block
+(``controllers.paper.corrector``), plans l*(t), φ*(t) before the motion and reports "motion
 impossible" at a singular position; the controller then holds the robot still. Level 3, the
 link control block (``LinkControlBlock``), runs five loops, l1, l2, l3 and the rotary drives
 at O2 and O3, with PD plus feed-forward (eq. 41).
@@ -26,17 +26,17 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from controllers.angle_laws import AngleLaw
-from controllers.corrector import CorrectorTask, ReferenceTrajectory, evaluate
-from controllers.gait import ChainState, ConfigurationChange
-from controllers.link_control import servo_setpoint
-from controllers.measurement import close_start
-from controllers.planner import Plan, plan_configuration_change
-from controllers.registry import ControllerSpec
+from controllers.gait.planner import Plan, plan_configuration_change
+from controllers.gait.stages import ChainState, ConfigurationChange
+from controllers.paper.angle_laws import AngleLaw
+from controllers.paper.corrector import CorrectorTask, ReferenceTrajectory, evaluate
+from controllers.paper.link_control import servo_setpoint
+from controllers.paper.measurement import close_start
 from controllers.validation import check_scalar
 from crawler_env import build_model
-from crawler_env.params import RobotParams
-from crawler_env.physics import Indices, unit
+from crawler_env.control.registry import ControllerSpec
+from crawler_env.model.params import RobotParams
+from crawler_env.model.physics import Indices, unit
 
 # The observation entries the controller reads (CrawlerReconfigure's ``observation_structure``).
 OBSERVATION_KEYS = ("l_rel", "phi", "dl_rel", "dphi", "phi_target", "dl_max_rel",
@@ -239,7 +239,7 @@ class AnalyticController:
         law: Angle law of the side links (``"linear"`` is the paper's eq. 46); with
             ``planner="paper"`` only.
         planner: ``"paper"``: the paper's laws, refused when impossible; ``"planner"``: the
-            gait block's planner (``controllers.planner``), which keeps the paper's plan
+            gait block's planner (``controllers.gait.planner``), which keeps the paper's plan
             whenever it works.
         feedforward: Include J q*'' + μ q*' − f_ext of eq. (41); ``False`` leaves plain PD.
         observer: Estimate f_ext with the link control block's disturbance observer.

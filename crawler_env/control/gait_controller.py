@@ -1,6 +1,6 @@
 """The analytic controller of ``CrawlerLocomotion``: the gait block runs stage after stage.
 
-At each stage boundary the gait (``controllers.gaits``) chooses the next stage from the
+At each stage boundary the gait (``controllers.gait.catalogue``) chooses the next stage from the
 measured state (replanning: the robot is not where the plan said), the reference-input block
 plans it with the anchored pair of supports the stage fixes (``Stage.corrector_task``), and
 "motion impossible" goes back to the gait, which offers another stage or stops. A gait with
@@ -25,12 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from controllers.analytic import LinkControlBlock
-from controllers.corrector import evaluate
-from controllers.gait import ChainState, Gait, Stage, body_pose, limits_from
-from controllers.gaits import GaitSettings
-from controllers.registry import ControllerSpec
-from crawler_env.params import RobotParams
+from controllers.gait.catalogue import GaitSettings
+from controllers.gait.stages import ChainState, Gait, Stage, body_pose, limits_from
+from controllers.paper.corrector import evaluate
+from crawler_env.control.analytic import LinkControlBlock
+from crawler_env.control.registry import ControllerSpec
+from crawler_env.model.params import RobotParams
 
 OBSERVATION_KEYS = ("l_rel", "phi", "dl_rel", "dphi", "goal", "time")
 MAX_REPLACEMENTS = 4  # "motion impossible" answers per stage before the gait block stops
@@ -248,10 +248,10 @@ GOTO_SETTLE_S = 0.2
 
 
 def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
-    """The registry's entry: a gait of ``controllers.gaits`` by name on the locomotion envs
+    """The registry's entry: a gait of ``controllers.gait.catalogue`` by name on the locomotion envs
     (None: ``goto`` on a goal task, ``inchworm`` on the forward task), run until the episode
     ends."""
-    from controllers.gaits import GAITS
+    from controllers.gait.catalogue import GAITS
 
     if gait is not None and gait not in GAITS:
         raise ValueError(f"unknown gait {gait!r}; allowed: {sorted(GAITS)}")

@@ -17,14 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.registry import ControllerSpec
+from crawler_env.control.registry import ControllerSpec
 from crawler_env.envs import env_class
 
 SHIPPED_POLICY = "ppo_crawler"
 RANDOMIZED_POLICY = "ppo_crawler_dr"  # the same, fine-tuned with domain randomisation
 DEFAULT_ENV = "CrawlerReconfigure-v1"  # what a run without a config.json trained on
 SHIPPED_POLICIES = {
-    # env id: the folder under controllers/policies of the baseline trained on it
+    # env id: the folder under crawler_env/control/policies of the baseline trained on it
     "CrawlerReconfigure-v1": SHIPPED_POLICY,
     "CrawlerLocomotion-v0": "ppo_locomotion",
     "CrawlerGoal-v0": "ppo_goal",
@@ -33,13 +33,13 @@ SHIPPED_POLICIES = {
 
 def shipped_policy_dir(env_id: str = DEFAULT_ENV, name: str | None = None) -> Path:
     """Folder of the trained baseline shipped with the package for ``env_id`` (or of the
-    shipped policy ``name``, a folder under ``controllers/policies``)."""
+    shipped policy ``name``, a folder under ``crawler_env/control/policies``)."""
     if name is None:
         if env_id not in SHIPPED_POLICIES:
             raise ValueError(f"no policy is shipped for {env_id!r}; shipped: "
                              f"{sorted(SHIPPED_POLICIES)} (train one with crawler train --env)")
         name = SHIPPED_POLICIES[env_id]
-    return Path(str(resources.files("controllers") / "policies" / name))
+    return Path(str(resources.files("crawler_env.control") / "policies" / name))
 
 
 class RLPolicy:

@@ -30,8 +30,8 @@ from gymnasium import logger, spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
 from controllers.validation import check_choice, check_int, check_scalar
-from crawler_env import builder, consts, physics
-from crawler_env.mismatch import (
+from crawler_env.model import builder, consts, physics
+from crawler_env.model.mismatch import (
     GRAVITY_M_S2,
     MismatchRanges,
     Perturbation,
@@ -39,9 +39,9 @@ from crawler_env.mismatch import (
     add_sensor_noise,
     resolve_mismatch,
 )
-from crawler_env.params import RobotParams
-from crawler_env.physics import Indices, SupportMode
-from crawler_env.scenes import SceneParams
+from crawler_env.model.params import RobotParams
+from crawler_env.model.physics import Indices, SupportMode
+from crawler_env.model.scenes import SceneParams
 
 DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
     "distance": 0.75, "elevation": -65.0, "azimuth": 90.0, "lookat": np.array([0.05, -0.05, 0.0]),
@@ -95,7 +95,7 @@ class CrawlerEnv(MujocoEnv):
 
     Args (keyword-only, shared by every task; each task's docstring has the full table):
         xml_file: Scene file including ``crawler.xml`` (a path, or a name in ``models/``).
-        scene: A scene with walls from its parameters (``crawler_env.scenes.SceneParams``:
+        scene: A scene with walls from its parameters (``crawler_env.model.scenes.SceneParams``:
             a corridor, a bend, obstacles at any width) instead of ``xml_file``.
         robot_params: Lengths, masses, friction, drives, time step, solver; they replace the
             robot's values in ``xml_file`` (``RobotParams()`` equals ``models/crawler.xml``).
@@ -106,7 +106,7 @@ class CrawlerEnv(MujocoEnv):
         reset_noise_scale: σ of the uniform noise on the drives' initial velocities (l^0/s for
             the slides, rad/s for the hinges); 0 keeps the exact reset.
         max_qvel: |qvel| above which the simulation counts as diverged.
-        perturbation: A ``crawler_env.mismatch.Perturbation`` of the plant for every episode
+        perturbation: A ``crawler_env.model.mismatch.Perturbation`` of the plant for every episode
             (masses, friction, floor, drives, sensor noise, delay, external force); the
             controller's model, ``params``, stays nominal. None: the nominal plant.
         randomize: ``MismatchRanges`` (or a name of ``mismatch.RANDOMIZATIONS``) from which

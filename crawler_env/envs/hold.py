@@ -12,10 +12,10 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces, utils
 
-from controllers.paper import PHI_STAR_RANGE_DEG, paper_angles_rad
+from controllers.paper.experiment import PHI_STAR_RANGE_DEG, paper_angles_rad
 from controllers.validation import check_scalar
 from crawler_env.envs.base import CrawlerEnv, Measured, ResetSpec
-from crawler_env.physics import SupportMode
+from crawler_env.model.physics import SupportMode
 
 REWARD_TERMS = ("pose", "slip", "effort")
 ALL_FIXED = (SupportMode.FIXED,) * 4

@@ -2,9 +2,9 @@
 
 The robot's distinguishing feature is that the controller switches the friction of each
 support (eq. 2). Here the action holds the five drives and one friction command per support,
-so a learner can discover a gait, and the analytic gait block (``controllers.gait_controller``)
-drives the same env. Two tasks: ``"forward"`` (crawl along the initial heading as fast as
-possible) and ``"goal"`` (reach a pose (x, y, heading)).
+so a learner can discover a gait, and the analytic gait block
+(``crawler_env.control.gait_controller``) drives the same env. Two tasks: ``"forward"``
+(crawl along the initial heading as fast as possible) and ``"goal"`` (reach a pose (x, y, heading)).
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces, utils
 
-from controllers.gait import SupportMode, body_pose
+from controllers.gait.stages import SupportMode, body_pose
 from controllers.validation import check_choice, check_scalar, check_vector
-from crawler_env import physics, scenes
 from crawler_env.envs.base import CrawlerEnv, Measured, ResetSpec
+from crawler_env.model import physics, scenes
 
 TASKS = ("forward", "goal")
 OBS_SIZE = 39
@@ -53,7 +53,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
 
     The chain starts straight along +x, its midpoint at the origin, every link at l^0 and
     every support fixed. BL = Σ l_i^0 is the body length; the robot's pose is the midpoint of
-    O1 and O4 and the heading of O4 − O1 (``controllers.gait.body_pose``).
+    O1 and O4 and the heading of O4 − O1 (``controllers.gait.stages.body_pose``).
 
     ## Action space
     ``Box(-1, 1, (9,), float32)``: entries 0-4 drive the five drives exactly as in
@@ -61,7 +61,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     setpoints); entries 5-8 are the friction commands of O1..O4: a support is fixed (f_max)
     when its command is > ``FRICTION_THRESHOLD`` (0), else free (f_min). A switch takes effect
     on the next physics step (the pads' own drive is not modelled). For libraries with hybrid
-    actions, ``crawler_env.wrappers.HybridAction`` offers ``Dict(drives=Box(5),
+    actions, ``crawler_env.envs.wrappers.HybridAction`` offers ``Dict(drives=Box(5),
     supports=MultiBinary(4))``.
 
     ## Observation space

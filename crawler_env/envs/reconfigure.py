@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces, utils
 
-from controllers.corrector import CorrectorTask, plan
-from controllers.paper import (
+from controllers.paper.corrector import CorrectorTask, plan
+from controllers.paper.experiment import (
     DL1M_RANGE,
     MAX_ELONGATION_REL,
     MAX_SHORTENING_REL,
@@ -24,9 +24,9 @@ from controllers.paper import (
     paper_angles_rad,
 )
 from controllers.validation import check_scalar, check_vector
-from crawler_env import physics
 from crawler_env.envs.base import CrawlerEnv, Measured, ResetSpec
-from crawler_env.physics import PAPER_MODES, SupportMode, unit
+from crawler_env.model import physics
+from crawler_env.model.physics import PAPER_MODES, SupportMode, unit
 
 OBS_SIZE = 38
 REWARD_TERMS = ("progress", "near", "limit", "slip", "effort", "success")
@@ -67,7 +67,7 @@ class ReconfigurationTask:
 
     @classmethod
     def from_paper(cls, phi_star_deg: float, dl1m: float, p: float) -> ReconfigurationTask:
-        """The paper's experiment (``controllers.paper``) for φ*, Δl_1m and p (eq. 47).
+        """The paper's experiment (``controllers.paper.experiment``) for φ*, Δl_1m and p (eq. 47).
 
         Shortening is capped at 0.9 l^0 and elongation at 2 l^0; ``dl1m`` itself must lie in
         [0, 0.9].

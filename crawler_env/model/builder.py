@@ -3,7 +3,8 @@
 ``models/scene.xml`` loaded as it is and ``build_model(RobotParams())`` are the same model
 (the XML holds the defaults; a test compares every array). A scene file of one's own that
 includes ``crawler.xml`` gets the same parameters applied, and so does a scene with walls
-built from its ``crawler_env.scenes.SceneParams`` (a corridor, a bend, obstacles at any width).
+built from its ``crawler_env.model.scenes.SceneParams`` (a corridor, a bend, obstacles at any
+width).
 """
 
 from __future__ import annotations
@@ -14,9 +15,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from crawler_env import consts
-from crawler_env.params import RobotParams
-from crawler_env.scenes import SceneParams, build_scene_spec
+from crawler_env.model import consts
+from crawler_env.model.params import RobotParams
+from crawler_env.model.scenes import SceneParams, build_scene_spec
 
 # Fraction of a link's mass in element 4 (outer tube carrying the linear drive).
 ELEMENT_4_MASS_FRACTION = 2.0 / 3.0
@@ -127,7 +128,7 @@ def build_model(params: RobotParams | None = None,
                 xml_file: str | os.PathLike[str] | None = None, *,
                 scene: SceneParams | None = None) -> mujoco.MjModel:
     """Compile the scene for ``params`` (defaults if ``None``); supports start fixed (f_max).
-    ``scene``: build a scene with walls from its parameters (``crawler_env.scenes``)."""
+    ``scene``: build a scene with walls from its parameters (``crawler_env.model.scenes``)."""
     p = RobotParams() if params is None else params
     if scene is not None:
         scene.check_fits(p)

@@ -10,11 +10,11 @@ from pathlib import Path
 
 def _models_dir() -> Path:
     """The MJCF folder: packaged as ``crawler_env/models`` in a wheel, ``models/`` in a checkout."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / "models", here.parent / "models"):
+    package = Path(__file__).resolve().parents[1]  # crawler_env/
+    for candidate in (package / "models", package.parent / "models"):
         if (candidate / "scene.xml").is_file():
             return candidate
-    raise FileNotFoundError(f"MJCF files not found beside {here}; reinstall the package")
+    raise FileNotFoundError(f"MJCF files not found beside {package}; reinstall the package")
 
 
 MODELS_DIR: Path = _models_dir()

@@ -12,10 +12,10 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from crawler_env import physics
-from crawler_env.builder import build_model
-from crawler_env.params import RobotParams
-from crawler_env.physics import SupportMode
+from crawler_env.model import physics
+from crawler_env.model.builder import build_model
+from crawler_env.model.params import RobotParams
+from crawler_env.model.physics import SupportMode
 
 FIXED_ONLY_O1 = ("fixed", "free", "free", "free")
 GRAVITY_M_PER_S2 = 9.81

@@ -45,8 +45,8 @@ import mujoco
 import numpy as np
 
 from controllers.validation import check_int, check_scalar, check_vector
-from crawler_env import consts
-from crawler_env.params import RobotParams
+from crawler_env.model import consts
+from crawler_env.model.params import RobotParams
 
 __all__ = ["GRAVITY_M_S2", "RANDOMIZATIONS", "MismatchRanges", "Perturbation", "PlantPerturber",
            "add_sensor_noise", "resolve_mismatch"]

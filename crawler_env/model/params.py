@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from controllers.paper import MAX_SHORTENING_REL, MIN_LENGTH_FRACTION, paper_limits
+from controllers.paper.experiment import MAX_SHORTENING_REL, MIN_LENGTH_FRACTION, paper_limits
 from controllers.validation import check_choice, check_int, check_scalar, check_vector
 
 __all__ = ["MIN_LENGTH_FRACTION", "SOLVERS", "RobotParams"]
@@ -51,7 +51,7 @@ class RobotParams:
         warmstart: Start the solver from the previous step's accelerations.
 
     These are the robot the controllers model. An env's ``perturbation`` or ``randomize``
-    (``crawler_env.mismatch``) makes the simulated plant differ from them (masses, friction,
+    (``crawler_env.model.mismatch``) makes the simulated plant differ from them (masses, friction,
     drives, sensors, delay, external force) while ``env.unwrapped.params`` stays these;
     ``Perturbation.between(model, plant)`` turns a second ``RobotParams``, say the measured
     robot, into such a perturbation.
@@ -138,9 +138,9 @@ class RobotParams:
         """Set the limits of the paper's experiment (section 8), scaled by l^0.
 
         Symmetric limits Δl_i,max = Δl_i,min = Δl_im with Δl_1m = Δl_3m = ``dl1m`` · l^0 and
-        Δl_2m = Δl_1m / p (eq. 47, ``controllers.paper``). A shortening limit that would leave
-        a link shorter than ``MIN_LENGTH_FRACTION`` · l^0 is capped there (the paper's sweep
-        allows Δl_2m > l^0).
+        Δl_2m = Δl_1m / p (eq. 47, ``controllers.paper.experiment``). A shortening limit that
+        would leave a link shorter than ``MIN_LENGTH_FRACTION`` · l^0 is capped there (the
+        paper's sweep allows Δl_2m > l^0).
         """
         dl1m = check_scalar("dl1m", dl1m, 0.0, 1e3)
         p = check_scalar("p", p, 0.0, 1e6, lo_open=True)

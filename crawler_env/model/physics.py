@@ -12,8 +12,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from controllers.gait import PAPER_MODES, SupportMode, parse_modes
-from crawler_env import consts
+from controllers.gait.stages import PAPER_MODES, SupportMode, parse_modes
+from crawler_env.model import consts
 
 __all__ = [
     "PAPER_MODES",

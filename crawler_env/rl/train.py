@@ -27,12 +27,12 @@ import numpy as np
 
 from controllers.validation import check_choice, check_int, check_scalar, format_duration
 from crawler_env import ENV_ID
-from crawler_env.budget import CORES, add_bounded, format_megabytes
+from crawler_env.common.budget import CORES, add_bounded, format_megabytes
 from crawler_env.envs import ENVS
-from crawler_env.mismatch import RANDOMIZATIONS
+from crawler_env.model.mismatch import RANDOMIZATIONS
 
 # Seeds of the training environments are ``seed * 1000 + rank``; the held-out evaluation set
-# (crawler_env.evaluation) draws its tasks from its own generator, EVAL_SEED.
+# (crawler_env.runs.evaluation) draws its tasks from its own generator, EVAL_SEED.
 TRAIN_SEED_STRIDE = 1000
 
 # What a run costs on this project's 2-core VM (the up-front estimate, ``estimate``).
@@ -148,8 +148,8 @@ class TrainArgs:
     torch_threads: int = _arg(1, "torch CPU threads in the learner (workers use 1 each)",
                               lo=1, hi=CORES)
     randomize: str = _arg("none", "domain randomisation of the training environments, by name "
-                                  "(crawler_env.mismatch.RANDOMIZATIONS): each episode's plant "
-                                  "drawn from its ranges, which config.json records; the "
+                                  "(crawler_env.model.mismatch.RANDOMIZATIONS): each episode's "
+                                  "plant drawn from its ranges, which config.json records; the "
                                   "validation tasks stay on the nominal plant",
                           choices=tuple(RANDOMIZATIONS))
 
@@ -340,7 +340,7 @@ def env_kwargs_of(args: TrainArgs) -> dict:
 
 def robot_params_of(env_kwargs: dict) -> dict:
     """The plant's ``RobotParams`` a run trains on, as a JSON object (its config.json)."""
-    from crawler_env.params import RobotParams
+    from crawler_env.model.params import RobotParams
 
     params = env_kwargs.get("robot_params") or RobotParams()
     return json.loads(json.dumps(dataclasses.asdict(params)))
@@ -373,10 +373,10 @@ def train(args: TrainArgs) -> dict:
     )
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
-    from controllers.rl_policy import vecnormalize_beside
-    from crawler_env.evaluation import VALIDATION_SEED
-    from crawler_env.io import atomic_open
-    from crawler_env.vec_env import ShardedVecEnv
+    from crawler_env.common.io import atomic_open
+    from crawler_env.control.rl_policy import vecnormalize_beside
+    from crawler_env.rl.vec_env import ShardedVecEnv
+    from crawler_env.runs.evaluation import VALIDATION_SEED
 
     torch.set_num_threads(args.torch_threads)
     run_dir = Path(args.run_dir)
@@ -511,7 +511,7 @@ def _remove_hidden_evaluations(run_dir: Path) -> None:
 
 def save_model(model, venv, run_dir: Path) -> None:
     """Write ``model.zip`` and ``vecnormalize.pkl`` atomically."""
-    from crawler_env.io import atomic_path
+    from crawler_env.common.io import atomic_path
 
     with atomic_path(run_dir / "model.zip") as tmp:
         model.save(str(tmp))
@@ -521,7 +521,7 @@ def save_model(model, venv, run_dir: Path) -> None:
 
 def write_learning_curve(run_dir: Path) -> int:
     """Turn EvalCallback's ``evaluations.npz`` into ``learning_curve.csv`` and ``.png``."""
-    from crawler_env.io import atomic_open, atomic_path
+    from crawler_env.common.io import atomic_open, atomic_path
 
     npz = run_dir / "evaluations.npz"
     if not npz.is_file():
@@ -566,7 +566,7 @@ def atomic_checkpoint(save_freq: int, save_path: Path, name_prefix: str):
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from crawler_env.io import atomic_path
+    from crawler_env.common.io import atomic_path
 
     class AtomicCheckpoint(BaseCallback):
         def _on_step(self) -> bool:

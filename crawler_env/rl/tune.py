@@ -1,7 +1,7 @@
 """Several training runs over seeds and learning rates, one ``train()`` each, on any backend.
 
-Each trial is ``crawler_env.train.train(TrainArgs(...))`` with its own run folder under one
-tune folder (``DIR/seed1_lr0.0003/``), run by ``crawler_env.batch.run_batch``: in this process,
+Each trial is ``crawler_env.rl.train.train(TrainArgs(...))`` with its own run folder under one
+tune folder (``DIR/seed1_lr0.0003/``), run by ``crawler_env.runs.batch.run_batch``: in this process,
 on a process pool, or as Ray tasks. A trial starts from the latest checkpoint in its folder when
 there is one, so a trial whose worker died (and that the backend runs again) or a tune run
 repeated with a larger budget continues instead of starting over; a trial already at its budget
@@ -28,9 +28,9 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from crawler_env.batch import LOCAL, Backend, run_batch
-from crawler_env.io import atomic_open
-from crawler_env.train import TrainArgs
+from crawler_env.common.io import atomic_open
+from crawler_env.rl.train import TrainArgs
+from crawler_env.runs.batch import LOCAL, Backend, run_batch
 
 # TrainArgs fields that tune sets per trial; every other field is common to the trials.
 PER_TRIAL = ("seed", "learning_rate", "run_dir", "resume", "overwrite", "progress_bar")
@@ -71,7 +71,7 @@ def run_trial(args: TrainArgs) -> dict:
     Returns:
         The trial's row: its settings, ``train()``'s summary and the final evaluation success.
     """
-    from crawler_env.train import latest_checkpoint, train
+    from crawler_env.rl.train import latest_checkpoint, train
 
     run_dir = Path(args.run_dir)
     done = _read_json(run_dir / "train_summary.json")

@@ -79,7 +79,7 @@ class Backend:
         if isinstance(w, bool) or not isinstance(w, int) or not 1 <= w <= MAX_WORKERS:
             raise ValueError(f"workers must be an integer in [1, {MAX_WORKERS}], got {w!r}")
         if self.kind != "ray" or self.ray_address is None:  # processes on this machine
-            from crawler_env.budget import MAX_WORKERS as MAX_LOCAL
+            from crawler_env.common.budget import MAX_WORKERS as MAX_LOCAL
 
             if w > MAX_LOCAL:
                 raise ValueError(f"workers={w} is outside the allowed range [1, {MAX_LOCAL}] "
@@ -122,7 +122,7 @@ def parse_address(address: str) -> tuple[str, int]:
 
 def add_backend_arguments(parser: argparse.ArgumentParser, *, default_workers: int = 1) -> None:
     """Add ``--workers N``, ``--ray`` and ``--ray-address ADDRESS`` to ``parser``."""
-    from crawler_env.budget import add_bounded
+    from crawler_env.common.budget import add_bounded
 
     add_bounded(
         parser, "--workers", type=int, lo=1, hi=MAX_WORKERS, default=None, metavar="N",

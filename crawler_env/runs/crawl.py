@@ -17,9 +17,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from controllers.gait import Gait
-from controllers.gait_controller import GaitController
-from controllers.gaits import (
+from controllers.gait.catalogue import (
     GAITS,
     SETTLE_RANGE_S,
     STAGE_TIME_RANGE_S,
@@ -27,11 +25,14 @@ from controllers.gaits import (
     Inchworm,
     Stepper,
 )
+from controllers.gait.stages import Gait
 from controllers.validation import check_scalar
-from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, consts, make, physics
-from crawler_env.io import atomic_path
-from crawler_env.params import DEFAULT_BODY_LENGTH_M
-from crawler_env.rollout import StepHook, rollout
+from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, make
+from crawler_env.common.io import atomic_path
+from crawler_env.control.gait_controller import GaitController
+from crawler_env.model import consts, physics
+from crawler_env.model.params import DEFAULT_BODY_LENGTH_M
+from crawler_env.runs.rollout import StepHook, rollout
 
 GRAVITY_M_PER_S2 = 9.81
 GOTO_TOL_BL = 0.01
@@ -125,7 +126,7 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
              on_step: StepHook | None = None,
              gait_factory: Callable[[GaitSettings, tuple[float, float, float]], Gait] | None
              = None) -> CrawlResult:
-    """Run ``gait`` (a name of ``controllers.gaits.GAITS``) for ``cycles`` cycles, or, for
+    """Run ``gait`` (a name of ``controllers.gait.catalogue.GAITS``) for ``cycles`` cycles, or, for
     ``goto``, until the goal (x_m, y_m, heading_deg) is reached or ``max_time_s``.
 
     ``turn_rate_rad_per_s``: a swing lasts at least |Δψ| / this (``GaitSettings``).
@@ -238,7 +239,7 @@ def goto_summary(result: CrawlResult) -> dict:
 
 def _recorder(env: gym.Env, path: str | Path, holder: dict, walls, name: str) -> gym.Env:
     """A ``RerunRecorder`` whose reference is the gait controller's (in the world frame)."""
-    from crawler_env.recording import RerunRecorder
+    from crawler_env.viz.recording import RerunRecorder
 
     state = {"index": -1, "o1": None, "prev_o1": None}
     u = env.unwrapped

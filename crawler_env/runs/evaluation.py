@@ -2,7 +2,7 @@
 
 The held-out set is drawn from its own generator (``EVAL_SEED``), stratified so that every
 corrector region (2, 1, 3, 4) is present; training environments are seeded from
-``crawler_env.train`` (``seed * 1000 + rank``) and validation during training uses
+``crawler_env.rl.train`` (``seed * 1000 + rank``) and validation during training uses
 ``VALIDATION_SEED`` — three disjoint streams.
 """
 
@@ -14,12 +14,12 @@ from dataclasses import asdict, dataclass
 import gymnasium as gym
 import numpy as np
 
-from controllers.registry import Controller
 from controllers.validation import check_int
 from crawler_env import ENV_ID, make
+from crawler_env.control.registry import Controller
 from crawler_env.envs.reconfigure import ReconfigurationTask
-from crawler_env.mismatch import Perturbation
-from crawler_env.rollout import rollout
+from crawler_env.model.mismatch import Perturbation
+from crawler_env.runs.rollout import rollout
 
 EVAL_SEED = 20200531  # the paper's publication date
 VALIDATION_SEED = 777
@@ -125,7 +125,7 @@ _WORKER_CACHE: dict[tuple, tuple[gym.Env, Controller]] = {}
 def run_job(job: EpisodeJob) -> EpisodeMetrics:
     """Run one ``EpisodeJob`` (in any process: the env and the controller are built once per
     process and configuration, then reused)."""
-    from controllers.registry import load_controller
+    from crawler_env.control.registry import load_controller
 
     key = (job.controller, job.model, job.options, job.env_kwargs)
     if key not in _WORKER_CACHE:
@@ -141,9 +141,9 @@ def evaluate_controller(name: str, tasks: Sequence[ReconfigurationTask], *,
                         env_kwargs: dict | None = None, backend=None,
                         progress: bool | str = False) -> list[EpisodeMetrics]:
     """Evaluate the registered controller ``name`` on every task, on ``backend`` (this process
-    by default, a process pool or Ray: ``crawler_env.batch``); the same numbers on every
+    by default, a process pool or Ray: ``crawler_env.runs.batch``); the same numbers on every
     backend, in the order of ``tasks``."""
-    from crawler_env.batch import LOCAL, run_batch
+    from crawler_env.runs.batch import LOCAL, run_batch
 
     return run_batch(run_job, _jobs(name, tasks, model, options, env_kwargs),
                      backend=backend or LOCAL, progress=progress)
@@ -169,8 +169,8 @@ def compare(controllers: Sequence[str], *, model: str | None = None, episodes: i
     (``crawler compare``): {"summaries": {name: summarize(...)}, "maps": {name: rows of
     success}, "phi_star_deg", "dl1m"}. ``model`` goes to the controllers that take one. The
     episodes of every controller are one batch (one pool or Ray session for all)."""
-    from controllers.registry import CONTROLLERS
-    from crawler_env.batch import LOCAL, run_batch
+    from crawler_env.control.registry import CONTROLLERS
+    from crawler_env.runs.batch import LOCAL, run_batch
 
     phis, dls = (PHI_GRID_DEG, DL1M_GRID) if grid == "paper" else SMALL_GRID
     grid_tasks = [ReconfigurationTask.from_paper(phi, dl, 1.0) for dl in dls for phi in phis]

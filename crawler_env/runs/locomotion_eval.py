@@ -4,7 +4,7 @@ compare-gaits``).
 Both run the same episodes: the forward task (``CrawlerLocomotion-v0``, 20 s) and held-out
 goals (``CrawlerGoal-v0``, 60 s) drawn with a fixed seed from the env's own distribution
 (distance uniform in [0.25, 3] BL, bearing and heading uniform), and a grid of goal positions
-(heading 0) for the success maps. Every episode is a batch item (``crawler_env.batch``).
+(heading 0) for the success maps. Every episode is a batch item (``crawler_env.runs.batch``).
 
 Measures per episode: success (the env's: within 3 % of BL and 3°), speed in BL/s (forward:
 along the initial heading over the episode; goal: the straight-line distance to the goal over
@@ -23,8 +23,8 @@ import numpy as np
 
 from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, make
 from crawler_env.envs.locomotion import GOAL_DISTANCE_BL
-from crawler_env.params import DEFAULT_BODY_LENGTH_M
-from crawler_env.rollout import rollout
+from crawler_env.model.params import DEFAULT_BODY_LENGTH_M
+from crawler_env.runs.rollout import rollout
 
 GOAL_SEED = 20_201_120
 """Seed of the held-out goals (none of training's: those come from the env's own draws)."""
@@ -73,7 +73,7 @@ _CACHE: dict[tuple, tuple] = {}
 
 def run_job(job: LocomotionJob) -> LocomotionMetrics:
     """Run one ``LocomotionJob`` (the env and the controller built once per process)."""
-    from controllers.registry import load_controller
+    from crawler_env.control.registry import load_controller
 
     key = (job.controller, job.env_id, job.model)
     if key not in _CACHE:
@@ -219,7 +219,7 @@ def plot_maps(maps: dict[str, list[LocomotionMetrics]], path,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from crawler_env.io import atomic_path
+    from crawler_env.common.io import atomic_path
 
     fig, axes = plt.subplots(1, len(maps), figsize=(4.6 * len(maps), 4.4), squeeze=False)
     for ax, (name, episodes) in zip(axes[0], maps.items(), strict=True):
@@ -252,7 +252,7 @@ def plot_maps(maps: dict[str, list[LocomotionMetrics]], path,
 def support_pattern(controller: str, model: str | None = None, seconds: float = 6.0
                     ) -> dict:
     """The first ``seconds`` of the forward task: time, support modes (steps, 4) and x."""
-    from controllers.registry import load_controller
+    from crawler_env.control.registry import load_controller
 
     options = {"env": LOCOMOTION_ENV_ID} if controller == "rl" else {}
     spec = load_controller(controller, model, **options)
@@ -278,8 +278,8 @@ def plot_patterns(patterns: dict[str, dict], path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from crawler_env import consts
-    from crawler_env.io import atomic_path
+    from crawler_env.common.io import atomic_path
+    from crawler_env.model import consts
 
     fig, axes = plt.subplots(len(patterns), 1, figsize=(9, 2.2 * len(patterns)), sharex=True,
                              squeeze=False)
@@ -310,22 +310,22 @@ def record_forward(controller: str, rrd_path=None, gif_path=None, model: str | N
                    gif_seconds: float = 8.0) -> LocomotionMetrics:
     """One forward episode of ``controller``, written to a Rerun recording (supports coloured
     by mode, their traces) and/or an animated GIF of its first ``gif_seconds``
-    (``crawler_env.video``)."""
-    from controllers.registry import load_controller
+    (``crawler_env.viz.video``)."""
+    from crawler_env.control.registry import load_controller
 
     options = {"env": LOCOMOTION_ENV_ID} if controller == "rl" else {}
     spec = load_controller(controller, model, **options)
     env = make(LOCOMOTION_ENV_ID, **spec.env_kwargs)
     try:
         if rrd_path is not None:
-            from crawler_env.recording import RerunRecorder
+            from crawler_env.viz.recording import RerunRecorder
 
             env = RerunRecorder(env, rrd_path, recording_name=f"crawler {controller} forward")
         ctrl = spec.make(env)
         job = LocomotionJob(controller, LOCOMOTION_ENV_ID, None, FORWARD_SEEDS[0], model)
         if gif_path is None:
             return run_episode(env, ctrl, job)
-        from crawler_env.video import FrameGrabber
+        from crawler_env.viz.video import FrameGrabber
 
         with FrameGrabber(until_s=gif_seconds) as grab:
             metrics = run_episode(env, ctrl, job, on_step=grab)

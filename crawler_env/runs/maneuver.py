@@ -9,11 +9,12 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from controllers.registry import load_controller
-from crawler_env import ENV_ID, consts, make, physics
+from crawler_env import ENV_ID, make
+from crawler_env.common.io import atomic_path
+from crawler_env.control.registry import load_controller
 from crawler_env.envs.reconfigure import ReconfigurationTask
-from crawler_env.io import atomic_path
-from crawler_env.rollout import StepHook, rollout
+from crawler_env.model import consts, physics
+from crawler_env.runs.rollout import StepHook, rollout
 
 SIM_S_PER_S = 60.0
 """Simulated seconds per wall second of ``run_maneuver`` on one core (`crawler bench` row 5a;
@@ -87,7 +88,7 @@ def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
     success); success is judged on the final state. A task the corrector finds impossible is
     refused before any motion: the result has no history and ``motion_impossible`` set.
     ``on_step(env, obs, action, info)`` is called after reset and after every step (see
-    ``crawler_env.rollout``). ``wrap_env(env)`` wraps the env before reset (e.g. a
+    ``crawler_env.runs.rollout``). ``wrap_env(env)`` wraps the env before reset (e.g. a
     ``RerunRecorder``); the episode runs through the wrapper, which is closed with the env,
     also when the run is interrupted.
     """

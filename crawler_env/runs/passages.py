@@ -2,10 +2,10 @@
 --scene``).
 
 ``prepare`` does everything that comes before the motion: it compiles the scene (a name of
-``crawler_env.scenes.SCENES`` at a width and seed, or a scene file), reads its walls from the
+``crawler_env.model.scenes.SCENES`` at a width and seed, or a scene file), reads its walls from the
 compiled model, checks the goal and the width (bad input raises ``ValueError``), compares the
 width with the narrowest any configuration sequence of this robot could pass
-(``scenes.bound_m``) and builds the map of the free space (``controllers.passage_map``);
+(``scenes.bound_m``) and builds the map of the free space (``controllers.passages.map``);
 either of the last two may refuse the task before any motion, with the reason. ``run``
 then drives ``CrawlerGoal`` with the ``PassageGait`` (re-planned from the measured pose after
 every stage) and watches, after every physics step, the contacts between the links'
@@ -24,17 +24,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from controllers.clearance import Walls, chain_clearance
-from controllers.gait import ChainState
-from controllers.gaits import GaitSettings
-from controllers.passage_gait import PassageGait, PassageSettings, head_target
-from controllers.passage_map import PassageMap, polyline_length_m
+from controllers.gait.catalogue import GaitSettings
+from controllers.gait.stages import ChainState
+from controllers.passages.clearance import Walls, chain_clearance
+from controllers.passages.gait import PassageGait, PassageSettings, head_target
+from controllers.passages.map import PassageMap, polyline_length_m
 from controllers.validation import check_scalar
-from crawler_env import builder, consts, scenes
-from crawler_env.crawl import GOTO_TOL_BL, GOTO_TOL_DEG, CrawlResult, goto_summary, run_gait
 from crawler_env.envs.locomotion import check_goal
-from crawler_env.params import RobotParams
-from crawler_env.rollout import StepHook
+from crawler_env.model import builder, consts, scenes
+from crawler_env.model.params import RobotParams
+from crawler_env.runs.crawl import GOTO_TOL_BL, GOTO_TOL_DEG, CrawlResult, goto_summary, run_gait
+from crawler_env.runs.rollout import StepHook
 
 DEFAULT_CLEARANCE_M = 0.005
 """Room every link's capsule keeps from every wall in every planned stage."""

@@ -15,7 +15,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from controllers.registry import Controller
+from crawler_env.control.registry import Controller
 
 StepHook = Callable[[gym.Env, np.ndarray, np.ndarray | None, dict[str, Any]], None]
 """``on_step(env, obs, action, info)``: after reset (action None) and after every step."""

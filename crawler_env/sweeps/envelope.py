@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from controllers.validation import check_int, check_scalar, format_duration
-from crawler_env.budget import MAX_WORKERS
+from crawler_env.common.budget import MAX_WORKERS
+from crawler_env.common.io import atomic_open, atomic_path
 from crawler_env.envs.reconfigure import MAX_TIME_S, ReconfigurationTask
-from crawler_env.io import atomic_open, atomic_path
-from crawler_env.maneuver import BYTES_PER_SIM_S, SIM_S_PER_S
-from crawler_env.params import RobotParams
+from crawler_env.model.params import RobotParams
+from crawler_env.runs.maneuver import BYTES_PER_SIM_S, SIM_S_PER_S
 
 SLIP_LIMIT_REL = 0.005  # the demo's target: 0.5 % of l^0
 SETTLE_S = 1.0  # simulated after each maneuver
@@ -56,7 +56,7 @@ class SweepInterrupted(KeyboardInterrupt):
 
 
 def _run_point(args: tuple[float, float, float, tuple[float, float, float]]) -> EnvelopePoint:
-    from crawler_env.maneuver import run_maneuver
+    from crawler_env.runs.maneuver import run_maneuver
 
     t, f_max, f_min, (phi_star, dl1m, p) = args
     params = RobotParams(f_max=f_max, f_min=f_min)
@@ -109,12 +109,12 @@ def sweep(times_s: Sequence[float], f_maxs: Sequence[float], f_mins: Sequence[fl
           progress: bool = True, backend=None) -> list[EnvelopePoint]:
     """Run every (T, f_max, f_min) with f_min <= f_max; other points are skipped.
 
-    The points run on ``backend`` (``crawler_env.batch``; default: a pool of ``workers``
+    The points run on ``backend`` (``crawler_env.runs.batch``; default: a pool of ``workers``
     processes, in [1, ``MAX_WORKERS``], or this process for one), the same numbers on every
     backend. Ctrl-C stops the workers at once and raises ``SweepInterrupted`` with the points
     that finished, in the grid's order.
     """
-    from crawler_env.batch import LOCAL, Backend, run_batch
+    from crawler_env.runs.batch import LOCAL, Backend, run_batch
 
     grid = sweep_grid(times_s, f_maxs, f_mins, task)
     workers = check_int("workers", workers, 1, MAX_WORKERS)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crawler_env.io import atomic_path, write_dataclass_csv
+from crawler_env.common.io import atomic_path, write_dataclass_csv
 
 SLIP_BOUND_REL = 0.005
 """Largest slip of a fixed support, relative to l^0, that a usable setting allows."""
@@ -48,8 +48,8 @@ class SweepPoint:
 
 def run_point(item: tuple[str, float]) -> SweepPoint:
     """Run one gait at one stage time (a batch item: gait, T [s])."""
-    from controllers.gaits import TURN_PER_CYCLE_RAD
-    from crawler_env.crawl import run_gait
+    from controllers.gait.catalogue import TURN_PER_CYCLE_RAD
+    from crawler_env.runs.crawl import run_gait
 
     gait, stage_time_s = item
     rate = TURN_PER_CYCLE_RAD / stage_time_s

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crawler_env.io import atomic_path, write_dataclass_csv
+from crawler_env.common.io import atomic_path, write_dataclass_csv
 
 SLIP_BOUND_REL = 0.005
 """Largest slip of a fixed support, relative to l^0, in a passed run."""
@@ -55,7 +55,7 @@ def run_point(item: tuple[str, float, int, float]) -> PassagePoint:
     clearance [m])."""
     import warnings
 
-    from crawler_env import passages
+    from crawler_env.runs import passages
 
     scene, width, seed, clearance = item
     with warnings.catch_warnings():

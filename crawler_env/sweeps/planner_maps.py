@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crawler_env.io import atomic_open, atomic_path
+from crawler_env.common.io import atomic_open, atomic_path
 
 CLASSES = ("paper", "laws", "search", "no plan", "unreachable")
 COLORS = ("#d9ead3", "#9fc5e8", "#f9cb9c", "#e06666", "#666666")
@@ -47,9 +47,9 @@ class Cell:
 
 def plan_cell(item: tuple[float, float, float]) -> Cell:
     """Plan one task (a batch item: p, φ* [deg], Δl_1m)."""
-    from controllers.planner import plan_configuration_change
+    from controllers.gait.planner import plan_configuration_change
     from crawler_env.envs.reconfigure import ReconfigurationTask
-    from crawler_env.params import RobotParams
+    from crawler_env.model.params import RobotParams
 
     p, phi, dl = item
     task = ReconfigurationTask.from_paper(phi, dl, p).corrector_task(np.ones(3))
@@ -84,7 +84,7 @@ def plot(cells: list[Cell], path: str | Path) -> Path:
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    from controllers.regions import region_boundaries
+    from controllers.paper.regions import region_boundaries
 
     ps = sorted({c.p for c in cells})
     fig, axes = plt.subplots(1, len(ps), figsize=(5.2 * len(ps), 4.6), sharey=True,

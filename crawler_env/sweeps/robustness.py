@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 
 from controllers.validation import check_int, check_scalar
-from crawler_env.evaluation import EpisodeJob, EpisodeMetrics, held_out_tasks, run_job
-from crawler_env.mismatch import MismatchRanges
-from crawler_env.params import RobotParams
+from crawler_env.model.mismatch import MismatchRanges
+from crawler_env.model.params import RobotParams
+from crawler_env.runs.evaluation import EpisodeJob, EpisodeMetrics, held_out_tasks, run_job
 
 SWEEP_SEED = 18_000
 REGIONS = (2, 1, 3)
@@ -37,7 +37,6 @@ CONTROLLERS = ("analytic", "analytic+observer", "rl", "rl-dr")
 DEFAULT_PER_REGION = 12
 QUICK_PER_REGION = 2
 MAX_PER_REGION = 500
-TARGET_SWEEP_S = 600.0  # the default sweep on this project's 2-core machine
 
 
 @dataclass(frozen=True)
@@ -160,7 +159,7 @@ def conditions(kinds: Sequence[str], levels: dict[str, Sequence[float]] | None =
 def jobs(controllers: Sequence[str], conds: Sequence[tuple[str, float]], tasks: Sequence,
          params: RobotParams | None = None) -> list[EpisodeJob]:
     """One ``EpisodeJob`` per controller, condition and task (the module docstring's seeds)."""
-    from crawler_env.mismatch import GRAVITY_M_S2
+    from crawler_env.model.mismatch import GRAVITY_M_S2
 
     params = RobotParams() if params is None else params
     weight_n = (sum(params.link_mass_kg) + sum(params.support_mass_kg)) * GRAVITY_M_S2
@@ -181,8 +180,8 @@ def run_sweep(controllers: Sequence[str] = CONTROLLERS, kinds: Sequence[str] | N
               n_per_region: int = DEFAULT_PER_REGION, quick: bool = False, backend=None,
               progress: bool | str = False) -> dict[str, Any]:
     """Run the sweep and return its JSON-ready summary (``summarize``)."""
-    from controllers.registry import CONTROLLERS as REGISTRY
-    from crawler_env.batch import LOCAL, run_batch
+    from crawler_env.control.registry import CONTROLLERS as REGISTRY
+    from crawler_env.runs.batch import LOCAL, run_batch
 
     for name in controllers:
         if name not in REGISTRY:
@@ -336,7 +335,7 @@ def plot(summary: dict[str, Any], path: str | Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from crawler_env.io import atomic_path
+    from crawler_env.common.io import atomic_path
 
     blocks = summary["perturbations"]
     cols = min(5, max(1, len(blocks)))
@@ -378,7 +377,7 @@ def write_outputs(summary: dict[str, Any], out_dir: str | Path,
     """``robustness.md``, ``robustness.json`` and ``robustness.png`` in ``out_dir``."""
     import json
 
-    from crawler_env.io import atomic_open
+    from crawler_env.common.io import atomic_open
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -390,57 +389,3 @@ def write_outputs(summary: dict[str, Any], out_dir: str | Path,
         json.dump(summary, fh, indent=1)
     plot(summary, paths["png"])
     return paths
-
-
-# --- benchmark row ---------------------------------------------------------------------------
-
-BENCH_KIND, BENCH_LEVEL = "mass", 30.0
-
-
-def bench_sweep_level(cfg) -> list:
-    """``crawler bench`` section 10: one level of the default sweep (masses at ±30 %) with
-    every controller on the default tasks, on a process pool of one worker per core (2 at
-    most) whose workers have built every controller first (untimed, as the sweep does once);
-    the default sweep is projected as the pool's start plus this × its number of levels
-    (nominal included). ``--quick``: the analytic controllers on the quick tasks."""
-    from controllers.registry import load_controller
-    from crawler_env.batch import worker_pool
-    from crawler_env.benchmarks import Row, _status
-    from crawler_env.budget import CORES
-
-    names = ["analytic", "analytic+observer"] if cfg.quick else list(CONTROLLERS)
-    missing = []
-    for name in list(names):
-        try:
-            load_controller(name)
-        except (ValueError, OSError):
-            names.remove(name)
-            missing.append(name)
-    tasks = sweep_tasks(QUICK_PER_REGION if cfg.quick else DEFAULT_PER_REGION)
-    items = jobs(names, [(BENCH_KIND, BENCH_LEVEL)], tasks)
-    workers = max(1, min(CORES, 2))
-    begin = time.perf_counter()
-    with worker_pool(workers) as pool:
-        # warm-up: every worker builds every controller (one short episode each)
-        warm = [EpisodeJob(name, tasks[0], seed=0) for name in names for _ in range(workers)]
-        list(pool.map(run_job, warm))
-        start_s = time.perf_counter() - begin
-        t0 = time.perf_counter()
-        list(pool.map(run_job, items, chunksize=1))
-        wall = time.perf_counter() - t0
-    levels = len(conditions(list(KINDS)))
-    projected = start_s + wall * levels
-    note = (f"{len(names)} controllers x {len(tasks)} tasks at mass ±30 %, {workers} "
-            f"warm workers")
-    if missing:
-        note += f"; {', '.join(missing)} not available"
-    rows = [Row("10a", "robustness sweep, one level", wall, "s", note=note)]
-    text = f"{start_s:.0f} s pool start + {levels} levels x row 10a"
-    if cfg.quick:
-        rows.append(Row("10b", "robustness sweep, default levels (projected)", projected, "s",
-                        note=f"--quick sizes: {text}; judged on the full run"))
-    else:
-        rows.append(Row("10b", "robustness sweep, default levels (projected)", projected, "s",
-                        projected / TARGET_SWEEP_S, "time / target", "<= 600 s",
-                        _status(projected <= TARGET_SWEEP_S), text))
-    return rows

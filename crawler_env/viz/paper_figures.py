@@ -4,7 +4,7 @@
 * Fig. 10 - MAX(p), MIN(p) of each boundary and the shift Δφ*_min(p) of the k_2-1 maximum;
 * Figs. 11-12 - l_i(t/T), φ_i(t/T) for φ* = 30°, p = 1, Δl_1m = 0.6, 0.25, 0.16.
 
-Boundaries are Δl_1m values (``controllers.regions``). Fig. 10 also shows them divided by the
+Boundaries are Δl_1m values (``controllers.paper.regions``). Fig. 10 also shows them divided by the
 largest limit max(Δl_1m, Δl_2m) = Δl_1m max(1, 1/p) (dashed): the paper's normalisation of k
 (eq. 48) is ambiguous, and its statements about MAX(p) and MIN(p) (minimum at p = 1) hold in
 that normalisation, not in Δl_1m.
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.corrector import (
+from controllers.paper.corrector import (
     STAGE_LINK1,
     STAGE_LINK2,
     STAGE_LINK3,
@@ -30,7 +30,8 @@ from controllers.corrector import (
     paper_task,
     plan,
 )
-from controllers.regions import (
+from controllers.paper.experiment import FIG9_P
+from controllers.paper.regions import (
     DEFAULT_TOL,
     REGION_SAMPLES,
     boundary_extrema,
@@ -39,9 +40,8 @@ from controllers.regions import (
     phi_grid_deg,
 )
 from controllers.validation import check_scalar
-from crawler_env.io import atomic_open, atomic_path
+from crawler_env.common.io import atomic_open, atomic_path
 
-FIG9_P = (0.5, 1.0, 2.0)
 FIG11_DL1M = (0.6, 0.25, 0.16)
 FIG11_PHI_STAR_DEG = 30.0
 FIG11_P = 1.0
@@ -67,7 +67,7 @@ def fig10_p_values(p_step: float = 0.1) -> np.ndarray:
 
 def sweep_pairs(phi_step_deg: float = 1.0, p_step: float = 0.1) -> tuple[int, int]:
     """(p, φ*) pairs of the Fig. 9 and the Fig. 10 sweeps, after checking that each is within
-    ``controllers.regions``' bounds at ``REGION_SAMPLES`` samples."""
+    ``controllers.paper.regions``' bounds at ``REGION_SAMPLES`` samples."""
     n_phi = phi_grid_deg(step=phi_step_deg).size
     n_p = fig10_p_values(p_step).size
     for count in (len(FIG9_P), n_p):

@@ -41,14 +41,14 @@ try:
     import rerun as rr
     import rerun.blueprint as rrb
 except ImportError as exc:  # rerun-sdk is the optional extra "rerun"
-    raise ImportError("crawler_env.recording needs rerun-sdk 0.41: "
+    raise ImportError("crawler_env.viz.recording needs rerun-sdk 0.41: "
                       "pip install 'telescopic-crawler[rerun]'") from exc
 
 from controllers.validation import check_int
-from crawler_env import consts, physics
 from crawler_env.envs.base import CrawlerEnv
 from crawler_env.envs.reconfigure import CrawlerReconfigureEnv
-from crawler_env.physics import SupportMode
+from crawler_env.model import consts, physics
+from crawler_env.model.physics import SupportMode
 
 APPLICATION_ID = "crawler"
 TIMELINE = "sim_time"  # simulated time [s] since the recorder's first reset

@@ -13,7 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from crawler_env.io import atomic_path
+from crawler_env.common.io import atomic_path
 
 CHASE_DISTANCE_M = 1.1
 CHASE_ELEVATION_DEG = -60.0

@@ -1,0 +1,37 @@
+"""The gait block (paper, sections 3-4 and 7), pure numpy.
+
+* ``stages``: its vocabulary: support modes (eq. 2-3), the measured chain, a stage, the
+  ``Gait`` protocol, the paper's one-stage gait;
+* ``catalogue``: the gaits: inchworm forward and backward, steps, turns, shifts and the
+  goal-seeking ``Goto``; ``GAITS`` names them;
+* ``planner``: the planner that replaces the paper's laws where they call a motion impossible,
+  on the ``configuration_space`` grid with paths from ``cspace_path``.
+
+The vocabulary is importable from here, as ``controllers.gait`` had it.
+"""
+
+from controllers.gait.stages import (
+    PAPER_MODES,
+    ChainState,
+    ConfigurationChange,
+    Gait,
+    Stage,
+    SupportMode,
+    anchors_of,
+    body_pose,
+    limits_from,
+    parse_modes,
+)
+
+__all__ = [
+    "PAPER_MODES",
+    "ChainState",
+    "ConfigurationChange",
+    "Gait",
+    "Stage",
+    "SupportMode",
+    "anchors_of",
+    "body_pose",
+    "limits_from",
+    "parse_modes",
+]
