@@ -357,3 +357,50 @@ def test_the_crawl_recording_marks_every_stage_and_colours_the_supports(tmp_path
     fixed = colors[0][0]
     shown = {tuple(c == fixed for c in row) for row in colors}
     assert shown == {(True,) * 4, (False, True, True, False), (True, False, False, True)}
+
+
+def test_a_new_gait_is_one_class_and_one_registry_line(monkeypatch):
+    """The runner asks the gait (the ``Gait`` protocol) for its prediction and whether it seeks
+    a goal; it knows no gait class by name."""
+    from controllers.gait.catalogue import GaitEntry, Stepper
+    from controllers.gait.stages import GaitBase
+
+    class HalfShift(GaitBase):  # one sideways step of a tenth of BL, then done
+        name = "half-shift"
+
+        def __init__(self, settings):
+            self.step = Stepper(settings, dy_m=0.1 * settings.body_length, cycles=1)
+
+        def stage(self, index, start):
+            return self.step.stage(index, start)
+
+        def predicted_cycle(self, start_lengths_m):
+            return 0.1 * BL_M, 0.0
+
+    monkeypatch.setitem(GAITS, "half-shift",
+                        GaitEntry(HalfShift, lambda s, goal, cycles: HalfShift(s)))
+    result = run_gait("half-shift", cycles=1, stage_time_s=1.3, settle_s=0.2)
+    summary = result.summary()
+    assert summary["predicted_body_lengths_per_cycle"] == pytest.approx(0.1)
+    assert summary["predicted_heading_change_deg_per_cycle"] == 0.0
+    _, dy, _ = result.pose[-1] - result.pose[0]
+    assert dy == pytest.approx(0.1 * BL_M, rel=0.1)  # the stage ran in physics
+    assert not GAITS["half-shift"].seeks_goal and GAITS["goto"].seeks_goal
+
+
+def test_no_runner_or_command_knows_a_gait_or_controller_by_name():
+    import ast
+
+    root = Path(__file__).resolve().parents[1] / "crawler_env"
+    found = []
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Compare) and any(
+                    isinstance(c, ast.Constant) and c.value in ("goto", "rl", "inchworm")
+                    for c in node.comparators) and isinstance(node.ops[0], ast.Eq | ast.NotEq):
+                found.append(f"{path.relative_to(root)}:{node.lineno}")
+            if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "isinstance" \
+                    and any(n in ast.unparse(node.args[1]) for n in ("Inchworm", "Stepper",
+                                                                     "Goto", "PassageGait")):
+                found.append(f"{path.relative_to(root)}:{node.lineno}")
+    assert not found, found

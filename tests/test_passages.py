@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from controllers.gait.catalogue import MIDDLE, GaitSettings
-from controllers.gait.stages import ChainState, Stage
+from controllers.gait.stages import ChainState, GaitBase, Stage
 from controllers.passages.clearance import (
     Walls,
     bend_bound_m,
@@ -289,8 +289,9 @@ def test_a_stage_that_would_collide_goes_back_to_the_gait_block():
     planner = PassageGait(settings, task.walls, (1.8, 0.0, 0.0), task.map, task.settings)
     asked: list[str] = []
 
-    class Swinger:
+    class Swinger(GaitBase):
         name = "swinger"
+        seeks_goal = True
         goal = (0.0, 0.0, 0.0)
 
         def stage(self, index, start):  # swing link 3 by 80°: its head hits the wall

@@ -242,3 +242,15 @@ def test_steps_to_train_counts_what_the_resumed_checkpoint_has_done(tmp_path):
     shutil.copy(shipped, renamed)
     named = TrainArgs(env="CrawlerGoal-v0", resume=str(renamed), total_timesteps=2_000)
     assert named.steps_to_train == 1_500  # the checkpoint's name says
+
+
+def test_a_policy_trained_for_another_env_is_refused_naming_both():
+    pytest.importorskip("stable_baselines3")
+    from crawler_env.control.registry import load_controller
+    from crawler_env.control.rl_policy import shipped_policy_dir
+
+    folder = shipped_policy_dir("CrawlerLocomotion-v0")
+    with pytest.raises(ValueError, match="trained on CrawlerLocomotion-v0, not on "
+                                         "CrawlerReconfigure-v1"):
+        load_controller("rl", folder)
+    assert load_controller("rl", folder, env="CrawlerLocomotion-v0").env_kwargs is not None

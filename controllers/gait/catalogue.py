@@ -24,10 +24,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from controllers.gait.stages import ChainState, Stage, SupportMode, body_pose
+from controllers.gait.stages import ChainState, GaitBase, Stage, SupportMode, body_pose
 from controllers.validation import check_int, check_scalar
 
 F, X = SupportMode.FREE, SupportMode.FIXED
@@ -133,7 +134,7 @@ def inchworm_stage(start: ChainState, settings: GaitSettings, *, reach: bool, fo
 
 
 @dataclass(frozen=True)
-class Inchworm:
+class Inchworm(GaitBase):
     """Straight crawl: reach (tail fixed, extend) and pull (head fixed, retract), ``cycles``
     times; ``stroke`` is the fraction of the drives' stroke used (1: from l_min to l_max).
 
@@ -173,6 +174,10 @@ class Inchworm:
         head = float(np.sum(reach - np.asarray(start_lengths))) + (self.cycles - 1) * stroke
         tail = self.cycles * stroke
         return 0.5 * (head + tail) * (1.0 if self.forward else -1.0)
+
+    def predicted_cycle(self, start_lengths_m: np.ndarray) -> tuple[float, float | None]:
+        """|displacement| per cycle from ``predicted_displacement_m``; no heading change."""
+        return abs(self.predicted_displacement_m(start_lengths_m)) / self.cycles, None
 
     def stage(self, index: int, start: ChainState) -> Stage | None:
         if index >= 2 * self.cycles:
@@ -261,7 +266,7 @@ def largest_step(start: ChainState, settings: GaitSettings, dx_m: float, dy_m: f
 
 
 @dataclass
-class Stepper:
+class Stepper(GaitBase):
     """A gait of ``cycles`` equal steps (Δx, Δy in the robot's frame, Δψ): turn in place
     (``dpsi_rad``), shift sideways (``dy_m``), or any small change of pose."""
 
@@ -289,12 +294,13 @@ class Stepper:
         return bring_middle(start, np.asarray(self._second.l_target_m), self.settings,
                             self._second.name)
 
-    def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
-        return None
+    def predicted_cycle(self, start_lengths_m: np.ndarray) -> tuple[float, float]:
+        """The step itself: |(Δx, Δy)| and Δψ per cycle."""
+        return math.hypot(self.dx_m, self.dy_m), self.dpsi_rad
 
 
 @dataclass
-class Goto:
+class Goto(GaitBase):
     """The goal-seeking gait block: reach the pose ``goal`` (x, y, heading) on an open plane.
 
     At every stage boundary, from the measured state: if the goal is farther than
@@ -315,6 +321,7 @@ class Goto:
     max_turn_rad: float = math.radians(45.0)
     max_stages: int = 400
     name: str = "goto"
+    seeks_goal: ClassVar[bool] = True
     _pending: Stage | None = field(default=None, repr=False)
     _crawl_pull: np.ndarray | None = field(default=None, repr=False)
     replans: int = 0
@@ -419,7 +426,26 @@ TURN_PER_CYCLE_RAD = math.radians(45.0)
 SHIFT_PER_CYCLE_BL = 0.2
 """Sideways step of one shift cycle, in body lengths."""
 
-GaitFactory = Callable[[GaitSettings, "tuple[float, float, float] | None", int], object]
+GaitFactory = Callable[[GaitSettings, "tuple[float, float, float] | None", int], GaitBase]
+"""``make(settings, goal, cycles)``: a gait for these settings (goal: goal-seeking gaits)."""
+
+
+@dataclass(frozen=True)
+class GaitEntry:
+    """One line of ``GAITS``: the gait's class (what a runner asks of it before it exists:
+    does it seek a goal?) and how to make one."""
+
+    gait_class: type[GaitBase]
+    make: GaitFactory
+
+    @property
+    def seeks_goal(self) -> bool:
+        """True for a goal-seeking gait: it runs on ``CrawlerGoal`` until ``reached``."""
+        return bool(self.gait_class.seeks_goal)
+
+    def __call__(self, settings: GaitSettings, goal: tuple[float, float, float] | None,
+                 cycles: int) -> GaitBase:
+        return self.make(settings, goal, cycles)
 
 
 def _stepper(name: str, **step: float):
@@ -436,14 +462,16 @@ def _goto(settings: GaitSettings, goal, cycles: int) -> Goto:
     return Goto(settings, goal=goal)
 
 
-GAITS: dict[str, GaitFactory] = {
-    "inchworm": lambda s, goal, cycles: Inchworm(s, forward=True, cycles=cycles),
-    "inchworm-back": lambda s, goal, cycles: Inchworm(s, forward=False, cycles=cycles,
-                                                      name="inchworm-back"),
-    "turn-left": _stepper("turn-left", dpsi_rad=TURN_PER_CYCLE_RAD),
-    "turn-right": _stepper("turn-right", dpsi_rad=-TURN_PER_CYCLE_RAD),
-    "shift-left": _stepper("shift-left", dy_m=SHIFT_PER_CYCLE_BL),
-    "shift-right": _stepper("shift-right", dy_m=-SHIFT_PER_CYCLE_BL),
-    "goto": _goto,
+GAITS: dict[str, GaitEntry] = {
+    "inchworm": GaitEntry(Inchworm, lambda s, goal, cycles: Inchworm(s, forward=True,
+                                                                     cycles=cycles)),
+    "inchworm-back": GaitEntry(Inchworm, lambda s, goal, cycles: Inchworm(
+        s, forward=False, cycles=cycles, name="inchworm-back")),
+    "turn-left": GaitEntry(Stepper, _stepper("turn-left", dpsi_rad=TURN_PER_CYCLE_RAD)),
+    "turn-right": GaitEntry(Stepper, _stepper("turn-right", dpsi_rad=-TURN_PER_CYCLE_RAD)),
+    "shift-left": GaitEntry(Stepper, _stepper("shift-left", dy_m=SHIFT_PER_CYCLE_BL)),
+    "shift-right": GaitEntry(Stepper, _stepper("shift-right", dy_m=-SHIFT_PER_CYCLE_BL)),
+    "goto": GaitEntry(Goto, _goto),
 }
-"""Gaits by name: ``GAITS[name](settings, goal, cycles)`` (goal: goto only)."""
+"""Gaits by name: ``GAITS[name](settings, goal, cycles)`` (goal: goal-seeking gaits only). A
+new gait is one class (``GaitBase`` gives the defaults) and one line here."""

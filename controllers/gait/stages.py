@@ -22,7 +22,7 @@ import enum
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 
@@ -179,10 +179,18 @@ def limits_from(start: ChainState, l_min_m: Sequence[float], l_max_m: Sequence[f
 
 
 class Gait(Protocol):
-    """The gait block: the next stage from the measured state, and what to do instead of a
-    stage the message module declares impossible."""
+    """The gait block: the next stage from the measured state, what to do instead of a stage
+    the message module declares impossible, and what its runners ask of it.
+
+    Every runner (the gait controller, ``crawler crawl``, ``goto``, the passages) uses these
+    members and nothing else; ``GaitBase`` gives the defaults of a gait that seeks no goal.
+    A goal-seeking gait (``seeks_goal``) also has ``goal`` (x [m], y [m], heading [rad] in the
+    controller's frame, set by the controller before every stage), ``reached`` and
+    ``replans``; it runs until ``reached``.
+    """
 
     name: str
+    seeks_goal: ClassVar[bool]
 
     def stage(self, index: int, start: ChainState) -> Stage | None:
         """The ``index``-th stage (0, 1, ...) starting from ``start``; None when done."""
@@ -192,9 +200,35 @@ class Gait(Protocol):
         """Another stage for one that is impossible (``message`` says why); None: stop."""
         ...
 
+    def check_trajectory(self, points_m: np.ndarray) -> str | None:
+        """None when the planned chain (N, 4, 2) is clear of what the gait knows of the
+        surface, else why not (the stage then goes to ``instead_of``)."""
+        ...
+
+    def predicted_cycle(self, start_lengths_m: np.ndarray) -> tuple[float, float | None] | None:
+        """The kinematics' displacement [m] and heading change [rad] per cycle with the
+        supports held (None where it predicts none), from links of ``start_lengths_m``."""
+        ...
+
+
+class GaitBase:
+    """The defaults of ``Gait``: no goal, no prediction, every trajectory clear, and a stage
+    that is impossible ends the gait."""
+
+    seeks_goal: ClassVar[bool] = False
+
+    def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
+        return None
+
+    def check_trajectory(self, points_m: np.ndarray) -> str | None:
+        return None
+
+    def predicted_cycle(self, start_lengths_m: np.ndarray) -> tuple[float, float | None] | None:
+        return None
+
 
 @dataclass(frozen=True)
-class ConfigurationChange:
+class ConfigurationChange(GaitBase):
     """The paper's gait (section 4): one stage, O1 and O4 fixed, O2 and O3 free (eq. 5).
 
     Links 1 and 3 turn by ``law`` (eq. 46 for the linear law) to ``phi_target_rad``; every
@@ -212,6 +246,3 @@ class ConfigurationChange:
             return None
         return Stage(modes=PAPER_MODES, phi_target_rad=self.phi_target_rad, law=self.law,
                      duration_s=self.duration_s, name=self.name)
-
-    def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
-        return None

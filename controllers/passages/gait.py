@@ -34,12 +34,13 @@ from __future__ import annotations
 
 import math
 import time
+from typing import ClassVar
 
 import numpy as np
 
 from controllers.gait.catalogue import MIDDLE, GaitSettings, Goto, fit_lengths, inchworm_stage
 from controllers.gait.catalogue import points_stage as _points_stage
-from controllers.gait.stages import ChainState, Stage, body_pose, limits_from
+from controllers.gait.stages import ChainState, GaitBase, Stage, body_pose, limits_from
 from controllers.paper.corrector import references
 from controllers.passages.clearance import Walls, chain_clearance, link_clearances, worst
 from controllers.passages.map import PassageMap
@@ -67,7 +68,7 @@ middle pair, estimated 0.52 from mid-stroke lengths, where they keep every fixed
 within 0.5 % of l^0 (tests/test_gaits.py, 20 seeded goals)."""
 
 
-class PassageGait:
+class PassageGait(GaitBase):
     """The gait block for a scene with walls (see the module docstring).
 
     Args:
@@ -85,6 +86,7 @@ class PassageGait:
     """
 
     name = "passage"
+    seeks_goal: ClassVar[bool] = True
 
     def __init__(self, settings: GaitSettings, walls: Walls,
                  world_goal: tuple[float, float, float], passage_map: PassageMap,

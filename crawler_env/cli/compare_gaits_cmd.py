@@ -47,7 +47,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from crawler_env.common.io import atomic_open
-    from crawler_env.control.registry import controller_names, load_controller
+    from crawler_env.control.registry import controller_names, load_controller, takes_model
     from crawler_env.runs import locomotion_eval as le
     from crawler_env.runs.batch import backend_from_args, run_batch
 
@@ -60,13 +60,12 @@ def run(args: argparse.Namespace) -> int:
     models = {"forward": args.forward_model, "goal": args.goal_model}
     for name in names:  # a missing policy fails before any work
         for task, env_id in (("forward", "CrawlerLocomotion-v0"), ("goal", "CrawlerGoal-v0")):
-            model = models[task] if name == "rl" else None
-            load_controller(name, model, **({"env": env_id} if name == "rl" else {}))
+            load_controller(name, models[task] if takes_model(name) else None, env=env_id)
     backend = backend_from_args(args)
     goals, grid = le.held_out_goals(args.goals), le.map_goals(step_bl=args.map_step)
     jobs = []
     for name in names:
-        own = {f"{task}_model": None if path is None or name != "rl" else str(path)
+        own = {f"{task}_model": None if path is None or not takes_model(name) else str(path)
                for task, path in models.items()}
         jobs += le.jobs_for(name, goals + grid, **own)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -79,9 +78,9 @@ def run(args: argparse.Namespace) -> int:
         held_out[name] = held
         maps[name] = [r for r in mine if r.goal is not None and tuple(r.goal) in grid_set]
         summaries[name] = le.summarize(held)
-    patterns = {name: le.support_pattern(
-        name, None if name != "rl" or models["forward"] is None else str(models["forward"]))
-        for name in names}
+    forward_model = {name: None if models["forward"] is None or not takes_model(name)
+                     else str(models["forward"]) for name in names}
+    patterns = {name: le.support_pattern(name, forward_model[name]) for name in names}
     recordings = []
     try:
         import crawler_env.viz.recording  # noqa: F401
@@ -90,8 +89,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         for name in names:
             path = args.out / f"{name}_forward.rrd"
-            le.record_forward(name, rrd_path=path, model=None if name != "rl" or models[
-                "forward"] is None else str(models["forward"]))
+            le.record_forward(name, rrd_path=path, model=forward_model[name])
             recordings.append(path.name)
     table = format_table(summaries)
     with atomic_open(args.out / "compare_gaits.md") as fh:

@@ -15,7 +15,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.gait.catalogue import GAITS, SETTLE_RANGE_S, STAGE_TIME_RANGE_S
     from crawler_env.common.budget import add_bounded
 
-    gaits = [g for g in GAITS if g != "goto"]
+    gaits = [name for name, entry in GAITS.items() if not entry.seeks_goal]
     p = subparsers.add_parser(
         "crawl", help="run a gait (inchworm, turn, shift) in physics and measure it",
         description=(
@@ -60,8 +60,8 @@ def run(args: argparse.Namespace) -> int:
     from crawler_env.viz.video import FrameGrabber
 
     if args.list:
-        for name in GAITS:
-            if name != "goto":
+        for name, entry in GAITS.items():
+            if not entry.seeks_goal:  # `crawler goto` runs those
                 print(name)
         return 0
     if args.gait is None:

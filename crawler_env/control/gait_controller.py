@@ -3,9 +3,9 @@
 At each stage boundary the gait (``controllers.gait.catalogue``) chooses the next stage from the
 measured state (replanning: the robot is not where the plan said), the reference-input block
 plans it with the anchored pair of supports the stage fixes (``Stage.corrector_task``), and
-"motion impossible" goes back to the gait, which offers another stage or stops. A gait with
-a ``check_trajectory(points)`` method (one that knows the walls of its scene) sees the
-planned references too, and a "would collide" goes back the same way. During the
+"motion impossible" goes back to the gait, which offers another stage or stops. The gait's
+``check_trajectory(points)`` (a gait that knows the walls of its scene) sees the planned
+references too, and a "would collide" goes back the same way. During the
 stage the link control block (eq. 41) tracks the references and the friction commands hold
 the stage's support modes; after ``duration_s`` the references hold the target for
 ``settle_s``, then the next stage switches the pads (eq. 2) at rest.
@@ -142,7 +142,7 @@ class GaitController:
         goal = self.goal_in_frame(obs, start)
         if self.gait is None:
             self.gait = self.make_gait(goal)
-        if hasattr(self.gait, "goal"):  # the goal in this stage's frame (O1 at the origin)
+        if self.gait.seeks_goal:  # the goal in this stage's frame (O1 at the origin)
             self.gait.goal = goal
         stage = self.gait.stage(self._index, start)
         for _ in range(MAX_REPLACEMENTS + 1):
@@ -181,11 +181,9 @@ class GaitController:
         theta = np.abs(np.diff(traj.phi, axis=1))
         if theta.max() > self.params.hinge_range_rad:
             return None, "motion impossible: a rotary drive would leave its range"
-        check = getattr(self.gait, "check_trajectory", None)  # a gait that knows obstacles
-        if check is not None:
-            message = check(traj.points())
-            if message is not None:
-                return None, message
+        message = self.gait.check_trajectory(traj.points())  # a gait that knows obstacles
+        if message is not None:
+            return None, message
         return traj, "ok"
 
     def _finish(self, start: ChainState) -> None:
@@ -267,5 +265,4 @@ def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
         cycles = options.get("cycles", 10_000)
         return GaitController.for_env(env, lambda goal: GAITS[name](settings, goal, cycles))
 
-    return ControllerSpec(make=make, env_kwargs={"action_mode": "absolute"},
-                          envs=("CrawlerLocomotion-v0", "CrawlerGoal-v0"))
+    return ControllerSpec(make=make, env_kwargs={"action_mode": "absolute"})

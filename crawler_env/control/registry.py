@@ -27,15 +27,15 @@ class Controller(Protocol):
 class ControllerSpec:
     """How to run one controller.
 
+    The env ids a controller runs on are its registry entry's (``Entry.envs``), not the spec's.
+
     Attributes:
         make: Build the controller for an env (made with ``env_kwargs``).
         env_kwargs: Arguments the env must be made with (e.g. the action mode).
-        envs: The env ids the controller works on.
     """
 
     make: Callable[[Any], Controller]
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    envs: tuple[str, ...] = ("CrawlerReconfigure-v1",)
 
 
 RECONFIGURE = "CrawlerReconfigure-v1"
@@ -91,6 +91,11 @@ def controller_names(env: str | None = RECONFIGURE) -> list[str]:
     """The registered names that run on ``env`` (None: all), in registry order (for
     ``--controller`` choices)."""
     return [n for n, e in CONTROLLERS.items() if env is None or env in e.envs]
+
+
+def takes_model(name: str) -> bool:
+    """True when controller ``name`` runs a trained model (``--model``)."""
+    return CONTROLLERS[name].takes_model
 
 
 def load_controller(name: str, model: str | Path | None = None,

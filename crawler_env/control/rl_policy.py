@@ -169,8 +169,9 @@ def spec(model: str | Path | None = None, env: str = DEFAULT_ENV) -> ControllerS
     """The registry's entry: a trained policy (the one shipped for ``env`` when ``model`` is
     None), with the env settings it was trained with."""
     policy = load_policy(model, env)
-    return ControllerSpec(make=lambda env: policy, env_kwargs=policy.env_kwargs,
-                          envs=(policy.env_id,))
+    if policy.env_id != env:
+        raise ValueError(f"the policy {str(model)!r} was trained on {policy.env_id}, not on {env}")
+    return ControllerSpec(make=lambda env: policy, env_kwargs=policy.env_kwargs)
 
 
 def randomized_spec() -> ControllerSpec:

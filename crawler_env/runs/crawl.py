@@ -22,8 +22,6 @@ from controllers.gait.catalogue import (
     SETTLE_RANGE_S,
     STAGE_TIME_RANGE_S,
     GaitSettings,
-    Inchworm,
-    Stepper,
 )
 from controllers.gait.stages import Gait
 from controllers.validation import check_scalar
@@ -139,7 +137,7 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
     block's references as the ghost, ``walls`` drawn)."""
     if gait_factory is None and gait not in GAITS:
         raise ValueError(f"unknown gait {gait!r}; allowed: {sorted(GAITS)}")
-    seeks = gait == "goto" or gait_factory is not None
+    seeks = gait_factory is not None or GAITS[gait].seeks_goal
     check_scalar("stage_time_s", stage_time_s, *STAGE_TIME_RANGE_S)
     check_scalar("settle_s", settle_s, *SETTLE_RANGE_S)
     # Room for the slowest stage a gait can ask for (a half turn at the settings' turn
@@ -205,12 +203,10 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
                 friction_use=float(uses[steps][:, list(log.fixed)].max()) if held else 0.0,
                 impossible=log.impossible, message=log.message, planning_s=log.planning_s))
         gait_made = made.get("gait")
-        if isinstance(gait_made, Inchworm):
-            moved = gait_made.predicted_displacement_m(u.l0_m)
-            result.predicted_cycle_m = abs(moved) / cycles
-        elif isinstance(gait_made, Stepper):
-            result.predicted_cycle_m = math.hypot(gait_made.dx_m, gait_made.dy_m)
-            result.predicted_turn_deg = math.degrees(gait_made.dpsi_rad)
+        prediction = None if gait_made is None else gait_made.predicted_cycle(u.l0_m)
+        if prediction is not None:
+            result.predicted_cycle_m, turn_rad = prediction
+            result.predicted_turn_deg = None if turn_rad is None else math.degrees(turn_rad)
         if seeks:
             final = controller.chain(episode.final_obs)
             made["gait"].goal = controller.goal_in_frame(episode.final_obs, final)

@@ -73,15 +73,15 @@ _CACHE: dict[tuple, tuple] = {}
 
 def run_job(job: LocomotionJob) -> LocomotionMetrics:
     """Run one ``LocomotionJob`` (the env and the controller built once per process)."""
-    from crawler_env.control.registry import load_controller
+    from crawler_env.control.registry import CONTROLLERS, load_controller
 
     key = (job.controller, job.env_id, job.model)
     if key not in _CACHE:
-        options = {"env": job.env_id} if job.controller == "rl" else {}
-        spec = load_controller(job.controller, job.model, **options)
-        if job.env_id not in spec.envs:
-            raise ValueError(f"the {job.controller} controller runs on {list(spec.envs)}, "
+        runs_on = CONTROLLERS[job.controller].envs if job.controller in CONTROLLERS else ()
+        if runs_on and job.env_id not in runs_on:
+            raise ValueError(f"the {job.controller} controller runs on {list(runs_on)}, "
                              f"not on {job.env_id}")
+        spec = load_controller(job.controller, job.model, env=job.env_id)
         env = make(job.env_id, **spec.env_kwargs)
         _CACHE[key] = (env, spec.make(env))
     env, controller = _CACHE[key]
@@ -254,8 +254,7 @@ def support_pattern(controller: str, model: str | None = None, seconds: float = 
     """The first ``seconds`` of the forward task: time, support modes (steps, 4) and x."""
     from crawler_env.control.registry import load_controller
 
-    options = {"env": LOCOMOTION_ENV_ID} if controller == "rl" else {}
-    spec = load_controller(controller, model, **options)
+    spec = load_controller(controller, model, env=LOCOMOTION_ENV_ID)
     env = make(LOCOMOTION_ENV_ID, **spec.env_kwargs)
     try:
         ctrl = spec.make(env)
@@ -313,8 +312,7 @@ def record_forward(controller: str, rrd_path=None, gif_path=None, model: str | N
     (``crawler_env.viz.video``)."""
     from crawler_env.control.registry import load_controller
 
-    options = {"env": LOCOMOTION_ENV_ID} if controller == "rl" else {}
-    spec = load_controller(controller, model, **options)
+    spec = load_controller(controller, model, env=LOCOMOTION_ENV_ID)
     env = make(LOCOMOTION_ENV_ID, **spec.env_kwargs)
     try:
         if rrd_path is not None:
