@@ -1,8 +1,9 @@
 """A long batch that tests/test_batch.py interrupts with SIGINT.
 
 ``python tests/interrupt_batch.py KIND WORKERS ADDRESS OUT MARKERS``: every task writes its
-worker's pid to ``MARKERS/<i>.pid`` and sleeps a minute; the results go to ``OUT`` (atomically)
-only when the whole batch has finished.
+worker's pid to ``MARKERS/<i>.pid`` (atomically: a marker that exists holds its pid) and sleeps
+an hour, far longer than the test waits; the results go to ``OUT`` (atomically) only when the
+whole batch has finished.
 """
 
 from __future__ import annotations
@@ -17,8 +18,11 @@ from pathlib import Path
 def sleeper(arg: tuple[str, int]) -> int:
     """Note this worker's pid, then sleep far longer than the test waits."""
     markers, i = arg
-    Path(markers, f"{i}.pid").write_text(str(os.getpid()))
-    time.sleep(60)
+    # Written beside, then renamed: the test never reads a marker that is still empty.
+    partial = Path(markers, f"{i}.partial")
+    partial.write_text(str(os.getpid()))
+    os.replace(partial, Path(markers, f"{i}.pid"))
+    time.sleep(3600)
     return i
 
 

@@ -104,6 +104,7 @@ def _one_drive(inertia_link: float, armature: float, damping: float, kp: float, 
     return spec.compile()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kp_over_j, kd, decay", [
     (1.0, 2.0, 0.8),  # the paper's k_p = J (eq. 45): stable but slow
     (1250.0, 30.0, 0.01),  # the model's linear drives, k_p = 400 N/m, k_d = 30 N s/m

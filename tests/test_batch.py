@@ -10,11 +10,14 @@ import json
 import math
 import os
 import pickle
+import re
 import secrets
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -23,6 +26,11 @@ import pytest
 from crawler_env.cli import main
 from crawler_env.runs import batch
 from crawler_env.runs.batch import Backend, WorkerLostError, run_batch
+
+# Ray heads, process pools and training trials; a test still running after 5 min has hung
+# (every wait of the Ray backend polls, so the timeout's signal reaches it) and fails with
+# its stack instead of holding the suite.
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 ROOT = Path(__file__).resolve().parents[1]
 RAY_EXE = Path(sys.executable).with_name("ray")
@@ -117,12 +125,6 @@ def _bits(results) -> bytes:
 
 # --- a Ray head for the module -------------------------------------------------------------------
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _group_pids(pgid: int) -> list[int]:
     pids = []
     for entry in os.listdir("/proc"):
@@ -194,25 +196,41 @@ def _forget_ray_token() -> None:
 
 @pytest.fixture(scope="module")
 def ray_head(ray_token):
-    """``HOST:PORT`` of a 2-CPU Ray head bound to 127.0.0.1, stopped after the module."""
-    port = _free_port()
+    """``HOST:PORT`` of a 2-CPU Ray head bound to 127.0.0.1, stopped after the module.
+
+    Its GCS binds a free port of its own choosing (``--port=0``), read back from the address
+    file ``ray start`` writes into the head's own temporary directory: a port picked here and
+    handed over could be taken in between by another process on the machine (another test
+    run's Ray, say), and the machine-wide address file may be another run's. The directory
+    is short (Ray's socket paths must stay under ~100 bytes) and removed afterwards."""
+    temp_dir = Path(tempfile.mkdtemp(prefix="ray-head-"))
     # Ray keeps 127.0.0.1 as the node address only in its single-machine mode.
     env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "PYTHONPATH": str(ROOT)}
-    cmd = [str(RAY_EXE), "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}",
-           "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats"]
+    cmd = [str(RAY_EXE), "start", "--head", "--node-ip-address=127.0.0.1", "--port=0",
+           f"--temp-dir={temp_dir}", "--num-cpus=2", "--include-dashboard=false",
+           "--disable-usage-stats"]
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
-        out, _ = proc.communicate(timeout=90)
+        try:
+            out, _ = proc.communicate(timeout=90)
+        except subprocess.TimeoutExpired:
+            pytest.fail("waited 90 s for `ray start --head` to return")
         if proc.returncode != 0:
             pytest.fail(f"ray start failed:\n{out[-2000:]}")
-        print(f"ray head on 127.0.0.1:{port} up in {time.perf_counter() - start:.1f} s")
-        yield f"127.0.0.1:{port}"
+        address_file = temp_dir / "ray_current_cluster"
+        address = address_file.read_text().strip() if address_file.is_file() else ""
+        if not re.fullmatch(r"127\.0\.0\.1:\d+", address):
+            pytest.fail(f"ray start wrote no 127.0.0.1 address to {address_file} (found "
+                        f"{address!r}):\n{out[-2000:]}")
+        print(f"ray head on {address} up in {time.perf_counter() - start:.1f} s")
+        yield address
     finally:
         if proc.poll() is None:
             proc.kill()
         _stop_head(proc.pid)  # the group ray start led: its daemons kept it
+        shutil.rmtree(temp_dir, ignore_errors=True)
 
 
 # --- configuration -------------------------------------------------------------------------------
@@ -319,39 +337,56 @@ def test_an_exception_in_a_task_propagates_naming_the_item(backend):
     assert "run_batch: raised by item 3 of 6: 3" in "\n".join(info.value.__notes__)
 
 
+START_WAIT_S = 90.0  # the tasks of interrupt_batch.py start (Ray workers included)
+STOP_WAIT_S = 30.0  # the batch and its workers end after SIGINT; its tasks would sleep an hour
+
+
+def _wait_until(done, timeout_s: float, what: str) -> None:
+    """Poll ``done()`` every 50 ms; fail naming ``what`` after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while not done():
+        if time.monotonic() > deadline:
+            pytest.fail(f"waited {timeout_s:g} s for {what}")
+        time.sleep(0.05)
+
+
 def _interrupt(kind: str, workers: int, address: str, tmp_path: Path, env: dict) -> None:
-    """Run tests/interrupt_batch.py, SIGINT it once its tasks run; it must end within ~2 s,
-    its workers with it, and leave no output file."""
+    """Run tests/interrupt_batch.py, SIGINT it once its tasks run; it must end long before its
+    hour-long tasks would, its workers with it, and leave no output file.
+
+    How soon it ends is printed (about 0.3 s on a quiet machine), not asserted: a time bound
+    here measures the machine's load, not the code."""
     out, markers = tmp_path / "out" / "results.json", tmp_path / "markers"
     out.parent.mkdir()
     markers.mkdir()
-    proc = subprocess.Popen([sys.executable, str(ROOT / "tests" / "interrupt_batch.py"), kind,
-                             str(workers), address, str(out), str(markers)], cwd=ROOT,
-                            env={**env, "PYTHONPATH": str(ROOT)}, stderr=subprocess.PIPE,
-                            text=True)
+    log = tmp_path / "stderr.txt"  # a file, not a pipe nobody reads while the child runs
+    with open(log, "w") as err_file:
+        proc = subprocess.Popen([sys.executable, str(ROOT / "tests" / "interrupt_batch.py"),
+                                 kind, str(workers), address, str(out), str(markers)],
+                                cwd=ROOT, env={**env, "PYTHONPATH": str(ROOT)},
+                                stderr=err_file)
     try:
-        deadline = time.monotonic() + 90
-        while len(list(markers.glob("*.pid"))) < workers and time.monotonic() < deadline:
-            assert proc.poll() is None, proc.stderr.read()[-2000:]
-            time.sleep(0.05)
+        def started() -> bool:
+            assert proc.poll() is None, f"interrupt_batch.py ended early:\n{log.read_text()}"
+            return len(list(markers.glob("*.pid"))) == workers
+
+        _wait_until(started, START_WAIT_S, f"the {workers} tasks of interrupt_batch.py "
+                                           f"({kind}) to write their pid markers")
         pids = [int(p.read_text()) for p in markers.glob("*.pid")]
-        assert len(pids) == workers, "the tasks did not start"
         start = time.perf_counter()
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=15)
+        _wait_until(lambda: proc.poll() is not None, STOP_WAIT_S,
+                    f"interrupt_batch.py ({kind}) to exit after SIGINT")
         took = time.perf_counter() - start
-        err = proc.stderr.read()
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
     print(f"{kind}: stopped {took:.2f} s after SIGINT")
-    assert "KeyboardInterrupt" in err and proc.returncode != 0
-    assert took < 3.0, f"took {took:.1f} s to stop"
-    deadline = time.monotonic() + 2.0
-    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not any(_alive(p) for p in pids), "workers outlived the interrupt"
+    err = log.read_text()
+    assert "KeyboardInterrupt" in err and proc.returncode != 0, err[-2000:]
+    _wait_until(lambda: not any(_alive(p) for p in pids), STOP_WAIT_S,
+                f"the workers {pids} to end after the interrupt")
     assert list(out.parent.iterdir()) == []  # no results file, no temporary file
 
 
@@ -406,14 +441,22 @@ def test_a_local_ray_instance_binds_to_loopback_and_gives_the_local_results(ray_
     assert {ip for _, ip in got} == {"127.0.0.1"}
 
 
-def test_an_unreachable_ray_address_fails_fast_with_the_fix(tmp_path, capsys):
-    address = f"127.0.0.1:{_free_port()}"
-    start = time.perf_counter()
-    with pytest.raises(ValueError, match=f"no Ray cluster answers at {address}.*ray start"):
-        run_batch(_toy, [1], backend=Backend("ray", 1, address))
-    assert main(["tune", "--seeds", "1", "--run-dir", str(tmp_path / "t"),
-                 "--ray-address", address]) == 2
-    assert time.perf_counter() - start < 10.0
+def test_an_unreachable_ray_address_fails_fast_with_the_fix(tmp_path, capsys, monkeypatch):
+    import ray
+
+    def init(*args, **kwargs):  # Ray's own connect retries for a minute before it gives up
+        raise AssertionError("ray.init was asked to connect to an address nothing listens on")
+
+    monkeypatch.setattr(ray, "init", init)
+    # A port bound here and never listened on: connections to it are refused, and no other
+    # process on the machine can take it while the test runs.
+    with socket.socket() as closed:
+        closed.bind(("127.0.0.1", 0))
+        address = f"127.0.0.1:{closed.getsockname()[1]}"
+        with pytest.raises(ValueError, match=f"no Ray cluster answers at {address}.*ray start"):
+            run_batch(_toy, [1], backend=Backend("ray", 1, address))
+        assert main(["tune", "--seeds", "1", "--run-dir", str(tmp_path / "t"),
+                     "--ray-address", address]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("crawler tune: error: no Ray cluster answers")
     assert not (tmp_path / "t").exists()

@@ -10,8 +10,9 @@ import types
 
 import pytest
 
-from crawler_env import cli
 from crawler_env.bench import common, training
+
+pytestmark = pytest.mark.slow  # the benchmark's quick run
 
 ROW_KEYS = ("1a", "1b", "2a", "2b", "2c", "2d", "2e", "2f", "2g", "3a", "3b", "3c", "4a", "4b",
             "4d", "5a", "5b", "5c", "6a", "7a", "7b", "7c", "8a", "9a", "9b", "9c", "9d",
@@ -20,10 +21,9 @@ STATUSES = {"PASS", "MISS", "INFO", "SKIP"}
 
 
 @pytest.fixture
-def bench_main(monkeypatch):
+def bench_main(cli_with):
     """``crawler_env.cli.main`` with only the ``bench`` subcommand registered."""
-    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("bench_cmd",))
-    return cli.main
+    return cli_with("bench_cmd")
 
 
 def _table(md: str) -> dict[str, dict[str, str]]:

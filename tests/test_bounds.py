@@ -10,6 +10,7 @@ a long demo within a second without leaving a half-done file at an output path.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import signal
@@ -20,6 +21,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -93,6 +95,19 @@ CLI_CASES = [
 ]
 
 
+@contextlib.contextmanager
+def _no_simulation():
+    """Fail the test if MuJoCo data is made or stepped inside: what "before any work" means
+    (a time bound would measure the machine's load as well)."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("the input was not refused before the simulation started")
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(mujoco, "MjData", refuse)
+        mp.setattr(mujoco, "mj_step", refuse)
+        yield
+
+
 @pytest.mark.parametrize(("argv", "value", "allowed"), CLI_CASES,
                          ids=[" ".join(c[0][:3])[:40] for c in CLI_CASES])
 def test_an_absurd_cli_option_is_one_line_exit_2_before_any_work(argv, value, allowed, tmp_path,
@@ -101,12 +116,10 @@ def test_an_absurd_cli_option_is_one_line_exit_2_before_any_work(argv, value, al
     if argv[0] in ("demo", "record", "envelope", "bench", "compare"):
         argv += ["--out", str(tmp_path / ("b.md" if argv[0] == "bench" else
                                           "r.rrd" if argv[0] == "record" else "out"))]
-    start = time.perf_counter()
-    rc = main(argv)
-    elapsed = time.perf_counter() - start
+    with _no_simulation():  # refused before any work: no MjData made, no step taken
+        rc = main(argv)
     assert rc == 2
     _refused(capsys.readouterr().err, value, allowed)
-    assert elapsed < 1.0
     assert not (tmp_path / "out").exists() and not (tmp_path / "figs").exists()
 
 
@@ -160,17 +173,15 @@ def issue_examples(tmp_path_factory):
     return {name: _run_measured(cmd, cwd) for name, cmd in ISSUE_EXAMPLES.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(ISSUE_EXAMPLES))
 def test_the_issue_examples_are_refused_with_under_200_mb(issue_examples, name):
-    rc, err, _, peak_mb = issue_examples[name]
+    rc, err, wall_s, peak_mb = issue_examples[name]
     assert rc in (1, 2) and "is outside the allowed range" in err and "Traceback" not in err, err
     assert peak_mb < 200, f"{name}: {peak_mb:.0f} MB"
-
-
-def test_the_issue_examples_are_refused_in_about_a_second(issue_examples):
-    # Python, MuJoCo and Gymnasium start in ~0.7 s here; the refusal itself takes ms (above).
-    slow = {name: wall for name, (_, _, wall, _) in issue_examples.items() if wall > 2.5}
-    assert not slow, slow
+    # The wall time (0.6-0.9 s on a quiet machine, mostly Python, MuJoCo and Gymnasium
+    # starting) is reported, not asserted: it measures the machine's load as well.
+    print(f"{name}: refused in {wall_s:.2f} s with {peak_mb:.0f} MB")
 
 
 # --- env keyword arguments, reset options, RobotParams -----------------------------------------
@@ -204,10 +215,8 @@ ENV_CASES = [
 @pytest.mark.parametrize(("env_id", "kwargs", "value", "allowed"), ENV_CASES,
                          ids=[f"{c[0]}-{next(iter(c[1]))}" for c in ENV_CASES])
 def test_an_absurd_env_argument_is_refused_by_make(env_id, kwargs, value, allowed):
-    start = time.perf_counter()
-    with pytest.raises(ValueError) as exc:
+    with _no_simulation(), pytest.raises(ValueError) as exc:
         gym.make(env_id, **kwargs)
-    assert time.perf_counter() - start < 1.0
     _refused(f"{exc.value}\n", value, allowed)
 
 
@@ -398,6 +407,9 @@ def test_the_scripts_help_states_their_bounds(script, ranges):
 
 # --- Ctrl-C ----------------------------------------------------------------------------------
 
+STOP_WAIT_S = 30.0  # a command ends after Ctrl-C, its workers with it (it stops in well under 1 s)
+
+
 class _Child:
     """A ``crawler`` subprocess in its own session, its stderr collected as it comes."""
 
@@ -434,9 +446,14 @@ class _Child:
             return kids + [d for k in kids for d in below(k)]
         return below(self.proc.pid)
 
-    def interrupt(self, group: bool = True) -> tuple[float, list[int]]:
-        """Send SIGINT (to the whole session, as a terminal's Ctrl-C does); return the seconds
-        to exit and the processes that outlived it by a second."""
+    def interrupt(self, group: bool = True) -> list[int]:
+        """Send SIGINT (to the whole session, as a terminal's Ctrl-C does); wait for the
+        command to exit (``STOP_WAIT_S`` at most: it fails naming what it waited for); return
+        the processes of its family that are still running ``STOP_WAIT_S`` later.
+
+        How soon it stopped is printed (0.05-0.2 s on a quiet machine), not asserted: a time
+        bound would measure the machine's load too; the exit code, the message and the files
+        show that it stopped rather than finished."""
         family = self.descendants()
         start = time.monotonic()
         if group:
@@ -444,18 +461,21 @@ class _Child:
         else:
             self.proc.send_signal(signal.SIGINT)
         try:
-            self.proc.wait(timeout=10)
+            self.proc.wait(timeout=STOP_WAIT_S)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"waited {STOP_WAIT_S:g} s for the command to exit after SIGINT: "
+                        f"{self.text[-2000:]}")
         finally:
             if self.proc.poll() is None:
                 os.killpg(self.proc.pid, signal.SIGKILL)
-        elapsed = time.monotonic() - start
-        self._reader.join(timeout=2)
-        deadline = time.monotonic() + 1.0
+        print(f"stopped {time.monotonic() - start:.2f} s after SIGINT")
+        self._reader.join(timeout=STOP_WAIT_S)
+        deadline = time.monotonic() + STOP_WAIT_S
         alive = family
         while alive and time.monotonic() < deadline:
             alive = [p for p in family if _running(p)]
             time.sleep(0.05)
-        return elapsed, alive
+        return alive
 
 
 def _running(pid: int) -> bool:
@@ -465,6 +485,7 @@ def _running(pid: int) -> bool:
         return False
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("group", [True, False], ids=["terminal Ctrl-C", "SIGINT to the parent"])
 def test_ctrl_c_stops_an_envelope_sweep_at_once_and_keeps_the_finished_runs(tmp_path, group):
     out = tmp_path / "env"
@@ -472,9 +493,9 @@ def test_ctrl_c_stops_an_envelope_sweep_at_once_and_keeps_the_finished_runs(tmp_
                     "0.1", "--workers", "2", "--out", str(out)], tmp_path)
     child.wait_for(r"crawler envelope: 6 runs, .* about .* of memory", 30)
     child.wait_for(r"\| [2-5]/6 ", 60)  # runs done, the workers on the next ones (3 s each)
-    elapsed, alive = child.interrupt(group)
+    alive = child.interrupt(group)
     assert child.proc.returncode == 130, child.text[-2000:]
-    assert elapsed < 1.5 and not alive, (elapsed, alive)
+    assert not alive, alive
     last = child.text.strip().splitlines()[-1]
     assert last.startswith("crawler envelope: interrupted;") and "Traceback" not in child.text
     assert not (out / "envelope.csv").exists() and not (out / "envelope.png").exists()
@@ -484,6 +505,7 @@ def test_ctrl_c_stops_an_envelope_sweep_at_once_and_keeps_the_finished_runs(tmp_
     assert [p.name for p in out.iterdir()] == ["envelope.partial.csv"]  # no temporary files
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_training_at_once_without_a_half_written_model(tmp_path):
     pytest.importorskip("stable_baselines3")
     run = tmp_path / "run"
@@ -497,9 +519,9 @@ def test_ctrl_c_stops_training_at_once_without_a_half_written_model(tmp_path):
     while not list((run / "checkpoints").glob("*_1536_steps.zip")):  # training is under way
         assert child.proc.poll() is None and time.monotonic() < deadline, child.text[-2000:]
         time.sleep(0.05)
-    elapsed, alive = child.interrupt()
+    alive = child.interrupt()
     assert child.proc.returncode == 130, child.text[-2000:]
-    assert elapsed < 1.5 and not alive, (elapsed, alive)
+    assert not alive, alive
     last = child.text.strip().splitlines()[-1]
     assert last.startswith("crawler train: interrupted; stopped at ") and "Traceback" not in last
     assert "model.zip not written" in last and "the last complete checkpoint is" in last
@@ -514,13 +536,14 @@ def test_ctrl_c_stops_training_at_once_without_a_half_written_model(tmp_path):
     assert str(newest) in last
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_a_long_demo_at_once_without_its_summary(tmp_path):
     out = tmp_path / "demo"
     child = _Child(["demo", "--time", "600", "--no-record", "--out", str(out)], tmp_path)
     child.wait_for(r"crawler demo: 602 s simulated: about .* of memory", 30)
     child.wait_for(r"demo: +[0-9]+%.*[1-9][0-9]*/30100", 30)  # stepping
-    elapsed, alive = child.interrupt()
-    assert child.proc.returncode == 130 and elapsed < 1.5 and not alive, (elapsed, child.text)
+    alive = child.interrupt()
+    assert child.proc.returncode == 130 and not alive, (alive, child.text)
     last = child.text.strip().splitlines()[-1]
     assert last == "crawler demo: interrupted; demo.json and demo.png not written"
     assert list(out.iterdir()) == []

@@ -15,6 +15,7 @@ DEMO_KEYS = {"target_phi_deg", "final_phi_deg", "final_l", "l0", "max_slip_fixed
              "stage_sequence", "success", "duration_s", "wall_time_s"}
 
 
+@pytest.mark.slow
 def test_demo_json_has_every_key_and_meets_the_targets(tmp_path, capsys):
     rc = main(["demo", "--json", "--no-record", "--out", str(tmp_path)])
     out = json.loads(capsys.readouterr().out)
@@ -69,6 +70,7 @@ def test_unwritable_output_folder_is_a_clean_error(tmp_path, capsys):
     assert capsys.readouterr().err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_console_script_runs_in_a_subprocess():
     proc = subprocess.run([sys.executable, "-m", "crawler_env.cli", "--help"],
                           capture_output=True, text=True, timeout=60)

@@ -93,6 +93,7 @@ def test_regions_text(capsys):
     assert len(lines) == 2 + 3 and lines[2].split()[0] == "10.000"
 
 
+@pytest.mark.slow
 def test_figures_writes_png_and_csv(capsys, tmp_path):
     out = tmp_path / "figs"
     assert main(["figures", "--out", str(out), "--phi-step", "10", "--p-step", "0.6"]) == 0

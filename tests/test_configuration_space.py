@@ -115,6 +115,7 @@ def test_rigid_four_bar_moves_along_its_curve():
     assert np.all(l == task.l0)                                  # rigid: exactly l^0
 
 
+@pytest.mark.slow
 def test_rigid_four_bar_cannot_change_its_assembly_mode():
     # |O2O4| <= 0.5 + 1.2 < l2 + l3 = 2: links 2 and 3 never line up, so the chain cannot
     # pass from one assembly mode (O3 on one side of O2O4) to the other
@@ -135,6 +136,7 @@ def test_rigid_four_bar_cannot_change_its_assembly_mode():
 
 # --- agreement with the corrector --------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("p", [0.5, 1.0, 2.0])
 def test_reachable_wherever_the_paper_corrector_plans_within_the_hinge_range(p):
     checked = 0

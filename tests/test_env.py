@@ -191,6 +191,7 @@ def test_diverging_simulation_ends_episode_with_flag_then_resets_cleanly():
     assert np.all(np.isfinite(env.unwrapped.data.qpos))
 
 
+@pytest.mark.slow
 def test_rgb_array_rendering_headless():
     env = gym.make(ENV_ID, render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0, options=TASK_30)

@@ -7,6 +7,7 @@ import pytest
 from crawler_env.sweeps import envelope
 
 
+@pytest.mark.slow
 def test_slip_grows_as_the_maneuver_speeds_up_and_f_max_drops(tmp_path):
     points = envelope.sweep([2.0, 8.0], [0.3, 0.6], [0.1], workers=1, progress=False)
     slip = {(p.maneuver_time_s, p.f_max): p.max_slip_fixed_rel for p in points}

@@ -17,7 +17,7 @@ import pytest
 from controllers.gait.catalogue import GAITS, TURN_PER_CYCLE_RAD, Inchworm
 from controllers.gait.stages import PAPER_MODES, ChainState, Stage, SupportMode, limits_from
 from controllers.paper.corrector import evaluate
-from crawler_env import LOCOMOTION_ENV_ID, cli, make
+from crawler_env import LOCOMOTION_ENV_ID, make
 from crawler_env.control.gait_controller import GaitController
 from crawler_env.envs.reconfigure import ReconfigurationTask
 from crawler_env.model.params import RobotParams
@@ -41,6 +41,7 @@ def _check_slip(summary: dict) -> None:
         assert not stage["impossible"], stage
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gait, sign", [("inchworm", 1.0), ("inchworm-back", -1.0)])
 def test_slow_crawl_moves_the_predicted_distance_in_the_commanded_direction(gait, sign):
     result = run_gait(gait, cycles=3, stage_time_s=3.0, settle_s=0.3)
@@ -77,6 +78,7 @@ def test_predicted_displacement_is_the_strokes_sum():
     assert back.predicted_displacement_m(pull) == pytest.approx(-2 * worm.predicted_cycle_m())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gait, sign", [("turn-left", 1.0), ("turn-right", -1.0)])
 def test_turn_in_place_changes_the_heading_by_the_planned_angle(gait, sign):
     s = run_gait(gait, cycles=2, stage_time_s=1.3, settle_s=0.2).summary()
@@ -181,11 +183,11 @@ GOTO_KEYS = {"reached", "final_pose", "position_error_m", "heading_error_deg", "
 
 
 @pytest.fixture
-def crawler(monkeypatch):
-    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("crawl_cmd", "goto_cmd"))
-    return cli.main
+def crawler(cli_with):
+    return cli_with("crawl_cmd", "goto_cmd")
 
 
+@pytest.mark.slow
 def test_crawl_json_has_every_key_and_writes_plot_and_recording(crawler, tmp_path, capsys):
     assert crawler(["crawl", "--gait", "shift-right", "--cycles", "1", "--json",
                     "--out", str(tmp_path)]) == 0
@@ -200,6 +202,7 @@ def test_crawl_json_has_every_key_and_writes_plot_and_recording(crawler, tmp_pat
     assert (tmp_path / "shift-right.rrd").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_crawl_gif_holds_a_frame_every_sixth_of_a_simulated_second(crawler, tmp_path, capsys):
     from PIL import Image
 
@@ -309,11 +312,11 @@ def test_the_fastest_setting_is_the_shortest_from_which_every_slower_one_holds()
     assert fastest_within_bound([_point(1.0, 0.0, impossible=1)], "g") is None
 
 
-def test_gait_sweep_writes_the_plot_and_a_row_per_run(tmp_path, monkeypatch, capsys):
+def test_gait_sweep_writes_the_plot_and_a_row_per_run(tmp_path, cli_with, capsys):
     import csv
 
-    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("gait_sweep_cmd",))
-    assert cli.main(["gait-sweep", "--gaits", "shift-left", "--stage-times", "0.5,1.5",
+    main = cli_with("gait_sweep_cmd")
+    assert main(["gait-sweep", "--gaits", "shift-left", "--stage-times", "0.5,1.5",
                      "--out", str(tmp_path)]) == 0
     rows = list(csv.DictReader((tmp_path / "gait_sweep.csv").open()))
     assert [(r["gait"], float(r["stage_time_s"])) for r in rows] == [("shift-left", 0.5),
@@ -328,9 +331,9 @@ def test_gait_sweep_writes_the_plot_and_a_row_per_run(tmp_path, monkeypatch, cap
 @pytest.mark.parametrize("argv, words", [(["--gaits", "moonwalk"], "unknown gait 'moonwalk'"),
                                          (["--stage-times", "1,x"], "--stage-times must be"),
                                          (["--stage-times", "0.01"], "--stage-times=0.01")])
-def test_gait_sweep_bad_input(argv, words, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("gait_sweep_cmd",))
-    assert cli.main(["gait-sweep", *argv, "--out", str(tmp_path / "o")]) == 2
+def test_gait_sweep_bad_input(argv, words, tmp_path, cli_with, capsys):
+    main = cli_with("gait_sweep_cmd")
+    assert main(["gait-sweep", *argv, "--out", str(tmp_path / "o")]) == 2
     assert words in capsys.readouterr().err and not (tmp_path / "o").exists()
 
 

@@ -44,6 +44,7 @@ def _check_env_quietly(env: gym.Env) -> None:
     assert not remarks, remarks
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", IDS)
 def test_spec_has_max_episode_steps_and_the_time_limit_truncates(env_id):
     env = gym.make(env_id)
@@ -169,6 +170,7 @@ def test_metadata_render_modes():
             "human", "rgb_array", "depth_array", "rgbd_tuple"]
 
 
+@pytest.mark.slow
 def test_rgbd_tuple_is_rgb_and_depth():
     rgb_a, depth_a = _render(ENV_ID, "rgbd_tuple")
     rgb_b = _render(ENV_ID, "rgb_array")
@@ -186,6 +188,7 @@ def _render(env_id: str, mode: str, **kwargs):
     return frame
 
 
+@pytest.mark.slow
 def test_camera_id_0_is_the_tracking_camera():
     a = _render(ENV_ID, "rgb_array", camera_id=0)
     b = _render(ENV_ID, "rgb_array", camera_id=0)
@@ -285,6 +288,7 @@ def test_make_vec_with_the_plain_id(mode):
         envs.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("env_id", "start_method"), [
     ("CrawlerReconfigure-v1", "forkserver"), ("crawler_env:CrawlerReconfigure-v1", "spawn")])
 def test_subproc_vec_env_workers_know_the_ids(env_id, start_method):

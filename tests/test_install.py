@@ -7,6 +7,10 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # builds and installs the wheel
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -43,6 +47,6 @@ def test_ci_runs_the_readmes_test_command_verbatim():
     readme = (ROOT / "README.md").read_text()
     quickstart = readme[readme.index("## Quickstart"):readme.index("## Commands")]
     commands = [b.split("```", 1)[0].strip() for b in quickstart.split("```bash\n")[1:]]
-    assert len(commands) == 2 and commands[1].endswith("python -m pytest"), commands
+    assert len(commands) == 2 and commands[1].endswith("python -m pytest --durations=20"), commands
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     assert commands[1] in ci  # a line of its own, unchanged

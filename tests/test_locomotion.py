@@ -177,6 +177,7 @@ def test_hybrid_action_passes_check_env_and_refuses_bad_actions():
 
 # --- the gait block against the RL policy ---------------------------------------------------------
 
+@pytest.mark.slow
 def test_gait_block_forward_episode_measures_what_crawl_measures():
     from crawler_env.runs import locomotion_eval as le
     from crawler_env.runs.crawl import run_gait
@@ -189,6 +190,7 @@ def test_gait_block_forward_episode_measures_what_crawl_measures():
     assert gait.max_slip_fixed_rel <= 0.005 and gait.time_s == pytest.approx(20.0)
 
 
+@pytest.mark.slow
 def test_shipped_forward_policy_crawls_at_least_as_fast_as_the_gait_block():
     from crawler_env.runs import locomotion_eval as le
 
@@ -209,13 +211,11 @@ def test_held_out_goals_are_seeded_and_in_range():
     assert grid and all(0.25 <= math.hypot(x, y) / BL_M <= 3.0 and h == 0 for x, y, h in grid)
 
 
-def test_compare_gaits_writes_table_json_maps_and_patterns(tmp_path, monkeypatch, capsys):
+def test_compare_gaits_writes_table_json_maps_and_patterns(tmp_path, cli_with, capsys):
     import json
 
-    from crawler_env import cli
-
-    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("compare_gaits_cmd",))
-    assert cli.main(["compare-gaits", "--controllers", "gait", "--goals", "2", "--map-step",
+    main = cli_with("compare_gaits_cmd")
+    assert main(["compare-gaits", "--controllers", "gait", "--goals", "2", "--map-step",
                      "3", "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "compare_gaits.json").read_text())
     s = data["summaries"]["gait"]
@@ -227,11 +227,9 @@ def test_compare_gaits_writes_table_json_maps_and_patterns(tmp_path, monkeypatch
     assert (tmp_path / "gait_forward.rrd").stat().st_size > 0
 
 
-def test_compare_gaits_refuses_controllers_of_the_other_task(tmp_path, monkeypatch, capsys):
-    from crawler_env import cli
-
-    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("compare_gaits_cmd",))
-    assert cli.main(["compare-gaits", "--controllers", "analytic", "--out",
+def test_compare_gaits_refuses_controllers_of_the_other_task(tmp_path, cli_with, capsys):
+    main = cli_with("compare_gaits_cmd")
+    assert main(["compare-gaits", "--controllers", "analytic", "--out",
                      str(tmp_path / "o")]) == 2
     assert "allowed: ['rl', 'gait']" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
@@ -239,15 +237,14 @@ def test_compare_gaits_refuses_controllers_of_the_other_task(tmp_path, monkeypat
 
 # --- training on the locomotion env ------------------------------------------------------------
 
-def test_training_on_the_locomotion_env_records_it_loads_and_resumes(tmp_path):
+@pytest.mark.slow
+def test_training_on_the_locomotion_env_records_it_loads_and_resumes(tmp_path, tiny_train):
     import json
 
     from crawler_env.control.rl_policy import load_policy
     from crawler_env.rl.train import TrainArgs, latest_checkpoint, train
 
-    tiny = dict(env=LOCOMOTION_ENV_ID, n_envs=1, n_steps=256, batch_size=128, n_epochs=1,
-                eval_freq=0, checkpoint_freq=256, progress_bar=False, net_arch=(16, 16),
-                seed=4)
+    tiny = tiny_train(env=LOCOMOTION_ENV_ID, checkpoint_freq=256, net_arch=(16, 16), seed=4)
     run = tmp_path / "run"
     train(TrainArgs(total_timesteps=256, run_dir=str(run), **tiny))
     config = json.loads((run / "config.json").read_text())
@@ -263,6 +260,7 @@ def test_training_on_the_locomotion_env_records_it_loads_and_resumes(tmp_path):
     assert summary["num_timesteps"] >= 512 and summary["trained_steps"] == 256
 
 
+@pytest.mark.slow
 def test_warm_start_keeps_the_weights_and_re_estimates_only_the_goal_entries(tmp_path):
     import pickle
     import subprocess

@@ -234,8 +234,9 @@ def test_a_measured_start_that_cannot_be_the_tasks_is_refused_not_raised():
     assert "from the measured start" in controller.status.message
 
 
+@pytest.mark.slow
 def test_domain_randomised_training_records_its_ranges_and_evaluates_on_the_nominal_plant(
-        tmp_path):
+        tmp_path, tiny_train):
     pytest.importorskip("stable_baselines3")
     import dataclasses
     import json
@@ -245,8 +246,7 @@ def test_domain_randomised_training_records_its_ranges_and_evaluates_on_the_nomi
 
     run = tmp_path / "dr"
     train(TrainArgs(total_timesteps=256, seed=0, run_dir=str(run), randomize="moderate",
-                    n_envs=1, n_steps=256, batch_size=128, n_epochs=1, eval_freq=0,
-                    checkpoint_freq=0, progress_bar=False, net_arch=(16,)))
+                    **tiny_train(net_arch=(16,))))
     config = json.loads((run / "config.json").read_text())
     assert config["randomize"] == "moderate"
     assert config["randomize_ranges"] == dataclasses.asdict(RANDOMIZATIONS["moderate"])

@@ -23,7 +23,7 @@ from controllers.passages.clearance import (
     link_clearances,
 )
 from controllers.passages.gait import PassageGait, holding_use
-from crawler_env import GOAL_ENV_ID, RobotParams, build_model, cli, make
+from crawler_env import GOAL_ENV_ID, RobotParams, build_model, make
 from crawler_env.control.gait_controller import GaitController
 from crawler_env.model import consts, scenes
 from crawler_env.model.scenes import SCENES, SceneParams, layout, scene_xml, walls_of
@@ -101,6 +101,7 @@ def test_the_planner_reads_the_walls_from_the_compiled_model(name, width, seed):
     assert info.name == name and info.seed == seed
 
 
+@pytest.mark.slow
 def test_every_gap_of_the_field_is_at_least_its_width():
     for seed in range(5):
         walls, _ = layout(SceneParams("field", 0.2, seed))
@@ -235,6 +236,7 @@ def _outer_wall_sequence(width: float) -> np.ndarray:
     return np.array(chains)
 
 
+@pytest.mark.slow
 def test_the_chain_rounds_the_bend_at_the_bound_and_not_below():
     """At the bound the follow-the-outer-walls sequence keeps every link out of the walls
     (clearance 0: the supports slide along them); 1 mm narrower a link cuts the inner corner
@@ -371,6 +373,7 @@ def test_a_goal_inside_a_wall_and_a_width_narrower_than_the_robot_are_bad_input(
 
 # --- physics ----------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_straight_corridor_a_quarter_bl_wide_is_traversed_3_bl_without_wall_contact():
     s = _run("corridor", 0.25 * BL_M)
     _clean(s)
@@ -379,6 +382,7 @@ def test_a_straight_corridor_a_quarter_bl_wide_is_traversed_3_bl_without_wall_co
     assert s["path_length_m"] >= 2.95 * BL_M
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("width_bl", [0.5, 0.25])
 def test_the_robot_passes_the_bend_without_wall_contact(width_bl):
     s = _run("bend", width_bl * BL_M)
@@ -389,6 +393,7 @@ def test_the_robot_passes_the_bend_without_wall_contact(width_bl):
     assert s["planning_ms"]["median"] < 100.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 3])
 def test_the_robot_passes_the_gap_without_wall_contact(seed):
     s = _run("gap", None, seed)
@@ -407,11 +412,11 @@ def test_seeded_s_bends_and_fields_are_reached_without_contact(scene, seed):
 # --- command line -----------------------------------------------------------------------------
 
 @pytest.fixture
-def crawler(monkeypatch):
-    monkeypatch.setattr(cli, "_SUBCOMMANDS", ("goto_cmd", "scenes_cmd", "passages_cmd"))
-    return cli.main
+def crawler(cli_with):
+    return cli_with("goto_cmd", "scenes_cmd", "passages_cmd")
 
 
+@pytest.mark.slow
 def test_goto_scene_json_has_every_key_and_writes_plot_and_recording(crawler, tmp_path, capsys):
     assert crawler(["goto", "--scene", "gap", "--seed", "3", "--json",
                     "--out", str(tmp_path)]) == 0
@@ -469,6 +474,7 @@ def test_goto_scene_file_that_does_not_compile_is_one_line_exit_2(crawler, tmp_p
     assert "does not compile" in err and err.count("\n") == 1 and not out.exists()
 
 
+@pytest.mark.slow
 def test_goto_runs_a_scene_file_with_its_own_goal(crawler, tmp_path, capsys):
     """A scene file carries its goal; the planner reads its walls from the compiled model."""
     scene = tmp_path / "scenes" / "my_corridor.xml"
@@ -494,6 +500,7 @@ def test_scenes_lists_every_scene_with_its_bound(crawler, capsys):
     assert all(f"\n{name} " in text for name in SCENES)
 
 
+@pytest.mark.slow
 def test_passages_sweep_writes_a_row_per_run_and_the_plot(crawler, tmp_path, capsys):
     assert crawler(["passages", "--scene", "bend", "--widths", "0.3,0.07",
                     "--out", str(tmp_path)]) == 0

@@ -176,6 +176,7 @@ def test_a_rigid_chain_target_it_cannot_reach_is_reported_unreachable():
     assert np.all(np.abs(rigid_paper.references(np.linspace(0, 1, 101)).l - 1.0) < 1e-9)
 
 
+@pytest.mark.slow
 def test_the_bound_and_the_planner_agree_on_a_grid():
     from controllers.gait.configuration_space import reachability
 

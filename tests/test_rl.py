@@ -18,9 +18,9 @@ from crawler_env.envs.reconfigure import OBS_SIZE
 from crawler_env.rl.train import TrainArgs, latest_checkpoint, train
 from crawler_env.runs.evaluation import evaluate, held_out_tasks, success_rate_in, summarize
 
+pytestmark = pytest.mark.slow  # training runs in subprocesses
+
 ROOT = Path(__file__).resolve().parents[1]
-TINY = dict(n_envs=1, n_steps=256, batch_size=128, n_epochs=2, eval_freq=0, checkpoint_freq=0,
-            progress_bar=False, net_arch=(32, 32))
 
 
 @pytest.fixture(scope="module")
@@ -58,16 +58,16 @@ def test_trained_policy_loads_and_evaluates_on_every_region(smoke_run):
     assert np.isfinite(summary["overall"]["mean_max_slip_fixed_rel"])
 
 
-def _actions_after_training(tmp_path: Path, name: str) -> np.ndarray:
-    train(TrainArgs(total_timesteps=512, seed=3, run_dir=str(tmp_path / name), **TINY))
+def _actions_after_training(tmp_path: Path, name: str, tiny: dict) -> np.ndarray:
+    train(TrainArgs(total_timesteps=512, seed=3, run_dir=str(tmp_path / name), **tiny))
     policy = load_policy(tmp_path / name)
     obs = np.random.default_rng(0).normal(size=(16, OBS_SIZE))
     return policy.predict(obs, deterministic=True)[0]
 
 
-def test_two_seeded_runs_give_identical_actions(tmp_path):
-    a = _actions_after_training(tmp_path, "a")
-    b = _actions_after_training(tmp_path, "b")
+def test_two_seeded_runs_give_identical_actions(tmp_path, tiny_train):
+    a = _actions_after_training(tmp_path, "a", tiny_train(n_epochs=2))
+    b = _actions_after_training(tmp_path, "b", tiny_train(n_epochs=2))
     assert np.array_equal(a, b)
 
 
@@ -199,13 +199,13 @@ def test_select_checkpoint_ranks_every_checkpoint_on_validation_tasks(smoke_run)
     assert all(0.0 <= r["success_213"] <= 1.0 for r in selection["rows"])
 
 
-def test_learning_rate_anneals_linearly_unless_told_not_to(tmp_path):
+def test_learning_rate_anneals_linearly_unless_told_not_to(tmp_path, tiny_train):
     from stable_baselines3 import PPO
 
     for anneal, expected in ((True, 1.5e-4), (False, 3e-4)):
         run = tmp_path / str(anneal)
         train(TrainArgs(total_timesteps=256, seed=0, run_dir=str(run), anneal_lr=anneal,
-                        learning_rate=3e-4, **TINY))
+                        learning_rate=3e-4, **tiny_train(n_epochs=2)))
         model = PPO.load(run / "model.zip", device="cpu")
         assert model.lr_schedule(0.5) == pytest.approx(expected)  # half the run remaining
 

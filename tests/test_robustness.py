@@ -17,6 +17,8 @@ import pytest
 from crawler_env import ENV_ID
 from crawler_env.bench.soak import soak
 
+pytestmark = pytest.mark.slow  # training runs, killed workers, memory soaks
+
 ROOT = Path(__file__).resolve().parents[1]
 
 ROLLOUT = """

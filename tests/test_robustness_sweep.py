@@ -47,12 +47,14 @@ def test_every_controller_meets_the_same_plants_and_a_level_only_scales_them():
                                    5 * (np.asarray(x.perturbation.link_mass_scale) - 1))
 
 
+@pytest.mark.slow
 def test_the_sweep_gives_the_same_episodes_on_a_process_pool():
     items = jobs(["analytic"], [("delay", 2), ("force", 5)], sweep_tasks(1))
     local = run_batch(run_job, items)
     assert run_batch(run_job, items, backend=Backend("process", workers=2)) == local
 
 
+@pytest.mark.slow
 def test_quick_sweep_writes_the_table_the_json_and_the_plot(tmp_path, capsys):
     rc = main(["robustness", "--quick", "--controllers", "analytic,analytic+observer",
                "--perturbations", "delay,f_min", "--levels", "delay=1,4", "--workers", "1",
@@ -103,6 +105,7 @@ def test_levels_parse_per_perturbation_and_conditions_start_nominal():
     assert conditions(["force"], quick=True) == [("nominal", 0.0), ("force", 3.0)]
 
 
+@pytest.mark.slow
 def test_the_observer_estimates_an_unmodelled_force_that_plain_eq_41_leaves_as_error():
     """f_ext of eq. (40)-(41): a constant push of 5 % of the robot's weight on link 2."""
     tasks = sweep_tasks(2)

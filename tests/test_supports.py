@@ -88,6 +88,7 @@ def test_bad_modes_raise():
         physics.set_support_modes(model, ("fixed", "free", "stuck", "free"))
 
 
+@pytest.mark.slow
 def test_every_solver_setting_holds_slides_and_runs_the_demo_alike():
     """scripts/solver_choice.py: the solver changes the speed, not the physics we rely on."""
     root = Path(__file__).resolve().parents[1]
@@ -154,6 +155,7 @@ def test_without_friction_random_actions_never_lift_a_support(seed):
     assert lift < 1e-5  # 0.01 mm
 
 
+@pytest.mark.slow
 def test_random_absolute_actions_lift_the_supports_by_a_bounded_amount():
     # White-noise setpoints (full stroke, ±175°, every 20 ms) slide the supports at up to 5 m/s;
     # MuJoCo's convex friction then separates a sliding contact at ≈ 0.9 µ v_t per step and
@@ -169,6 +171,7 @@ def test_random_absolute_actions_lift_the_supports_by_a_bounded_amount():
     assert max(pad for _, _, pad in runs) < 0.0035  # the pads never reach their limits
 
 
+@pytest.mark.slow
 def test_smooth_random_actions_keep_the_supports_down():
     # action_mode="delta" (bounded setpoint rates): measured lift <= 0.080 mm, no step without a
     # support on the floor in seeds 0-4 (at most 1 in 500 per seed over seeds 0-19), all four 87 %.

@@ -21,6 +21,7 @@ def _fns(n: int) -> list:
     return [make_env_fn(rank, 5, SHORT) for rank in range(n)]
 
 
+@pytest.mark.slow
 def test_sharded_steps_equal_dummy_vec_env_with_auto_reset():
     n = 5  # shards of 2 and 3 envs: uneven on purpose
     sharded, dummy = ShardedVecEnv(_fns(n), 2), DummyVecEnv(_fns(n))
@@ -56,6 +57,7 @@ def test_sharded_steps_equal_dummy_vec_env_with_auto_reset():
         dummy.close()
 
 
+@pytest.mark.slow
 def test_attributes_and_methods_reach_the_right_envs():
     venv = ShardedVecEnv(_fns(4), 2)
     try:
