@@ -27,7 +27,8 @@ from crawler_env.cli import OneLineParser
 from crawler_env.common.budget import MAX_WORKERS, add_bounded, announce, parse_args
 from crawler_env.common.io import atomic_open
 from crawler_env.control.rl_policy import load_policy
-from crawler_env.model.mismatch import GRAVITY_M_S2, RANDOMIZATIONS
+from crawler_env.model import physics
+from crawler_env.model.mismatch import RANDOMIZATIONS
 from crawler_env.rl.train import EVAL_EPISODE_S, checkpoints
 from crawler_env.runs.evaluation import (
     MAX_PER_REGION,
@@ -66,7 +67,7 @@ def randomized_success(policy, tasks, randomize: str) -> float:
 
     ranges = RANDOMIZATIONS[randomize]
     env = make(ENV_ID, **policy.env_kwargs)
-    weight_n = float(env.unwrapped.model.body_mass.sum()) * GRAVITY_M_S2
+    weight_n = physics.weight_n(env.unwrapped.model)
     hits = []
     for i, task in enumerate(t for t in tasks if t.region() != 4):
         plant = ranges.sample(np.random.default_rng(SELECTION_SEED + i), weight_n)

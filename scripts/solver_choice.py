@@ -20,8 +20,8 @@ import json
 
 import numpy as np
 
+from controllers.paper.experiment import DEMO_TASK
 from crawler_env import RobotParams
-from crawler_env.bench.env import DEMO_TASK
 from crawler_env.cli import OneLineParser
 from crawler_env.common.budget import add_bounded, parse_args
 from crawler_env.envs.reconfigure import ReconfigurationTask

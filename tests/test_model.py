@@ -212,3 +212,41 @@ def test_chain_state_equals_the_single_helpers_exactly():
         data.qpos[:] = row
         l, phi, _, _ = physics.chain_state(model, data)
         assert np.array_equal(l_row, l) and np.array_equal(phi_row, phi)
+
+
+def test_gravity_and_weight_have_one_value_with_or_without_a_model():
+    from crawler_env.model import physics
+    from crawler_env.model.params import GRAVITY_M_S2
+
+    params = RobotParams(link_mass_kg=(0.2, 0.3, 0.4))
+    model = build_model(params)
+    assert physics.gravity_m_s2(model) == GRAVITY_M_S2 == -model.opt.gravity[2]
+    assert params.weight_n == pytest.approx(physics.weight_n(model), rel=1e-12)
+    assert physics.cost_of_transport(9.81, 1.0, 9.81, 2.0) == 0.5
+    assert physics.cost_of_transport(1.0, 1.0, 9.81, 0.0) is None
+
+
+def test_eq_6_to_11_has_one_implementation_that_the_model_agrees_with():
+    from controllers.gait.stages import ChainState
+    from controllers.paper.kinematics import chain_points, chain_points_complex, support_o4
+    from crawler_env.model import physics
+
+    rng = np.random.default_rng(6)
+    o1, l, phi = rng.normal(size=2), rng.uniform(0.1, 0.3, 3), rng.uniform(-3, 3, 3)
+    pts = chain_points(o1, l, phi)
+    z = chain_points_complex(complex(*o1), l, phi)
+    np.testing.assert_allclose(pts, np.stack([z.real, z.imag], -1), atol=1e-15)
+    assert support_o4(complex(*o1), l, phi) == pytest.approx(z[3], abs=1e-15)
+    np.testing.assert_array_equal(ChainState(o1, l, phi).points(), pts)
+    # the model's supports where eq. (6)-(11) puts them, after a random configuration
+    model = build_model(RobotParams())
+    data = mujoco.MjData(model)
+    data.qpos[:] = model.qpos0
+    for name, value in (("slide_1", 0.03), ("slide_2", -0.02), ("hinge_2", 0.7),
+                        ("hinge_3", -0.4), ("root_yaw", 0.3)):
+        data.qpos[model.joint(name).qposadr[0]] = value
+    mujoco.mj_kinematics(model, data)
+    l_now, phi_now, _, _ = physics.chain_state(model, data)
+    o1_now = physics.support_positions(model, data)[0]
+    np.testing.assert_allclose(chain_points(o1_now, l_now, phi_now),
+                               physics.support_positions(model, data), atol=1e-9)

@@ -44,6 +44,14 @@ SETTLE_RANGE_S = (0.0, 60.0)
 """Allowed hold at a stage's target before the pads switch."""
 
 
+STAGE_TIME_S = 1.3
+"""The gait block's stage time T [s]: the default of every command and runner that runs it
+(``crawler crawl``, ``goto``, ``goto-random``, the passages, the ``gait`` controller, the
+benchmark); ``crawler gait-sweep`` measures speed against slip around it."""
+SETTLE_S = 0.2
+"""Time [s] the gait block holds each stage's target before the pads switch (the same users)."""
+
+
 @dataclass(frozen=True)
 class GaitSettings:
     """What every gait needs to know about the robot and the timing.
@@ -61,8 +69,8 @@ class GaitSettings:
 
     l_min_m: tuple[float, float, float]
     l_max_m: tuple[float, float, float]
-    stage_time_s: float = 1.5
-    settle_s: float = 0.3
+    stage_time_s: float = STAGE_TIME_S
+    settle_s: float = SETTLE_S
     law: str = "quintic"
     margin_m: float = 0.0005
     turn_rate_rad_per_s: float = 0.3

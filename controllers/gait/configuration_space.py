@@ -78,6 +78,7 @@ class Reachability:
     resolution: tuple[float, ...]   # its steps: φ1 [rad], l1, l2, l3 (0 for one value)
     elapsed_s: float
     path: CSpacePath | None
+    connected: bool = False         # a grid path joins them (certified or not)
 
 
 # --- the grid ----------------------------------------------------------------------------------
@@ -400,9 +401,10 @@ def reachability(task: CorrectorTask, hinge_range_rad: float, *, n_phi: int = N_
     chain = Chain(task, turns, length_scale(task), ~(task.l_max > l_min))
 
     def verdict(ok: bool, reason: str, grid: _Grid | None = None,
-                path: CSpacePath | None = None) -> Reachability:
+                path: CSpacePath | None = None, connected: bool = False) -> Reachability:
         return Reachability(ok, reason, grid.shape if grid else (),
-                            grid.steps if grid else (), time.perf_counter() - started, path)
+                            grid.steps if grid else (), time.perf_counter() - started, path,
+                            connected=ok or connected)
 
     ends_ok = chain.sample_ok(np.stack([phi_n, phi_k]), np.stack([task.l0, task.l0]), hard)
     if not ends_ok[0]:
@@ -420,7 +422,7 @@ def reachability(task: CorrectorTask, hinge_range_rad: float, *, n_phi: int = N_
     attempts = [(n_phi, n_l, full, half)]
     if refine:
         attempts += [(2 * n_phi, n_l + 4, full, half), (2 * n_phi, n_l + 4, hair, hard)]
-    reason, grid = "", None
+    reason, grid, connected = "", None, False
     for k, (steps, values, box, check) in enumerate(attempts):
         candidate = _build_grid(task, box, steps, values)
         if math.prod(candidate.shape) > max_nodes:
@@ -440,6 +442,7 @@ def reachability(task: CorrectorTask, hinge_range_rad: float, *, n_phi: int = N_
                  f"{', '.join(f'{h:.3g}' for h in grid.steps[1:])} (grid {grid.shape})")
         if found is None:
             reason = f"no path {where}: the {side}'s free component closes"
+            connected = False
             continue
         y = _densify(task, grid, [flat.node(i) for i in found], turns)
         y[0] = np.concatenate([phi_n, task.l0 / chain.scale])
@@ -448,7 +451,8 @@ def reachability(task: CorrectorTask, hinge_range_rad: float, *, n_phi: int = N_
         if path is not None:
             return verdict(True, f"path found {where}", grid, path)
         reason = f"grid path found {where} but no smooth path certified along it"
-    return verdict(False, reason, grid)
+        connected = True
+    return verdict(False, reason, grid, connected=connected)
 
 
 def _margins(task: CorrectorTask, hard: Limits, ends_phi: np.ndarray, turns: np.ndarray,

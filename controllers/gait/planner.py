@@ -392,7 +392,7 @@ def plan_configuration_change(task: CorrectorTask, hinge_range_rad: float, *,
     bound = cs.reachability(task, r_own)
     found = bound.path
     if not bound.reachable or found is None:
-        if bound.reason.startswith("grid path found"):  # connected, but nothing certified
+        if bound.connected:  # a grid path, but no smooth path certified along it
             return done("none", None, None, reachable=True,
                         message=f"reachable, the planner failed: {bound.reason}")
         return done("none", None, None, reachable=False,

@@ -28,6 +28,7 @@ import numpy as np
 
 from controllers.paper.angle_laws import resolve_law
 from controllers.paper.corrector import CorrectorTask, Laws
+from controllers.paper.kinematics import chain_points
 from controllers.validation import check_array, check_scalar
 
 
@@ -98,8 +99,7 @@ class ChainState:
 
     def points(self) -> np.ndarray:
         """(4, 2) positions of O1..O4 (eq. 6-11)."""
-        steps = self.l_m[:, None] * np.stack([np.cos(self.phi_rad), np.sin(self.phi_rad)], -1)
-        return np.concatenate([self.o1_m[None], self.o1_m + np.cumsum(steps, axis=0)])
+        return chain_points(self.o1_m, self.l_m, self.phi_rad)
 
 
 def body_pose(points: np.ndarray) -> tuple[float, float, float]:

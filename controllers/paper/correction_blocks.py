@@ -33,14 +33,6 @@ def length_limits(l0: np.ndarray, dl_max: np.ndarray,
     return np.maximum(l0 - dl_min, 0.0), l0 + dl_max
 
 
-def support_o4(o1: np.ndarray, l0: np.ndarray, phi_rad: np.ndarray) -> np.ndarray:
-    """Return the head support O4 = O1 + Σ l_i u(φ_i) of eq. (6)-(7) as a complex number.
-
-    ``o1`` is complex (...,), ``l0`` and ``phi_rad`` are (..., 3).
-    """
-    return o1 + np.sum(l0 * np.exp(1j * phi_rad), axis=-1)
-
-
 # --- correction blocks for links 2, 1, 3 and the comparator ----------------------------------
 
 class Link2Block(NamedTuple):

@@ -74,6 +74,7 @@ from controllers.paper.correction_blocks import (
     stage_codes,
 )
 from controllers.paper.experiment import paper_angles_rad, paper_limits
+from controllers.paper.kinematics import chain_points_complex
 from controllers.validation import check_array, check_int, check_scalar
 
 __all__ = [
@@ -111,11 +112,6 @@ Laws = str | AngleLaw | tuple
 
 
 # --- configuration -----------------------------------------------------------------------------
-
-def _chain(o1: complex, l: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """O1..O4 as complex numbers (eq. 6-11)."""
-    return o1 + np.concatenate(([0.0], np.cumsum(l * np.exp(1j * phi))))
-
 
 @dataclass(frozen=True, eq=False)
 class CorrectorTask:
@@ -178,10 +174,10 @@ class CorrectorTask:
                              float(limits[1][i]))
         a, b = self._check_anchors(own)
         o1 = complex(self.o1[0], self.o1[1])
-        points = _chain(o1, self.l0, self.phi_initial_rad)
+        points = chain_points_complex(o1, self.l0, self.phi_initial_rad)
         put(self, "_points", points)
         # The target chain, placed with its first anchor where it is at the start.
-        target = _chain(0j, self.l_target, self.phi_target_rad)
+        target = chain_points_complex(0j, self.l_target, self.phi_target_rad)
         target += points[a - 1] - target[a - 1]
         gap = abs(target[b - 1] - points[b - 1])
         allowed = _CLOSURE_RTOL * float(self.l0.sum())
@@ -391,9 +387,9 @@ def references(task: CorrectorTask, s1: np.ndarray, s2: np.ndarray, s3: np.ndarr
                   for i, s in enumerate((s1, s2, s3)))
     a, b = task.anchors
     if b - a >= 2:
-        l, phi, stage, o1 = _closed_chain(task, (s1, s3), law_phi, l_nom)
+        l, phi, stage, o1 = _closedchain_points_complex(task, (s1, s3), law_phi, l_nom)
     else:
-        l, phi, stage, o1 = _open_chain(task, len(s1), law_phi, l_nom)
+        l, phi, stage, o1 = _openchain_points_complex(task, len(s1), law_phi, l_nom)
     to_max, to_min, signal = comparator(l, task.l_min, task.l_max, task.eps_l)
     dphi, reached = angle_comparison(phi, phi_k, task.eps_phi_rad)
     t = np.arange(len(s1), dtype=float) if tau is None else tau
@@ -402,7 +398,7 @@ def references(task: CorrectorTask, s1: np.ndarray, s2: np.ndarray, s3: np.ndarr
                                angle_signal=reached, o1=o1)
 
 
-def _closed_chain(task: CorrectorTask, side_s: tuple, law_phi: tuple,
+def _closedchain_points_complex(task: CorrectorTask, side_s: tuple, law_phi: tuple,
                   l_nom: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Correction blocks 2, 1, 3 between the anchors (1, 4), (1, 3) or (2, 4)."""
     phi_n, phi_k = task.phi_initial_rad, task.phi_target_rad
@@ -444,7 +440,7 @@ def _closed_chain(task: CorrectorTask, side_s: tuple, law_phi: tuple,
     return lengths, phi, stage_codes(side), o1
 
 
-def _open_chain(task: CorrectorTask, n: int, law_phi: tuple,
+def _openchain_points_complex(task: CorrectorTask, n: int, law_phi: tuple,
                 l_nom: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """No closed chain: every link follows its law, placed from the first fixed support."""
     lengths = np.array([l_nom[i] + np.zeros(n) for i in range(3)]).T

@@ -22,6 +22,8 @@ P_RANGE: tuple[float, float] = (0.2, 2.0)
 """p = Δl_1m / Δl_2m of the paper's sweep."""
 FIG9_P: tuple[float, ...] = (0.5, 1.0, 2.0)
 """p of the three panels of Fig. 9."""
+DEMO_TASK: tuple[float, float, float] = (30.0, 0.25, 1.0)
+"""(φ* [deg], Δl_1m, p) of ``crawler demo``: the middle case of Fig. 11 (stages 2, 1, 2)."""
 
 MIN_LENGTH_FRACTION = 0.1
 """The physical robot keeps every link at least this fraction of l^0 long."""

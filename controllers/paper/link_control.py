@@ -11,7 +11,9 @@ k_d > 0. (For k_p != J the same holds with V = e'² + (k_p/J) e².)
 
 The drives of the MuJoCo model are position servos, force = k_p (u − q) − k_v q'. Choosing
 the setpoint ``u = q* + (J q*'' + μ q*' − f_ext + k_v q*') / k_p`` makes the servo force equal
-eq. (41) exactly, with k_d = k_v: ``servo_setpoint`` does this. Pure numpy.
+eq. (41) exactly, with k_d = k_v: ``servo_setpoint`` does this. Pure numpy; the block that
+runs it against MuJoCo, with the model's feed-forward, is
+``crawler_env.control.link_control.LinkControlBlock``.
 """
 
 from __future__ import annotations

@@ -48,10 +48,10 @@ from controllers.paper.correction_blocks import (
     side_link_correction_blocks,
     side_link_units,
     stage_codes,
-    support_o4,
 )
 from controllers.paper.corrector import DEFAULT_EPS_L, MAX_SAMPLES
 from controllers.paper.experiment import paper_angles_rad, paper_limits
+from controllers.paper.kinematics import support_o4
 from controllers.validation import check_array, check_int, check_scalar, format_duration
 
 REGION_SAMPLES = 401

@@ -22,7 +22,6 @@ from crawler_env.bench.common import (
 from crawler_env.bench.corrector import bench_corrector, corrector_timings
 from crawler_env.bench.env import (
     DEMO_ENV_KWARGS,
-    DEMO_TASK,
     SWIMMER_ID,
     DemoRecording,
     bench_closed_loop,
@@ -36,7 +35,6 @@ from crawler_env.bench.training import bench_training
 
 __all__ = [
     "DEMO_ENV_KWARGS",
-    "DEMO_TASK",
     "METHOD",
     "SWIMMER_ID",
     "BenchConfig",

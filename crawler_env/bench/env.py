@@ -11,6 +11,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from controllers.paper.experiment import DEMO_TASK
 from crawler_env import ENV_ID
 from crawler_env.bench.common import (
     BenchConfig,
@@ -21,14 +22,15 @@ from crawler_env.bench.common import (
     status,
 )
 from crawler_env.envs.reconfigure import ReconfigurationTask
+from crawler_env.runs.maneuver import MANEUVER_TIME_S, SETTLE_TIME_S
 
 SWIMMER_ID = "Swimmer-v5"
 
 
-DEMO_TASK = (30.0, 0.25, 1.0)  # φ* [deg], Δl_1m, p of `crawler demo`
 
 
-DEMO_ENV_KWARGS = {"maneuver_time_s": 8.0, "settle_time_s": 2.0, "terminate_on_success": False,
+DEMO_ENV_KWARGS = {"maneuver_time_s": MANEUVER_TIME_S, "settle_time_s": SETTLE_TIME_S,
+                   "terminate_on_success": False,
                    "action_mode": "absolute"}
 
 

@@ -56,7 +56,7 @@ def bench_gaits(cfg: BenchConfig) -> list[Row]:
     cycles = 1 if cfg.quick else 4
     rates = []
     for _ in range(cfg.repeats):
-        result = run_gait("inchworm", cycles=cycles, stage_time_s=1.3, settle_s=0.2)
+        result = run_gait("inchworm", cycles=cycles)  # the gait block's stage time and settle
         rates.append(float(result.t_s[-1]) / result.wall_time_s)
     rate = float(np.median(rates))
     return [Row("7c", "gait in closed loop, `crawler crawl --gait inchworm`", rate,

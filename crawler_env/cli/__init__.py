@@ -80,19 +80,24 @@ def add_controller_arguments(p: argparse.ArgumentParser, *, default: str | None 
 
 def add_task_arguments(p: argparse.ArgumentParser, *, settle_help: str) -> None:
     """The flags of one paper maneuver: --phi-star, --dl1, --p, --time, --settle, --law."""
+    from controllers.paper.experiment import DEMO_TASK
     from crawler_env.envs.reconfigure import MAX_TIME_S
+    from crawler_env.runs.maneuver import MANEUVER_TIME_S, SETTLE_TIME_S
 
+    phi_star, dl1, p_ratio = DEMO_TASK
     add_bounded(p, "--phi-star", type=float, lo=0.0, hi=180.0, lo_open=True, hi_open=True,
-                default=30.0, metavar="DEG",
-                help="φ*, the angle between links 1 and 2 at the start, deg (default 30)")
-    add_bounded(p, "--dl1", type=float, lo=0.0, hi=0.9, default=0.25, metavar="X",
-                help="Δl_1m = Δl_3m as a fraction of l^0 (default 0.25)")
-    add_bounded(p, "--p", type=float, lo=0.0, hi=P_MAX, lo_open=True, default=1.0,
-                help="p = Δl_1m / Δl_2m (eq. 47; default 1)")
-    add_bounded(p, "--time", type=float, lo=0.0, hi=MAX_TIME_S, lo_open=True, default=8.0,
-                metavar="T", help="maneuver time T in simulated seconds (default 8)")
-    add_bounded(p, "--settle", type=float, lo=0.0, hi=MAX_TIME_S, default=2.0, metavar="S",
-                help=settle_help)
+                default=phi_star, metavar="DEG",
+                help=f"φ*, the angle between links 1 and 2 at the start, deg (default "
+                     f"{phi_star:g})")
+    add_bounded(p, "--dl1", type=float, lo=0.0, hi=0.9, default=dl1, metavar="X",
+                help=f"Δl_1m = Δl_3m as a fraction of l^0 (default {dl1:g})")
+    add_bounded(p, "--p", type=float, lo=0.0, hi=P_MAX, lo_open=True, default=p_ratio,
+                help=f"p = Δl_1m / Δl_2m (eq. 47; default {p_ratio:g})")
+    add_bounded(p, "--time", type=float, lo=0.0, hi=MAX_TIME_S, lo_open=True,
+                default=MANEUVER_TIME_S, metavar="T",
+                help=f"maneuver time T in simulated seconds (default {MANEUVER_TIME_S:g})")
+    add_bounded(p, "--settle", type=float, lo=0.0, hi=MAX_TIME_S, default=SETTLE_TIME_S,
+                metavar="S", help=settle_help)
     p.add_argument("--law", choices=ANGLE_LAW_NAMES, default="linear",
                    help="angle law of links 1 and 3 (analytic controller): the paper's linear "
                         "law (eq. 46) or a rest-to-rest quintic (default linear)")

@@ -12,7 +12,13 @@ MAX_CYCLES = 1000
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from controllers.gait.catalogue import GAITS, SETTLE_RANGE_S, STAGE_TIME_RANGE_S
+    from controllers.gait.catalogue import (
+        GAITS,
+        SETTLE_RANGE_S,
+        SETTLE_S,
+        STAGE_TIME_RANGE_S,
+        STAGE_TIME_S,
+    )
     from crawler_env.common.budget import add_bounded
 
     gaits = [name for name, entry in GAITS.items() if not entry.seeks_goal]
@@ -32,13 +38,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     add_bounded(p, "--cycles", type=int, lo=1, hi=MAX_CYCLES, default=4, metavar="N",
                 help="cycles (2 stages each), in {range} (default 4)")
     add_bounded(p, "--stage-time", type=float, lo=STAGE_TIME_RANGE_S[0],
-                hi=STAGE_TIME_RANGE_S[1], default=1.3, metavar="S",
-                help="duration T of each stage's motion [s], in {range} (default 1.3; turns "
-                     "take at least |Δψ| / 0.3 rad/s)")
+                hi=STAGE_TIME_RANGE_S[1], default=STAGE_TIME_S, metavar="S",
+                help=f"duration T of each stage's motion [s], in {{range}} (default "
+                     f"{STAGE_TIME_S:g}; turns take at least |Δψ| / 0.3 rad/s)")
     add_bounded(p, "--settle", type=float, lo=SETTLE_RANGE_S[0], hi=SETTLE_RANGE_S[1],
-                default=0.2, metavar="S",
+                default=SETTLE_S, metavar="S",
                 help="time held at each stage's target before the pads switch [s], in "
-                     "{range} (default 0.2)")
+                     f"{{range}} (default {SETTLE_S:g})")
     p.add_argument("--out", type=Path, default=Path("out/crawl"), metavar="DIR",
                    help="folder for <gait>.png, <gait>.json and <gait>.rrd (default out/crawl)")
     p.add_argument("--no-record", action="store_true", help="do not write the .rrd file")

@@ -10,7 +10,7 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from controllers.gait.catalogue import STAGE_TIME_RANGE_S
+    from controllers.gait.catalogue import STAGE_TIME_RANGE_S, STAGE_TIME_S
     from crawler_env.common.budget import add_bounded
     from crawler_env.model.scenes import MAX_SEED, SCENES
     from crawler_env.runs.passages import CLEARANCE_RANGE_M, DEFAULT_CLEARANCE_M
@@ -57,8 +57,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                 metavar="S", help="simulated time allowed [s], in {range} (default 180; 300 "
                                   "with --scene)")
     add_bounded(p, "--stage-time", type=float, lo=STAGE_TIME_RANGE_S[0],
-                hi=STAGE_TIME_RANGE_S[1], default=1.3, metavar="S",
-                help="duration of an inchworm stage [s], in {range} (default 1.3)")
+                hi=STAGE_TIME_RANGE_S[1], default=STAGE_TIME_S, metavar="S",
+                help=f"duration of an inchworm stage [s], in {{range}} (default {STAGE_TIME_S:g})")
     p.add_argument("--out", type=Path, default=Path("out/goto"), metavar="DIR",
                    help="folder for goto.png, goto.json, goto.rrd (default out/goto)")
     p.add_argument("--no-record", action="store_true", help="do not write the .rrd file")
@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / "goto.rrd")
     with FrameGrabber(speedup=4.0) if args.gif else contextlib.nullcontext() as grab:
-        result = run_gait("goto", stage_time_s=args.stage_time, settle_s=0.2, goal=goal,
+        result = run_gait("goto", stage_time_s=args.stage_time, goal=goal,
                           max_time_s=max_time, record=record, on_step=grab)
         summary = goto_summary(result)
         summary["outputs"] = {"plot": str(plot_paths(result, args.out / "goto.png"))}

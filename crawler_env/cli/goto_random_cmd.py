@@ -8,13 +8,15 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from controllers.gait.catalogue import SETTLE_S, STAGE_TIME_S
     from crawler_env.common.budget import add_bounded
     from crawler_env.runs.batch import add_backend_arguments
 
     p = subparsers.add_parser(
         "goto-random", help="crawler goto on N seeded random goals: success rate and time",
         description=(
-            "Run crawler goto (defaults: stage time 1.3 s, settle 0.2 s, 180 s allowed) to N "
+            f"Run crawler goto (defaults: stage time {STAGE_TIME_S:g} s, settle {SETTLE_S:g} s, "
+            "180 s allowed) to N "
             "goals drawn with --seed: distance uniform in [0.25, 2.95] BL, bearing and "
             "heading uniform. Reached: within 1 % of BL and 1°. Prints the success rate, "
             "the mean simulated time and the largest slip of a fixed support; writes "

@@ -25,10 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from controllers.gait.catalogue import GaitSettings
+from controllers.gait.catalogue import SETTLE_S, STAGE_TIME_S, GaitSettings
 from controllers.gait.stages import ChainState, Gait, Stage, body_pose, limits_from
 from controllers.paper.corrector import evaluate
-from crawler_env.control.analytic import LinkControlBlock
+from controllers.paper.kinematics import chain_points
+from crawler_env.control.link_control import LinkControlBlock
 from crawler_env.control.registry import ControllerSpec
 from crawler_env.model.params import RobotParams
 
@@ -199,8 +200,7 @@ class GaitController:
              steps: int) -> None:
         lengths = np.asarray(stage.l_target_m if stage.l_target_m is not None else start.l_m)
         phi = np.asarray(stage.phi_target_rad)
-        pts = np.concatenate(([[0.0, 0.0]], np.cumsum(
-            lengths[:, None] * np.stack([np.cos(phi), np.sin(phi)], -1), axis=0)))
+        pts = chain_points(np.zeros(2), lengths, phi)
         # the targets with the anchored support where it is now
         a = stage.anchors[0] - 1
         pts += start.points()[a] - pts[a]
@@ -240,9 +240,6 @@ class GaitController:
         return l[j], phi[j], o1_j, self.stages[-1].name
 
 
-GOTO_STAGE_TIME_S = 1.3
-"""The gait block's stage time (``crawler crawl`` and ``crawler goto`` defaults)."""
-GOTO_SETTLE_S = 0.2
 
 
 def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
@@ -259,8 +256,8 @@ def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
         p = u.params
         name = gait or ("goto" if getattr(u, "task", "forward") == "goal" else "inchworm")
         settings = GaitSettings(l_min_m=p.l_min_m, l_max_m=p.l_max_m,
-                                stage_time_s=options.get("stage_time_s", GOTO_STAGE_TIME_S),
-                                settle_s=options.get("settle_s", GOTO_SETTLE_S),
+                                stage_time_s=options.get("stage_time_s", STAGE_TIME_S),
+                                settle_s=options.get("settle_s", SETTLE_S),
                                 body_length_m=float(sum(p.l0_m)))
         cycles = options.get("cycles", 10_000)
         return GaitController.for_env(env, lambda goal: GAITS[name](settings, goal, cycles))

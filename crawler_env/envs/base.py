@@ -32,7 +32,6 @@ from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 from controllers.validation import check_choice, check_int, check_scalar
 from crawler_env.model import builder, consts, physics
 from crawler_env.model.mismatch import (
-    GRAVITY_M_S2,
     MismatchRanges,
     Perturbation,
     PlantPerturber,
@@ -216,7 +215,7 @@ class CrawlerEnv(MujocoEnv):
         # The plant's perturbation (None: nominal, and no work at all on the hot path).
         self._perturber = None if self.perturbation is None and self.randomize is None \
             else PlantPerturber(self.model, self.idx.actuators)
-        self._weight_n = float(self.model.body_mass.sum()) * GRAVITY_M_S2
+        self._weight_n = physics.weight_n(self.model)
         self._episode_perturbation = Perturbation()
         self._noise: tuple[float, float] | None = None  # (σ_φ [rad], σ_l [× l^0]) this episode
         self._ctrl_queue: deque[list[float]] | None = None  # setpoints on their way (delay)

@@ -28,7 +28,6 @@ GOAL_DISTANCE_BL = (0.25, 3.0)
 """Distance of a drawn goal from the start, in body lengths."""
 REWARD_TERMS = ("forward", "progress", "heading", "slip", "effort", "limit", "success")
 RESET_OPTIONS = frozenset({"goal", "perturbation"})
-GRAVITY_M_PER_S2 = 9.81
 MAX_TIME_S = 3600.0
 
 
@@ -277,8 +276,9 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
         )
         self._goal_error = (distance, heading_error)
         moved = math.hypot(pose[0] - self._start_pose[0], pose[1] - self._start_pose[1])
-        cot = self._energy / (self.total_mass_kg * GRAVITY_M_PER_S2 * moved) if moved > 0 \
-            else math.inf
+        cot = physics.cost_of_transport(self._energy, self.total_mass_kg,
+                                        physics.gravity_m_s2(self.model), moved)
+        cot = math.inf if cot is None else cot
         info = {f"reward_{k}": v for k, v in zip(REWARD_TERMS, terms, strict=True)}
         info.update({
             "x_m": pose[0], "y_m": pose[1], "heading_deg": math.degrees(pose[2]),

@@ -18,7 +18,6 @@ from crawler_env.model.params import RobotParams
 from crawler_env.model.physics import SupportMode
 
 FIXED_ONLY_O1 = ("fixed", "free", "free", "free")
-GRAVITY_M_PER_S2 = 9.81
 
 
 def settled(params: RobotParams, modes: Sequence[SupportMode | str],
@@ -73,4 +72,5 @@ def free_slide_m(params: RobotParams, load: float = 1.5,
     model, data = settled(params, ("free",) * 4)
     total_normal = physics.support_normal_forces(model, data).sum()
     moved = push_o1(model, data, load * params.f_min * total_normal, seconds, watch=3)
-    return moved, 0.5 * (load - 1.0) * params.f_min * GRAVITY_M_PER_S2 * seconds**2
+    g = physics.gravity_m_s2(model)
+    return moved, 0.5 * (load - 1.0) * params.f_min * g * seconds**2

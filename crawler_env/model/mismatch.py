@@ -48,10 +48,9 @@ from controllers.validation import check_int, check_scalar, check_vector
 from crawler_env.model import consts
 from crawler_env.model.params import RobotParams
 
-__all__ = ["GRAVITY_M_S2", "RANDOMIZATIONS", "MismatchRanges", "Perturbation", "PlantPerturber",
+__all__ = ["RANDOMIZATIONS", "MismatchRanges", "Perturbation", "PlantPerturber",
            "add_sensor_noise", "resolve_mismatch"]
 
-GRAVITY_M_S2 = 9.81
 MAX_SCALE = 10.0
 MAX_NOISE = 0.5  # σ of angle noise [rad] (29°) and of length noise [× l^0]
 MAX_DELAY_STEPS = 50

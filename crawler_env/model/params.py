@@ -16,6 +16,9 @@ from controllers.validation import check_choice, check_int, check_scalar, check_
 __all__ = ["MIN_LENGTH_FRACTION", "SOLVERS", "RobotParams"]
 
 SOLVERS = ("PGS", "CG", "Newton")  # MuJoCo's constraint solvers (mjtSolver), by name
+GRAVITY_M_S2 = 9.81
+"""g of the compiled model (MuJoCo's default, which the MJCF keeps): for what is computed from
+the parameters before a model exists; with a model, ``physics.gravity_m_s2(model)``."""
 
 
 @dataclass(frozen=True)
@@ -119,6 +122,11 @@ class RobotParams:
     def body_length_m(self) -> float:
         """BL = Σ l_i^0, the unit of the locomotion tasks' distances and speeds."""
         return float(sum(self.l0_m))
+
+    @property
+    def weight_n(self) -> float:
+        """m g [N] of the links and supports (the parameters' masses, ``GRAVITY_M_S2``)."""
+        return (sum(self.link_mass_kg) + sum(self.support_mass_kg)) * GRAVITY_M_S2
 
     @property
     def l_max_m(self) -> tuple[float, float, float]:

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from controllers.gait.stages import PAPER_MODES, SupportMode, parse_modes
+from controllers.paper.kinematics import chain_points, unit
 from crawler_env.model import consts
 
 __all__ = [
@@ -104,18 +105,20 @@ _CACHE: dict[int, tuple[mujoco.MjModel, Indices]] = {}
 
 # --- kinematics --------------------------------------------------------------------------------
 
-def unit(angle_rad: np.ndarray) -> np.ndarray:
-    """u(a) = (cos a, sin a), stacked on a new last axis."""
-    a = np.asarray(angle_rad, dtype=float)
-    return np.stack((np.cos(a), np.sin(a)), axis=-1)
+def gravity_m_s2(model: mujoco.MjModel) -> float:
+    """The model's gravity g [m/s²] (``model.opt.gravity``, along −z)."""
+    return -float(model.opt.gravity[2])
 
 
-def chain_points(o1: np.ndarray, l: np.ndarray, phi_rad: np.ndarray) -> np.ndarray:
-    """O1..O4 of the chain from O1, lengths and absolute angles, eq. (6)-(11). Shape (..., 4, 2)."""
-    steps = np.asarray(l, dtype=float)[..., None] * unit(phi_rad)
-    o1 = np.asarray(o1, dtype=float)
-    return np.concatenate((o1[..., None, :], o1[..., None, :] + np.cumsum(steps, axis=-2)),
-                          axis=-2)
+def weight_n(model: mujoco.MjModel) -> float:
+    """The robot's weight m g [N]: every body's mass under the model's gravity."""
+    return float(model.body_mass.sum()) * gravity_m_s2(model)
+
+
+def cost_of_transport(energy_j: float, mass_kg: float, gravity: float,
+                      distance_m: float) -> float | None:
+    """The dimensionless cost of transport E / (m g d); None when nothing moved (d <= 0)."""
+    return energy_j / (mass_kg * gravity * distance_m) if distance_m > 0 else None
 
 
 def link_lengths(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:

@@ -20,7 +20,9 @@ import numpy as np
 from controllers.gait.catalogue import (
     GAITS,
     SETTLE_RANGE_S,
+    SETTLE_S,
     STAGE_TIME_RANGE_S,
+    STAGE_TIME_S,
     GaitSettings,
 )
 from controllers.gait.stages import Gait
@@ -32,7 +34,6 @@ from crawler_env.model import consts, physics
 from crawler_env.model.params import DEFAULT_BODY_LENGTH_M
 from crawler_env.runs.rollout import StepHook, rollout
 
-GRAVITY_M_PER_S2 = 9.81
 GOTO_TOL_BL = 0.01
 """``crawler goto`` reaches the goal to 1 % of BL ..."""
 GOTO_TOL_DEG = 1.0
@@ -62,6 +63,7 @@ class CrawlResult:
     cycles: int
     body_length_m: float
     mass_kg: float
+    gravity_m_s2: float
     t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     pose: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # x, y, heading
     supports_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 2)))
@@ -96,8 +98,8 @@ class CrawlResult:
             "predicted_heading_change_deg_per_cycle": self.predicted_turn_deg,
             "max_slip_fixed_rel": max((s.max_slip_fixed_rel for s in self.stages), default=0.0),
             "energy_j": self.energy_j,
-            "cost_of_transport": self.energy_j / (self.mass_kg * GRAVITY_M_PER_S2 * moved)
-            if moved > 0 else None,
+            "cost_of_transport": physics.cost_of_transport(self.energy_j, self.mass_kg,
+                                                           self.gravity_m_s2, moved),
             "stages": [{"name": s.name, "fixed": list(s.fixed), "duration_s": s.duration_s,
                         "max_slip_fixed_rel": s.max_slip_fixed_rel,
                         "friction_use": s.friction_use, "impossible": s.impossible,
@@ -116,7 +118,8 @@ def gait_settings(params, stage_time_s: float, settle_s: float,
                         body_length_m=params.body_length_m)
 
 
-def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s: float = 0.3,
+def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = STAGE_TIME_S,
+             settle_s: float = SETTLE_S,
              goal: tuple[float, float, float] | None = None, max_time_s: float | None = None,
              env_kwargs: dict | None = None, record: str | Path | None = None,
              walls: list[np.ndarray] | None = None,
@@ -166,7 +169,8 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = 1.5, settle_s:
         controller = GaitController.for_env(env, make_gait)
         holder["controller"] = controller
         result = CrawlResult(gait=gait, cycles=cycles, body_length_m=float(u.l0_m.sum()),
-                             mass_kg=u.total_mass_kg)
+                             mass_kg=u.total_mass_kg,
+                             gravity_m_s2=physics.gravity_m_s2(u.model))
         rows: list[tuple] = []
 
         def record(env_, obs, action, info) -> None:
@@ -323,8 +327,8 @@ def random_goals(n: int, seed: int = GOTO_RANDOM_SEED, body_length_m: float = DE
     return out
 
 
-def goto_item(goal: tuple[float, float, float], stage_time_s: float = 1.3,
-              settle_s: float = 0.2, max_time_s: float = 180.0) -> dict:
+def goto_item(goal: tuple[float, float, float], stage_time_s: float = STAGE_TIME_S,
+              settle_s: float = SETTLE_S, max_time_s: float = 180.0) -> dict:
     """``crawler goto`` to one goal (a batch item): its JSON object."""
     return goto_summary(run_gait("goto", stage_time_s=stage_time_s, settle_s=settle_s,
                                  goal=goal, max_time_s=max_time_s))

@@ -24,6 +24,12 @@ BYTES_PER_SIM_S = 100e3
 (measured: 0.73 GB for 7,200 s)."""
 
 
+MANEUVER_TIME_S = 8.0
+"""T of ``crawler demo``, its figures and the benchmark's demo [simulated s]."""
+SETTLE_TIME_S = 2.0
+"""Time after T in which the episode keeps running (the drives settle) [s]."""
+
+
 @dataclass
 class ManeuverResult:
     """Time histories of one closed-loop maneuver (SI units, angles in radians)."""
@@ -76,8 +82,8 @@ class ManeuverResult:
 ANALYTIC_CONTROLLERS = ("analytic", "planner")  # the registry's controllers with a plan
 
 
-def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = 8.0,
-                 settle_time_s: float = 2.0, law: str = "linear", seed: int = 0,
+def run_maneuver(task: ReconfigurationTask, *, maneuver_time_s: float = MANEUVER_TIME_S,
+                 settle_time_s: float = SETTLE_TIME_S, law: str = "linear", seed: int = 0,
                  env_kwargs: dict | None = None, on_step: StepHook | None = None,
                  wrap_env: Callable[[gym.Env], gym.Env] | None = None,
                  controller: str = "analytic") -> ManeuverResult:
@@ -145,7 +151,7 @@ def plot_maneuver(result: ManeuverResult, path: str | Path) -> Path:
     fig, (ax_l, ax_phi) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for ax in (ax_l, ax_phi):
         _shade_stages(ax, t, result.stage)
-    colors = ("tab:blue", "tab:orange", "tab:green")
+    colors = consts.LINK_COLORS
     for i in range(3):
         ax_l.plot(t, result.l_ref_m[:, i] / result.l0_m[i], "--", color=colors[i], lw=1.2)
         ax_l.plot(t, result.l_m[:, i] / result.l0_m[i], color=colors[i], lw=1.8,

@@ -24,7 +24,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from controllers.gait.catalogue import GaitSettings
+from controllers.gait.catalogue import SETTLE_S, STAGE_TIME_S, GaitSettings
 from controllers.gait.stages import ChainState
 from controllers.passages.clearance import Walls, chain_clearance
 from controllers.passages.gait import PassageGait, PassageSettings, head_target
@@ -40,8 +40,6 @@ DEFAULT_CLEARANCE_M = 0.005
 """Room every link's capsule keeps from every wall in every planned stage."""
 CLEARANCE_RANGE_M = (0.0, 0.05)
 DEFAULT_MAX_TIME_S = 300.0
-STAGE_TIME_S = 1.3
-SETTLE_S = 0.2
 
 
 @dataclass

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.paper.experiment import DEMO_TASK
 from controllers.validation import check_int, check_scalar, format_duration
 from crawler_env.common.budget import MAX_WORKERS
 from crawler_env.common.io import atomic_open, atomic_path
@@ -67,7 +68,7 @@ def _run_point(args: tuple[float, float, float, tuple[float, float, float]]) -> 
 
 
 def sweep_grid(times_s: Sequence[float], f_maxs: Sequence[float], f_mins: Sequence[float],
-               task: tuple[float, float, float] = (30.0, 0.25, 1.0)) -> list[tuple]:
+               task: tuple[float, float, float] = DEMO_TASK) -> list[tuple]:
     """The runs of a sweep: every (T, f_max, f_min) with f_min <= f_max, checked.
 
     T in (0, 3600] s, f_max in (0, 10], f_min in [0, 10]; at most ``MAX_POINTS`` runs and
@@ -105,7 +106,7 @@ def sweep_bytes(grid: Sequence[tuple], workers: int) -> float:
 
 
 def sweep(times_s: Sequence[float], f_maxs: Sequence[float], f_mins: Sequence[float],
-          task: tuple[float, float, float] = (30.0, 0.25, 1.0), workers: int = 1,
+          task: tuple[float, float, float] = DEMO_TASK, workers: int = 1,
           progress: bool = True, backend=None) -> list[EnvelopePoint]:
     """Run every (T, f_max, f_min) with f_min <= f_max; other points are skipped.
 

@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.gait.catalogue import SETTLE_S
 from crawler_env.common.io import atomic_path, write_dataclass_csv
 
 SLIP_BOUND_REL = 0.005
 """Largest slip of a fixed support, relative to l^0, that a usable setting allows."""
 GAITS = ("inchworm", "inchworm-back", "turn-left", "shift-left")
 STAGE_TIMES_S = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.5, 1.75, 2.0, 2.5, 3.0)
-SETTLE_S = 0.2
 CYCLES = 3
 
 

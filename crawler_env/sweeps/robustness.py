@@ -159,10 +159,8 @@ def conditions(kinds: Sequence[str], levels: dict[str, Sequence[float]] | None =
 def jobs(controllers: Sequence[str], conds: Sequence[tuple[str, float]], tasks: Sequence,
          params: RobotParams | None = None) -> list[EpisodeJob]:
     """One ``EpisodeJob`` per controller, condition and task (the module docstring's seeds)."""
-    from crawler_env.model.mismatch import GRAVITY_M_S2
-
     params = RobotParams() if params is None else params
-    weight_n = (sum(params.link_mass_kg) + sum(params.support_mass_kg)) * GRAVITY_M_S2
+    weight_n = params.weight_n
     out = []
     for name in controllers:
         for kind, level in conds:

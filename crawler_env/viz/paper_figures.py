@@ -41,17 +41,15 @@ from controllers.paper.regions import (
 )
 from controllers.validation import check_scalar
 from crawler_env.common.io import atomic_open, atomic_path
+from crawler_env.model.consts import LINK_COLORS, STAGE_COLORS
 
 FIG11_DL1M = (0.6, 0.25, 0.16)
 FIG11_PHI_STAR_DEG = 30.0
 FIG11_P = 1.0
 BOUNDARIES = ("k21", "k13", "k34")
 LABELS = {"k21": "$k_{2-1}$", "k13": "$k_{1-3}$", "k34": "$k_{3-4}$"}
-REGION_COLORS = {STAGE_LINK2: "#cfe8cf", STAGE_LINK1: "#fde3a7", STAGE_LINK3: "#f9c0a0",
-                 STAGE_SINGULAR: "#d9d9d9"}
 REGION_NAMES = {STAGE_LINK2: "2: link 2 corrected", STAGE_LINK1: "1: link 1 also corrected",
                 STAGE_LINK3: "3: link 3 also corrected", STAGE_SINGULAR: "4: singular position"}
-LINK_COLORS = ("#1f77b4", "#d62728", "#2ca02c")
 MIN_P_STEP = 0.001
 """Smallest p step of Fig. 10 (1,801 values of p over [0.2, 2])."""
 
@@ -171,7 +169,7 @@ def plot_fig9(data: dict, path: Path) -> Path:
         span = phi[-1] - phi[0]
         inner = (phi > phi[0] + 0.07 * span) & (phi < phi[-1] - 0.07 * span)
         for region, lo, hi in bands:
-            ax.fill_between(phi, lo, hi, color=REGION_COLORS[region], lw=0)
+            ax.fill_between(phi, lo, hi, color=STAGE_COLORS[region], lw=0)
             width = np.where(inner, hi - lo, 0.0)     # label where the band is widest
             i = int(np.argmax(width))
             if width[i] > 0.025:
@@ -186,7 +184,7 @@ def plot_fig9(data: dict, path: Path) -> Path:
         ax.set_xticks(np.arange(10, 171, 20))
         ax.grid(alpha=0.3, lw=0.5)
     axes[0].set_ylabel("Δl$_{1m}$ [–] (lengths in units of $l_i^0$)")
-    handles = [Patch(color=REGION_COLORS[r], label=REGION_NAMES[r]) for r in REGION_COLORS]
+    handles = [Patch(color=STAGE_COLORS[r], label=REGION_NAMES[r]) for r in REGION_NAMES]
     fig.legend(handles=handles, loc="outside lower center", ncol=4, frameon=False)
     fig.suptitle("Fig. 9: correction regions, Δl$_{2m}$ = Δl$_{1m}$/p "
                  "(boundaries $k_{2-1}$ ≥ $k_{1-3}$ ≥ $k_{3-4}$)")
@@ -230,7 +228,7 @@ def _shade_stages(ax, tr: ReferenceTrajectory) -> None:
     ends = np.r_[change, len(tr.tau) - 1]
     for a, b in zip(starts, ends, strict=True):
         stage = int(tr.stage[a])
-        ax.axvspan(tr.tau[a], tr.tau[b], color=REGION_COLORS[stage], lw=0, zorder=0)
+        ax.axvspan(tr.tau[a], tr.tau[b], color=STAGE_COLORS[stage], lw=0, zorder=0)
         ax.text(0.5 * (tr.tau[a] + tr.tau[b]), 0.97, str(stage), transform=ax.get_xaxis_transform(),
                 ha="center", va="top", fontsize=11, fontweight="bold")
 

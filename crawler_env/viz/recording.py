@@ -80,7 +80,7 @@ ENTITY_PATHS: tuple[str, ...] = (
     WORLD, ELEMENT_4, ELEMENT_5, SUPPORTS, TRACES, GHOST_LINKS, GHOST_SUPPORTS, L_ACTUAL,
     L_REFERENCE, PHI_ACTUAL, PHI_REFERENCE, STAGE, REWARD, REWARD_TOTAL, SLIP, EVENTS)
 
-_LINK_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44))  # as in plot_maneuver
+_LINK_COLORS = tuple(tuple(int(c[i:i + 2], 16) for i in (1, 3, 5)) for c in consts.LINK_COLORS)
 _GHOST_RGBA = (160, 160, 160, 90)
 _RGBA_FIXED = (np.asarray(consts.RGBA_FIXED) * 255).round().astype(np.uint8)
 _RGBA_FREE = (np.asarray(consts.RGBA_FREE) * 255).round().astype(np.uint8)
