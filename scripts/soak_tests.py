@@ -61,7 +61,10 @@ def run_once(index: int, pytest_args: list[str], out: Path, timeout_s: float,
     junit = run_dir / "junit.xml"
     cmd = [sys.executable, "-m", "pytest", "-rA", "-p", "no:cacheprovider",
            f"--junitxml={junit}", *pytest_args]
-    env = {**os.environ, "RAY_TMPDIR": str(ray_tmp), "PYTHONUNBUFFERED": "1"}
+    # The tree soaked is this one, in the tests' subprocesses too (a script run by path would
+    # otherwise import an installed or editable copy from elsewhere).
+    path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
+    env = {**os.environ, "RAY_TMPDIR": str(ray_tmp), "PYTHONUNBUFFERED": "1", "PYTHONPATH": path}
     start = time.monotonic()
     with open(run_dir / "pytest.log", "w") as log:
         log.write(f"$ {' '.join(cmd)}\n")
