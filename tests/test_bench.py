@@ -50,7 +50,7 @@ def test_quick_run_writes_every_row_machine_and_command(bench_main, tmp_path, ca
         if row["ratio"] != "–":
             ratio = float(row["ratio"].replace(",", ""))
             assert math.isfinite(ratio) and ratio > 0, (key, row)
-    for key in ("2e", "2g", "4a", "4b", "5a"):  # the targets are judged
+    for key in ("2e", "2g", "4a", "4b", "5a"):  # the rows with targets are judged
         assert rows[key]["status"] in {"PASS", "MISS"}, key
     assert rows["6a"]["status"] == rows["8a"]["status"] == "SKIP"  # --quick skips training
     assert rows["7c"]["status"] in {"PASS", "MISS"}  # the gait block against real time

@@ -123,7 +123,7 @@ def test_an_absurd_cli_option_is_one_line_exit_2_before_any_work(argv, value, al
     assert not (tmp_path / "out").exists() and not (tmp_path / "figs").exists()
 
 
-ISSUE_EXAMPLES = {
+ABSURD_INPUTS = {
     "corrector --samples 1e9": [sys.executable, "-m", "crawler_env.cli", "corrector",
                                 "--phi-star", "30", "--dl1", "0.2", "--p", "1", "--samples",
                                 "1000000000"],
@@ -168,15 +168,15 @@ def _run_measured(cmd: list[str], cwd: Path) -> tuple[int, str, float, float]:
 
 
 @pytest.fixture(scope="module")
-def issue_examples(tmp_path_factory):
+def absurd_inputs(tmp_path_factory):
     cwd = tmp_path_factory.mktemp("issue")
-    return {name: _run_measured(cmd, cwd) for name, cmd in ISSUE_EXAMPLES.items()}
+    return {name: _run_measured(cmd, cwd) for name, cmd in ABSURD_INPUTS.items()}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", list(ISSUE_EXAMPLES))
-def test_the_issue_examples_are_refused_with_under_200_mb(issue_examples, name):
-    rc, err, wall_s, peak_mb = issue_examples[name]
+@pytest.mark.parametrize("name", list(ABSURD_INPUTS))
+def test_absurd_inputs_are_refused_in_a_subprocess_with_under_200_mb(absurd_inputs, name):
+    rc, err, wall_s, peak_mb = absurd_inputs[name]
     assert rc in (1, 2) and "is outside the allowed range" in err and "Traceback" not in err, err
     assert peak_mb < 200, f"{name}: {peak_mb:.0f} MB"
     # The wall time (0.6-0.9 s on a quiet machine, mostly Python, MuJoCo and Gymnasium

@@ -341,3 +341,23 @@ def test_hold_task_holds_still_with_every_support_fixed():
     rng = np.random.default_rng(0)
     shaken = sum(env.step(rng.uniform(-1, 1, 5).astype(np.float32))[1] for _ in range(250))
     assert shaken < 10 * total - 5.0
+
+
+def test_cfrc_ext_is_valid_after_step_as_in_gymnasiums_mujoco_envs():
+    """``data.cfrc_ext`` after ``env.step`` is what ``mj_rnePostConstraint`` computes from the
+    state the step left (the contact forces on the bodies, the floor's weight-bearing)."""
+    import mujoco
+
+    env = crawler_env.make(ENV_ID)
+    try:
+        env.reset(seed=0)
+        env.step(env.action_space.sample() * 0.0)
+        u = env.unwrapped
+        after_step = u.data.cfrc_ext.copy()
+        mujoco.mj_rnePostConstraint(u.model, u.data)
+        np.testing.assert_array_equal(after_step, u.data.cfrc_ext)
+        # the floor carries the robot's weight: the vertical forces sum to m g
+        vertical = after_step[:, 5].sum()
+        assert vertical == pytest.approx(float(u.model.body_mass.sum()) * 9.81, rel=0.05)
+    finally:
+        env.close()

@@ -407,3 +407,15 @@ def test_no_runner_or_command_knows_a_gait_or_controller_by_name():
                                                                      "Goto", "PassageGait")):
                 found.append(f"{path.relative_to(root)}:{node.lineno}")
     assert not found, found
+
+
+@pytest.mark.slow
+def test_goto_random_json_summarises_the_goals(cli_with, tmp_path, capsys):
+    main = cli_with("goto_random_cmd")
+    assert main(["goto-random", "--goals", "2", "--json", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["goals"] == summary["reached"] == 2 and summary["success_rate"] == 1.0
+    assert 0 < summary["mean_sim_time_s"] < 180 and summary["max_slip_fixed_rel"] < 0.01
+    saved = json.loads((tmp_path / "goto_random.json").read_text())
+    assert [r["reached"] for r in saved["results"]] == [True, True]
+    assert summary["outputs"]["plot"] == str(tmp_path / "goto_random.png")

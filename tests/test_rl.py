@@ -176,7 +176,7 @@ def test_shipped_policy_loads_and_beats_a_random_policy_clearly():
     assert rl["mean_final_phi_error_deg"] < 0.5 * rand["mean_final_phi_error_deg"]
     assert rl["mean_max_slip_fixed_rel"] < rand["mean_max_slip_fixed_rel"]
     assert rl["success_rate"] >= rand["success_rate"] + 0.5  # a clear margin
-    assert success_rate_in(rl_summary) >= 0.8  # the target on these 6 region-2/1/3 tasks
+    assert success_rate_in(rl_summary) >= 0.8  # the baseline's target on these 6 region-2/1/3 tasks
 
 
 def test_validation_tasks_are_disjoint_from_the_held_out_set():
@@ -254,3 +254,17 @@ def test_a_policy_trained_for_another_env_is_refused_naming_both():
                                          "CrawlerReconfigure-v1"):
         load_controller("rl", folder)
     assert load_controller("rl", folder, env="CrawlerLocomotion-v0").env_kwargs is not None
+
+
+def test_every_shipped_policy_records_the_robot_it_was_trained_on():
+    import json
+
+    from crawler_env.model.params import RobotParams
+
+    folders = sorted((ROOT / "crawler_env" / "control" / "policies").iterdir())
+    assert len(folders) >= 4
+    for folder in folders:
+        config = json.loads((folder / "config.json").read_text())
+        params = config["robot_params"]
+        assert RobotParams(**{k: tuple(v) if isinstance(v, list) else v
+                              for k, v in params.items()}), folder.name

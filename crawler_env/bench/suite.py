@@ -48,8 +48,7 @@ METHOD = """\
   actions recorded from the demo maneuver; Swimmer-v5 takes seeded uniform random actions.
   Each env.step is timed, and inside it the env's own physics call: the instance's
   `_step_mujoco_simulation` (which `MujocoEnv.do_simulation` calls: `mj_step(nstep=
-  frame_skip)` + `mj_rnePostConstraint` for Swimmer-v5; ours overrides it without
-  `mj_rnePostConstraint`, which nothing reads) is wrapped by a timer for the round. Python
+  frame_skip)` + `mj_rnePostConstraint`, in both envs) is wrapped by a timer for the round. Python
   overhead of a step = its env.step time − its physics time (timing the same physics on a
   copy of the state after the step would run on a cache the env's call had just warmed, about
   30 µs faster for our model). Each round

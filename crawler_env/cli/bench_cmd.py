@@ -28,7 +28,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "minus the physics time of the same steps); gymnasium.make_vec with 1 and 2 async "
             "workers; the corrector (one 1,000-sample plan, the Fig. 9 set); the `crawler demo` "
             "closed loop; PPO training throughput (when crawler_env.rl.train exists). Prints a "
-            "table of medians and ratios with PASS/MISS against the issue's targets, and writes "
+            "table of medians and ratios with PASS/MISS against the targets, and writes "
             "it with the machine and the command to --out. Progress goes to stderr, after an "
             "estimate of the run's time (the largest sizes take about 80 min). Exit code 0 "
             "whatever the targets; 2 for bad options."))

@@ -28,6 +28,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                 help="seed of the goals, in {range} (default 2020, the test's)")
     p.add_argument("--out", type=Path, default=Path("out/goto_random"), metavar="DIR",
                    help="output folder, created if missing (default out/goto_random)")
+    p.add_argument("--json", action="store_true",
+                   help="print the summary as one JSON object (success rate, times, slip, "
+                        "the files written) instead of text")
     add_backend_arguments(p)
     p.set_defaults(func=run)
 
@@ -47,6 +50,17 @@ def run(args: argparse.Namespace) -> int:
         json.dump({"seed": args.seed, "goals": goals, "results": results}, fh, indent=1)
     _plot(goals, results, args.out / "goto_random.png")
     reached = [r for r in results if r["reached"]]
+    if args.json:
+        print(json.dumps({
+            "goals": len(goals), "reached": len(reached),
+            "success_rate": len(reached) / len(goals),
+            "mean_sim_time_s": float(np.mean([r["sim_time_s"] for r in reached]))
+            if reached else None,
+            "max_slip_fixed_rel": max(r["max_slip_fixed_rel"] for r in results),
+            "tolerance": {"position_bl": GOTO_TOL_BL, "heading_deg": GOTO_TOL_DEG},
+            "outputs": {"json": str(args.out / "goto_random.json"),
+                        "plot": str(args.out / "goto_random.png")}}))
+        return 0 if len(reached) == len(goals) else 1
     print(f"crawler goto-random: {len(reached)} of {len(goals)} goals reached "
           f"({100 * len(reached) / len(goals):.0f} %) to {100 * GOTO_TOL_BL:g} % of BL and "
           f"{GOTO_TOL_DEG:g}°")

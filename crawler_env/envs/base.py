@@ -297,14 +297,16 @@ class CrawlerEnv(MujocoEnv):
         return data.qpos.copy()
 
     def _step_mujoco_simulation(self, ctrl: np.ndarray | list[float], n_frames: int) -> None:
-        # Unlike MujocoEnv, no mj_rnePostConstraint: nothing here reads cacc/cfrc.
+        # As MujocoEnv: mj_rnePostConstraint after the steps, so that data.cfrc_ext and
+        # data.cacc are valid after env.step (2 µs against the step's 150-250 µs of physics).
         self._ctrl_view[:] = ctrl
         if self.physics_hook is None:
             mujoco.mj_step(self.model, self.data, nstep=n_frames)
-            return
-        for _ in range(n_frames):  # the same steps, with a look after each
-            mujoco.mj_step(self.model, self.data)
-            self.physics_hook(self.model, self.data)
+        else:
+            for _ in range(n_frames):  # the same steps, with a look after each
+                mujoco.mj_step(self.model, self.data)
+                self.physics_hook(self.model, self.data)
+        mujoco.mj_rnePostConstraint(self.model, self.data)
 
     # --- supports, eq. (2)-(3) ------------------------------------------------------------------
 

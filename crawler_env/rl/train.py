@@ -35,7 +35,7 @@ from crawler_env.model.mismatch import RANDOMIZATIONS
 # (crawler_env.runs.evaluation) draws its tasks from its own generator, EVAL_SEED.
 TRAIN_SEED_STRIDE = 1000
 
-# What a run costs on this project's 2-core VM (the up-front estimate, ``estimate``).
+# What a run costs on a 2-core machine (the up-front estimate, ``estimate``).
 PPO_STEPS_PER_SECOND = 2500.0  # the TrainArgs defaults (`crawler bench` row 6a)
 SAC_STEPS_PER_SECOND_PER_ENV = 75.0  # one gradient step per vector step: 1,170/s with 16 envs
 EVAL_EPISODE_S = 0.5  # one validation episode of the policy on the default env, 500 steps
