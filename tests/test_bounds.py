@@ -72,7 +72,7 @@ CLI_CASES = [
     (["envelope", "--times", ",".join(["3600"] * 60)],
      "simulated seconds (Σ T + 1 s over the runs)=3673020.0", "[0, 200000]"),
     (["evaluate", "--controller", "analytic", "--episodes", "1000000000"],
-     "--episodes=1000000000", "[4, 10000]"),
+     "--episodes=1000000000", "[1, 10000]"),
     (["compare", "--episodes", "1000000000"], "--episodes=1000000000", "[4, 10000]"),
     (["bench", "--repeats", "1000000"], "--repeats=1000000", "[1, 100]"),
     (["bench", "--steps", "1000000000"], "--steps=1000000000", "[10, 10000]"),

@@ -78,3 +78,45 @@ def test_console_script_runs_in_a_subprocess():
     for command in ("corrector", "regions", "figures", "demo", "envelope", "train", "evaluate",
                     "compare", "record", "playback", "bench"):
         assert command in proc.stdout
+
+
+def test_every_env_with_a_controller_has_one_evaluation():
+    from crawler_env.control.registry import CONTROLLERS
+    from crawler_env.envs import ENVS
+    from crawler_env.runs.evaluate import EVALUATIONS
+
+    runs_on = {env for entry in CONTROLLERS.values() for env in entry.envs}
+    assert runs_on <= set(EVALUATIONS) <= set(ENVS)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("env_id", "controller", "episodes", "success"), [
+    ("CrawlerReconfigure-v1", "analytic", 4, 0.75),  # one task per region: 4 is singular
+    ("CrawlerGoal-v0", "gait", 2, 1.0),
+    ("CrawlerLocomotion-v0", "gait", 1, None),  # the forward task has no success
+])
+def test_evaluate_runs_on_every_env_with_one_summary_shape(env_id, controller, episodes,
+                                                           success, capsys):
+    assert main(["evaluate", "--env", env_id, "--controller", controller, "--episodes",
+                 str(episodes), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["env_id"] == env_id and summary["controller"] == controller
+    assert len(summary["episodes"]) == summary["overall"]["episodes"] == episodes
+    assert summary["overall"].get("success_rate") == success
+    assert all(e["max_slip_fixed_rel"] < 0.01 for e in summary["episodes"])
+
+
+@pytest.mark.parametrize(("argv", "words"), [
+    (["--env", "CrawlerLocomotion-v0", "--controller", "analytic"],
+     "the analytic controller runs on CrawlerReconfigure-v1, not on CrawlerLocomotion-v0"),
+    (["--env", "CrawlerLocomotion-v0", "--controller", "gait", "--episodes", "3"],
+     "--episodes=3 is outside the allowed range [1, 1] for CrawlerLocomotion-v0"),
+    (["--env", "CrawlerHold-v0", "--controller", "analytic"], "invalid choice"),
+])
+def test_evaluate_refuses_a_controller_or_size_the_env_does_not_take(argv, words, capsys):
+    if words == "invalid choice":  # argparse: an env with no evaluation is not offered
+        with pytest.raises(SystemExit):
+            main(["evaluate", *argv])
+    else:
+        assert main(["evaluate", *argv]) == 2
+    assert words in capsys.readouterr().err

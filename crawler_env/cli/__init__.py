@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from crawler_env import ENV_ID
 from crawler_env.common.budget import add_bounded, check_bounds
 
 # Order is the order shown by ``crawler --help``.
@@ -62,11 +63,12 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def add_controller_arguments(p: argparse.ArgumentParser, *, default: str | None = None,
-                             required: bool = False) -> None:
-    """``--controller NAME`` (from ``crawler_env.control.registry``) and ``--model PATH``."""
+                             required: bool = False, env: str | None = ENV_ID) -> None:
+    """``--controller NAME`` (from ``crawler_env.control.registry``: those that run on ``env``,
+    every one for None) and ``--model PATH``."""
     from crawler_env.control.registry import CONTROLLERS, controller_names
 
-    names = controller_names()
+    names = controller_names(env)
     lines = "; ".join(f"{name}: {CONTROLLERS[name].description}" for name in names)
     p.add_argument("--controller", choices=names, default=default,
                    required=required,

@@ -1,4 +1,5 @@
-"""``crawler evaluate``: held-out evaluation of the analytic or the RL controller."""
+"""``crawler evaluate``: held-out evaluation of any registered controller on any env that has
+held-out episodes (``crawler_env.runs.evaluate.EVALUATIONS``)."""
 
 from __future__ import annotations
 
@@ -10,17 +11,31 @@ from crawler_env.common.budget import add_bounded
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "evaluate", help="evaluate a controller on the held-out task set, by corrector region",
-        description="Run a controller on the held-out tasks (drawn with a fixed seed from the "
-                    "paper's family, the same number from each corrector region 2, 1, 3, 4) and "
-                    "report success rate, final angle error, final length error, max slip of "
-                    "the fixed supports, energy and episode time, overall and per region.")
+    from crawler_env import ENV_ID
     from crawler_env.runs.batch import add_backend_arguments
+    from crawler_env.runs.evaluate import EVALUATIONS
 
-    add_controller_arguments(p, required=True)
+    envs = "; ".join(f"{env_id}: {ev.episodes} (default {ev.default_episodes}, at most "
+                     f"{ev.episode_range[1]})" for env_id, ev in EVALUATIONS.items())
+    p = subparsers.add_parser(
+        "evaluate", help="evaluate a controller on an env's held-out episodes",
+        description="Run a controller on the held-out episodes of an env and report its "
+                    "success rate (where the task has one) and measures, overall and per "
+                    "episode. On CrawlerReconfigure-v1 (the default): the held-out tasks, drawn "
+                    "with a fixed seed from the paper's family, the same number from each "
+                    "corrector region 2, 1, 3, 4; final angle and length errors, slip of the "
+                    "fixed supports, energy and time, overall and per region. On the locomotion "
+                    f"envs: speed, cost of transport, slip, time to the goal. Envs: {envs}.")
+    p.add_argument("--env", choices=list(EVALUATIONS), default=ENV_ID,
+                   help=f"the env to evaluate on (default {ENV_ID})")
+    add_controller_arguments(p, required=True, env=None)
     add_backend_arguments(p)
-    add_episodes_argument(p)
+    add_bounded(p, "--episodes", type=int, lo=1, hi=max(ev.episode_range[1]
+                                                           for ev in EVALUATIONS.values()),
+                default=None, metavar="N",
+                help="held-out episodes, in {range} and the env's own range (default: the "
+                     "env's; CrawlerReconfigure-v1: 100, split evenly over the 4 regions, "
+                     "10000 take about 20 min with the analytic controller)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -53,24 +68,33 @@ def announce_episodes(command: str, controllers: list[str], episodes: int,
 
 
 def run(args: argparse.Namespace) -> int:
-    from crawler_env.control.registry import load_controller
+    from crawler_env.control.registry import CONTROLLERS, load_controller
     from crawler_env.runs.batch import backend_from_args
-    from crawler_env.runs.evaluation import evaluate_controller, held_out_tasks, summarize
+    from crawler_env.runs.evaluate import EVALUATIONS, evaluate_on
 
+    ev = EVALUATIONS[args.env]
+    runs_on = CONTROLLERS[args.controller].envs
+    if args.env not in runs_on:
+        raise ValueError(f"the {args.controller} controller runs on {', '.join(runs_on)}, not "
+                         f"on {args.env} (--env)")
+    episodes = ev.check_episodes(ev.default_episodes if args.episodes is None
+                                 else args.episodes)
     backend = backend_from_args(args)
-    load_controller(args.controller, args.model)  # a missing model fails before any work
-    announce_episodes("crawler evaluate", [args.controller], 4 * (args.episodes // 4),
-                      backend.workers)
-    tasks = held_out_tasks(n_per_region=args.episodes // 4)
-    summary = summarize(evaluate_controller(args.controller, tasks, model=args.model,
-                                            backend=backend,
-                                            progress=False if args.json else "evaluating"))
-    summary = {"controller": args.controller, **summary}
+    model = None if args.model is None else str(args.model)
+    load_controller(args.controller, model, env=args.env)  # a bad model fails before any work
+    announce_episodes("crawler evaluate", [args.controller], episodes, backend.workers)
+    summary = evaluate_on(args.env, args.controller, episodes=episodes, model=model,
+                          backend=backend, progress=False if args.json else "evaluating")
     if args.json:
         print(json.dumps(summary))
         return 0
-    print(f"crawler evaluate: {args.controller} controller, {len(tasks)} held-out episodes")
-    print(format_table({args.controller: summary}))
+    print(f"crawler evaluate: {args.controller} controller on {args.env}, "
+          f"{len(summary['episodes'])} held-out episodes")
+    if "by_region" in summary:
+        print(format_table({args.controller: summary}))
+    else:
+        for key, value in summary["overall"].items():
+            print(f"  {key}: {value:.4g}" if isinstance(value, float) else f"  {key}: {value}")
     return 0
 
 

@@ -145,12 +145,14 @@ def evaluate_controller(name: str, tasks: Sequence[ReconfigurationTask], *,
     backend, in the order of ``tasks``."""
     from crawler_env.runs.batch import LOCAL, run_batch
 
-    return run_batch(run_job, _jobs(name, tasks, model, options, env_kwargs),
+    return run_batch(run_job, episode_jobs(name, tasks, model, options, env_kwargs),
                      backend=backend or LOCAL, progress=progress)
 
 
-def _jobs(name: str, tasks: Sequence[ReconfigurationTask], model: str | None = None,
-          options: dict | None = None, env_kwargs: dict | None = None) -> list[EpisodeJob]:
+def episode_jobs(name: str, tasks: Sequence[ReconfigurationTask], model: str | None = None,
+                 options: dict | None = None, env_kwargs: dict | None = None
+                 ) -> list[EpisodeJob]:
+    """One ``EpisodeJob`` of controller ``name`` per task (the batch items of an evaluation)."""
     return [EpisodeJob(name, task, None if model is None else str(model),
                        tuple(sorted((options or {}).items())),
                        tuple(sorted((env_kwargs or {}).items()))) for task in tasks]
@@ -176,7 +178,7 @@ def compare(controllers: Sequence[str], *, model: str | None = None, episodes: i
     grid_tasks = [ReconfigurationTask.from_paper(phi, dl, 1.0) for dl in dls for phi in phis]
     held_out = held_out_tasks(n_per_region=episodes // len(REGIONS))
     tasks = [*held_out, *grid_tasks]
-    jobs = [job for name in controllers for job in _jobs(
+    jobs = [job for name in controllers for job in episode_jobs(
         name, tasks, model if CONTROLLERS[name].takes_model else None)]
     everything = run_batch(run_job, jobs, backend=backend or LOCAL,
                            progress="episodes" if progress else False)
