@@ -25,7 +25,7 @@ from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils.env_checker import check_env
 
 import crawler_env
-from crawler_env import ENV_ID, HOLD_ENV_ID
+from crawler_env import ENV_ID, HOLD_ENV_ID, LOCOMOTION_ENV_ID
 from crawler_env.envs import ENVS, env_class
 from crawler_env.model import consts
 
@@ -73,6 +73,11 @@ def test_make_sets_the_time_limit_from_the_task_arguments():
     assert crawler_env.make(ENV_ID, frame_skip=5).spec.max_episode_steps == 1000
     assert crawler_env.make(HOLD_ENV_ID, hold_time_s=1.0).spec.max_episode_steps == 50
     assert crawler_env.make(ENV_ID, max_episode_steps=7).spec.max_episode_steps == 7
+    # the time step is the model's (RobotParams.timestep_s, which the builder writes)
+    params = crawler_env.RobotParams(timestep_s=0.001)
+    env = crawler_env.make(LOCOMOTION_ENV_ID, robot_params=params, episode_time_s=2.0)
+    assert env.unwrapped.model.opt.timestep == 0.001
+    assert env.spec.max_episode_steps == round(2.0 / env.unwrapped.dt) == 200
 
 
 def test_time_aware_observation_reads_the_time_limit():

@@ -19,10 +19,11 @@ env never truncates itself.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections import deque
 from collections.abc import Callable, Sequence
-from typing import Any, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import mujoco
 import numpy as np
@@ -251,15 +252,40 @@ class CrawlerEnv(MujocoEnv):
     def _commands(self, act: list[float]) -> None:
         """Apply the task's commands beyond the five drives before the physics (none here)."""
 
+    EPISODE_SECONDS_ARGS: ClassVar[tuple[str, ...]] = ()
+    """The constructor arguments whose sum is a task's episode length [simulated s]; none:
+    episodes of no fixed length. A task sets the attributes of the same names before the
+    base's ``__init__``."""
+
+    @classmethod
+    def argument(cls, kwargs: dict[str, Any], name: str) -> Any:
+        """Constructor argument ``name``: from ``kwargs``, else its default in the signature
+        of the task's (or the base's) ``__init__``."""
+        if name in kwargs:
+            return kwargs[name]
+        for klass in cls.__mro__:
+            parameter = inspect.signature(klass.__init__).parameters.get(name)
+            if parameter is not None and parameter.default is not inspect.Parameter.empty:
+                return parameter.default
+        raise KeyError(f"{cls.__name__} takes no argument {name!r}")
+
     @classmethod
     def time_limit_steps(cls, **kwargs: Any) -> int | None:
-        """The ``max_episode_steps`` of the task for these constructor arguments."""
-        return None
+        """The ``max_episode_steps`` of the task for these constructor arguments: the episode's
+        seconds over dt = frame_skip · the model's time step (``RobotParams.timestep_s``, which
+        the builder writes into the model)."""
+        if not cls.EPISODE_SECONDS_ARGS:
+            return None
+        seconds = sum(cls.argument(kwargs, name) for name in cls.EPISODE_SECONDS_ARGS)
+        params = kwargs.get("robot_params") or RobotParams()
+        dt = cls.argument(kwargs, "frame_skip") * params.timestep_s
+        return max(1, math.ceil(seconds / dt - 1e-9))
 
     def _episode_seconds(self) -> float | None:
-        """Simulated seconds of one episode (None: no fixed length); set before the base's
-        ``__init__``."""
-        return None
+        """Simulated seconds of one episode (None: no fixed length)."""
+        if not self.EPISODE_SECONDS_ARGS:
+            return None
+        return float(sum(getattr(self, name) for name in self.EPISODE_SECONDS_ARGS))
 
     def _check_episode_steps(self, frame_skip: int) -> None:
         """Refuse an episode of more than ``MAX_EPISODE_STEPS`` control steps or

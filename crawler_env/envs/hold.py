@@ -61,6 +61,8 @@ class CrawlerHoldEnv(CrawlerEnv, utils.EzPickle):
     - v0: initial release.
     """
 
+    EPISODE_SECONDS_ARGS = ("hold_time_s",)
+
     reset_options = frozenset({"phi_star_deg", "perturbation"})
     reward_terms = REWARD_TERMS
     observation_structure = {  # noqa: RUF012
@@ -76,14 +78,6 @@ class CrawlerHoldEnv(CrawlerEnv, utils.EzPickle):
             ("w_pose", w_pose), ("w_slip", w_slip), ("w_effort", w_effort)))
         CrawlerEnv.__init__(self, **kwargs)
 
-    def _episode_seconds(self) -> float:
-        return self.hold_time_s
-
-    @classmethod
-    def time_limit_steps(cls, **kwargs: Any) -> int:
-        params = kwargs.get("robot_params")
-        dt = kwargs.get("frame_skip", 10) * (0.002 if params is None else params.timestep_s)
-        return max(1, math.ceil(kwargs.get("hold_time_s", 5.0) / dt - 1e-9))
 
     def _observation_space(self) -> spaces.Box:
         return spaces.Box(-np.inf, np.inf, (18,), np.float64)

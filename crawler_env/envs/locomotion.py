@@ -134,6 +134,8 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     - v0: initial release.
     """
 
+    EPISODE_SECONDS_ARGS = ("episode_time_s",)
+
     reset_options = RESET_OPTIONS
     reward_terms = REWARD_TERMS
     observation_structure = {  # noqa: RUF012
@@ -171,11 +173,6 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
         self.total_mass_kg = float(self.model.body_subtreemass[0])
         self._fixed_cmd = list(self._modes)
 
-    @classmethod
-    def time_limit_steps(cls, **kwargs: Any) -> int:
-        params = kwargs.get("robot_params")
-        dt = kwargs.get("frame_skip", 10) * (0.002 if params is None else params.timestep_s)
-        return max(1, math.ceil(kwargs.get("episode_time_s", 20.0) / dt - 1e-9))
 
     def _observation_space(self) -> spaces.Box:
         return spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float64)

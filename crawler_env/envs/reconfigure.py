@@ -254,6 +254,8 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
       0, ``near_scale`` 0.1, ``w_success`` 10).
     """
 
+    EPISODE_SECONDS_ARGS = ("maneuver_time_s", "settle_time_s")
+
     reset_options = RESET_OPTIONS
     reward_terms = REWARD_TERMS
     observation_structure = {  # noqa: RUF012
@@ -311,17 +313,6 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
         self.task: ReconfigurationTask | None = None
         CrawlerEnv.__init__(self, **kwargs)
 
-    def _episode_seconds(self) -> float:
-        return self.episode_time_s
-
-    @classmethod
-    def time_limit_steps(cls, **kwargs: Any) -> int:
-        """T + settle in control steps for these arguments (the spec's ``max_episode_steps``)."""
-        params = kwargs.get("robot_params")
-        timestep = 0.002 if params is None else params.timestep_s
-        dt = kwargs.get("frame_skip", 10) * timestep
-        seconds = kwargs.get("maneuver_time_s", 8.0) + kwargs.get("settle_time_s", 2.0)
-        return max(1, math.ceil(seconds / dt - 1e-9))
 
     def _observation_space(self) -> spaces.Box:
         return spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float64)
