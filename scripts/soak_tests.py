@@ -12,15 +12,19 @@ Usage:
     python scripts/soak_tests.py --runs 5 --out soak-suite            # the whole suite
     python scripts/soak_tests.py --runs 20 tests/test_batch.py -- -k ray   # pytest options
 
-Exit code 0 when every run passed, 1 otherwise, 2 for bad options.
+Exit code 0 when every run passed, 1 otherwise, 2 for bad options, 130 when interrupted
+(Ctrl-C or SIGTERM: the run in progress is killed with its process group, the summary of the
+finished runs is written).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -74,10 +78,15 @@ def run_once(index: int, pytest_args: list[str], out: Path, timeout_s: float,
         try:
             rc = proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, 9)
+            os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
             rc = None
             log.write(f"\nsoak: killed after {timeout_s:.0f} s (no summary)\n")
+        except BaseException:  # Ctrl-C or SIGTERM: the run (its own session) goes too
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            raise
     took = time.monotonic() - start
     outcomes = parse_junit(junit) if junit.exists() and rc is not None else {}
     failed = sorted(t for t, o in outcomes.items() if o in ("failed", "error"))
@@ -90,6 +99,10 @@ def run_once(index: int, pytest_args: list[str], out: Path, timeout_s: float,
     shutil.rmtree(ray_tmp, ignore_errors=True)
     return {"run": index, "returncode": rc, "seconds": round(took, 1), "failed": failed,
             "tests": len(outcomes), "kept": None if ok else str(run_dir)}
+
+
+def _interrupted(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def summarize(runs: list[dict]) -> dict:
@@ -129,11 +142,15 @@ def main(argv: list[str] | None = None) -> int:
     if out.exists() and any(out.iterdir()):
         parser.error(f"--out {args.out} exists and is not empty: name a new folder")
     out.mkdir(parents=True, exist_ok=True)
+    # SIGTERM (kill, a CI agent's stop) ends the soak as Ctrl-C does: the run in progress is
+    # killed with its process group and the summary of the finished runs is written.
+    signal.signal(signal.SIGTERM, _interrupted)
     ray_root = Path(tempfile.mkdtemp(prefix="soak-"))
     what = " ".join(pytest_args) or "the whole suite"
     print(f"soak: {args.runs} runs of {what}; failing runs kept under {out}", flush=True)
     runs: list[dict] = []
     start = time.monotonic()
+    interrupted = False
     try:
         for i in range(1, args.runs + 1):
             r = run_once(i, pytest_args, out, args.timeout_s, ray_root)
@@ -147,6 +164,7 @@ def main(argv: list[str] | None = None) -> int:
             if r["kept"] is not None and args.stop_on_fail:
                 break
     except KeyboardInterrupt:
+        interrupted = True
         print("soak: interrupted; the summary covers the finished runs", flush=True)
     finally:
         shutil.rmtree(ray_root, ignore_errors=True)
@@ -158,6 +176,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {row['failures']:>3} / {summary['runs']}  ({100 * row['rate']:5.1f} %)  {test}")
     if summary["no_summary"]:
         print(f"  runs without a summary (killed at --timeout-s): {summary['no_summary']}")
+    if interrupted:
+        return 130
     return 0 if summary["failed_runs"] == 0 and runs else 1
 
 
