@@ -334,3 +334,56 @@ def test_a_diverged_step_has_the_keys_of_every_other_step():
     assert info["sim_unstable"] and set(info) == keys
     assert info["is_success"] is False
     assert all(info[f"reward_{t}"] == 0.0 for t in env.unwrapped.reward_terms)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("width", "height"), [(480, 480), (400, 300)])
+def test_the_default_camera_keeps_every_support_in_frame_at_any_configuration(width, height):
+    """Over 40 seeded configurations (any lengths within the drives' strokes, any hinge angle
+    within range, anywhere on the floor, any heading), every support's visual pad is seen in
+    the default view of render() and of the GIFs, at least 8 px from the border."""
+    import mujoco
+
+    from crawler_env.model import physics
+
+    env = crawler_env.make(LOCOMOTION_ENV_ID)
+    model, data = env.unwrapped.model, env.unwrapped.data
+    cam = physics.camera_from_config(physics.tracking_camera_config(model))
+    pads = [model.geom(f"support_O{k}_visual").id for k in range(1, 5)]
+    rng = np.random.default_rng(10)
+    renderer = mujoco.Renderer(model, height, width)
+    try:
+        renderer.enable_segmentation_rendering()
+        for _ in range(40):
+            data.qpos[:] = model.qpos0
+            for name in ("slide_1", "slide_2", "slide_3", "hinge_2", "hinge_3"):
+                j = model.joint(name)
+                data.qpos[j.qposadr[0]] = rng.uniform(*j.range)
+            for name, span in (("root_x", 3.0), ("root_y", 3.0), ("root_yaw", np.pi)):
+                data.qpos[model.joint(name).qposadr[0]] = rng.uniform(-span, span)
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera=cam)
+            seg = renderer.render()
+            for k, gid in enumerate(pads):
+                rows, cols = np.nonzero((seg[..., 0] == gid)
+                                        & (seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM))
+                assert rows.size > 0, f"O{k + 1} out of view"
+                assert rows.min() >= 8 and cols.min() >= 8, f"O{k + 1} at the border"
+                assert rows.max() < height - 8 and cols.max() < width - 8, f"O{k + 1} at the border"
+    finally:
+        renderer.close()
+        env.close()
+
+
+def test_render_uses_the_tracking_view_by_default():
+    from crawler_env.model import physics
+
+    env = gym.make(ENV_ID, render_mode="rgb_array", width=64, height=48)
+    try:
+        env.reset(seed=0)
+        u = env.unwrapped
+        assert u.mujoco_renderer.default_cam_config == physics.tracking_camera_config(u.model)
+        frame = env.render()
+        assert frame.shape == (48, 64, 3) and frame.std() > 0
+    finally:
+        env.close()

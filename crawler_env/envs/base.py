@@ -43,9 +43,6 @@ from crawler_env.model.params import RobotParams
 from crawler_env.model.physics import Indices, SupportMode
 from crawler_env.model.scenes import SceneParams
 
-DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
-    "distance": 0.75, "elevation": -65.0, "azimuth": 90.0, "lookat": np.array([0.05, -0.05, 0.0]),
-}
 ACTION_MODES = ("absolute", "delta")
 RENDER_MODES = ["human", "rgb_array", "depth_array", "rgbd_tuple"]
 MAX_FRAME_SKIP = 1000
@@ -187,8 +184,10 @@ class CrawlerEnv(MujocoEnv):
         MujocoEnv.__init__(
             self, self.xml_file, frame_skip, observation_space=None, render_mode=render_mode,
             width=width, height=height, camera_id=camera_id, camera_name=camera_name,
-            default_camera_config=DEFAULT_CAMERA_CONFIG if default_camera_config is None
-            else default_camera_config, max_geom=max_geom, visual_options=visual_options)
+            default_camera_config=default_camera_config, max_geom=max_geom,
+            visual_options=visual_options)
+        if default_camera_config is None:  # the tracking view, once the model names its body
+            self.mujoco_renderer.default_cam_config = physics.tracking_camera_config(self.model)
         self.metadata = {"render_modes": RENDER_MODES, "render_fps": round(1.0 / self.dt)}
         self.idx = Indices.of(self.model)
         self.l0_m = self.idx.l0_m.copy()

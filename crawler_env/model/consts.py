@@ -61,6 +61,12 @@ NUMERIC_F_MAX = "f_max"
 NUMERIC_F_MIN = "f_min"
 NUMERIC_L0 = "l0_m"
 
+# The default view of render() and of the GIFs: a camera tracking the centre of mass of the
+# chain (the subtree of the root body), from above and behind, far enough that the whole robot
+# stays in frame at any configuration (tests/test_gymnasium_v5.py checks over seeded ones).
+ROOT_BODY = "link_1"
+TRACKING_CAMERA: dict[str, float] = {"distance": 1.1, "elevation": -60.0, "azimuth": 90.0}
+
 # Support visual colours by friction mode (rgba).
 RGBA_FIXED: tuple[float, ...] = (0.85, 0.15, 0.10, 1.0)  # f_max: pad 9 on the floor
 RGBA_FREE: tuple[float, ...] = (0.15, 0.55, 0.95, 1.0)  # f_min: pad 10 on the floor

@@ -105,6 +105,25 @@ _CACHE: dict[int, tuple[mujoco.MjModel, Indices]] = {}
 
 # --- kinematics --------------------------------------------------------------------------------
 
+def tracking_camera_config(model: mujoco.MjModel) -> dict[str, Any]:
+    """``consts.TRACKING_CAMERA`` as a camera configuration (Gymnasium's
+    ``default_camera_config``, or the fields of an ``MjvCamera``) for ``model``."""
+    return {"type": int(mujoco.mjtCamera.mjCAMERA_TRACKING),
+            "trackbodyid": mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, consts.ROOT_BODY),
+            **consts.TRACKING_CAMERA}
+
+
+def camera_from_config(config: dict[str, Any]) -> mujoco.MjvCamera:
+    """An ``MjvCamera`` with the fields of ``config`` (as Gymnasium's renderer sets them)."""
+    cam = mujoco.MjvCamera()
+    for key, value in config.items():
+        if isinstance(value, np.ndarray):
+            getattr(cam, key)[:] = value
+        else:
+            setattr(cam, key, value)
+    return cam
+
+
 def gravity_m_s2(model: mujoco.MjModel) -> float:
     """The model's gravity g [m/s²] (``model.opt.gravity``, along −z)."""
     return -float(model.opt.gravity[2])

@@ -14,22 +14,13 @@ import mujoco
 import numpy as np
 
 from crawler_env.common.io import atomic_path
-
-CHASE_DISTANCE_M = 1.1
-CHASE_ELEVATION_DEG = -60.0
-CHASE_AZIMUTH_DEG = 90.0
-ROOT_BODY = "link_1"
+from crawler_env.model import physics
 
 
-def chase_camera(model: mujoco.MjModel, distance_m: float = CHASE_DISTANCE_M,
-                 elevation_deg: float = CHASE_ELEVATION_DEG,
-                 azimuth_deg: float = CHASE_AZIMUTH_DEG) -> mujoco.MjvCamera:
-    """A camera tracking the centre of mass of the chain (the subtree of ``link_1``)."""
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    cam.trackbodyid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, ROOT_BODY)
-    cam.distance, cam.elevation, cam.azimuth = distance_m, elevation_deg, azimuth_deg
-    return cam
+def chase_camera(model: mujoco.MjModel) -> mujoco.MjvCamera:
+    """The camera of ``render()``: tracking the centre of mass of the chain
+    (``physics.tracking_camera_config``)."""
+    return physics.camera_from_config(physics.tracking_camera_config(model))
 
 
 class FrameGrabber:
