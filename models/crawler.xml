@@ -72,7 +72,9 @@
           friction="0.3 0 0" rgba="0.95 0.6 0.1 0.4"/>
       </default>
       <default class="support_visual">
-        <geom type="sphere" size="0.0105" rgba="0.85 0.15 0.1 1"/>
+        <!-- A disc above the tubes in the support's mode colour (red f_max, blue f_min),
+             massless and contact-free: what shows the mode at a glance. -->
+        <geom type="cylinder" size="0.025 0.002" rgba="0.85 0.15 0.1 1"/>
       </default>
       <site size="0.004" rgba="1 1 0 1" group="4"/>
     </default>
@@ -100,7 +102,7 @@
         <joint name="pad_O1" class="pad"/>
         <geom name="support_O1" class="support" mass="0.05"/>
       </body>
-      <geom name="support_O1_visual" class="support_visual"/>
+      <geom name="support_O1_visual" class="support_visual" pos="0 0 0.016"/>
       <geom name="link_1_element_4" class="element_outer" fromto="0.01 0 0.006 0.11 0 0.006"
         mass="0.2"/>
       <geom name="link_1_collision_4" class="link_collision" fromto="0 0 0.006 0.11 0 0.006"/>
@@ -116,7 +118,7 @@
             <joint name="pad_O2" class="pad"/>
             <geom name="support_O2" class="support" mass="0.05"/>
           </body>
-          <geom name="support_O2_visual" class="support_visual"/>
+          <geom name="support_O2_visual" class="support_visual" pos="0 0 0.016"/>
           <geom name="link_2_element_4" class="element_outer" fromto="0.01 0 0.006 0.11 0 0.006"
             mass="0.2"/>
           <geom name="link_2_collision_4" class="link_collision" fromto="0 0 0.006 0.11 0 0.006"/>
@@ -133,7 +135,7 @@
                 <joint name="pad_O3" class="pad"/>
                 <geom name="support_O3" class="support" mass="0.05"/>
               </body>
-              <geom name="support_O3_visual" class="support_visual"/>
+              <geom name="support_O3_visual" class="support_visual" pos="0 0 0.016"/>
               <geom name="link_3_element_4" class="element_outer"
                 fromto="0.01 0 0.006 0.11 0 0.006" mass="0.2"/>
               <geom name="link_3_collision_4" class="link_collision"
@@ -149,7 +151,7 @@
                   <joint name="pad_O4" class="pad"/>
                   <geom name="support_O4" class="support" mass="0.05"/>
                 </body>
-                <geom name="support_O4_visual" class="support_visual" pos="0.2 0 0"/>
+                <geom name="support_O4_visual" class="support_visual" pos="0.2 0 0.016"/>
               </body>
             </body>
           </body>

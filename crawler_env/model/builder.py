@@ -23,6 +23,12 @@ from crawler_env.model.scenes import SceneParams, build_scene_spec
 ELEMENT_4_MASS_FRACTION = 2.0 / 3.0
 # Height of the link axis above the support centres (keeps the links clear of the floor).
 LINK_AXIS_HEIGHT_M = 0.006
+SUPPORT_DISC_RADIUS_REL = 2.5
+"""Radius of a support's visual disc (its mode colour) over the support's radius: 25 mm, which
+reads at 400 px across the tracking view; massless and contact-free, so no physics changes."""
+SUPPORT_DISC_HALF_HEIGHT_M = 0.002
+SUPPORT_DISC_HEIGHT_M = 0.016
+"""Height of the discs' centres: just above the outer tubes (axis 6 mm, radius 8 mm)."""
 ZERO_STROKE_SLACK_M = 1e-9
 
 
@@ -66,7 +72,7 @@ def build_spec(params: RobotParams | None = None,
         else:
             spec.body(consts.PAD_BODIES[3]).pos = end
             spec.site(consts.SUPPORT_SITES[3]).pos = end
-            spec.geom(consts.SUPPORT_VISUAL_GEOMS[3]).pos = end
+            spec.geom(consts.SUPPORT_VISUAL_GEOMS[3]).pos = [l0, 0.0, SUPPORT_DISC_HEIGHT_M]
         _place_elements(spec, i, l0, p.l_max_m[i], r)
         spec.geom(consts.ELEMENT_4_GEOMS[i]).mass = ELEMENT_4_MASS_FRACTION * p.link_mass_kg[i]
         spec.geom(consts.ELEMENT_5_GEOMS[i]).mass = ((1 - ELEMENT_4_MASS_FRACTION)
@@ -99,7 +105,8 @@ def build_spec(params: RobotParams | None = None,
         geom.size = [r, 0.0, 0.0]
         geom.mass = p.support_mass_kg[i]
         geom.friction = [p.f_max, 0.0, 0.0]
-        spec.geom(consts.SUPPORT_VISUAL_GEOMS[i]).size = [1.05 * r, 0.0, 0.0]
+        spec.geom(consts.SUPPORT_VISUAL_GEOMS[i]).size = [SUPPORT_DISC_RADIUS_REL * r,
+                                                          SUPPORT_DISC_HALF_HEIGHT_M, 0.0]
         pad = spec.joint(consts.PAD_JOINTS[i])
         pad.stiffness = [p.pad_stiffness_n_per_m, 0.0, 0.0]
         pad.damping = [p.pad_damping_ns_per_m, 0.0, 0.0]
