@@ -357,6 +357,65 @@ class TrainingInterrupted(KeyboardInterrupt):
         self.num_timesteps, self.checkpoint = num_timesteps, checkpoint
 
 
+def _model_and_normalized_env(args: TrainArgs, venv):
+    """The model to train (``args.resume``'s, or a new PPO or SAC) and the training env
+    wrapped in its ``VecNormalize`` (the resumed run's statistics, or new ones)."""
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from crawler_env.control.rl_policy import vecnormalize_beside
+
+    if args.resume:
+        stats = vecnormalize_beside(Path(args.resume))
+        venv = VecNormalize.load(str(stats), venv)
+        venv.training = True
+        # The resumed run takes --learning-rate (a constant schedule), e.g. to fine-tune.
+        lr = args.learning_rate
+        algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
+        return algo_cls.load(args.resume, env=venv, device="cpu",
+                             custom_objects={"learning_rate": lr,
+                                             "lr_schedule": lambda _: lr}), venv
+    venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=args.gamma)
+    lr0 = args.learning_rate
+    # SB3 calls the schedule with the remaining progress, 1 at the start, 0 at the end.
+    schedule = (lambda remaining: lr0 * remaining) if args.anneal_lr else lr0
+    common = dict(learning_rate=schedule, gamma=args.gamma, seed=args.seed,
+                  batch_size=args.batch_size, device="cpu", verbose=0,
+                  policy_kwargs=dict(net_arch=list(args.net_arch),
+                                     log_std_init=args.log_std_init))
+    if args.algo == "ppo":
+        return PPO("MlpPolicy", venv, n_steps=args.n_steps, n_epochs=args.n_epochs,
+                   gae_lambda=args.gae_lambda, clip_range=args.clip_range,
+                   ent_coef=args.ent_coef, use_sde=args.use_sde, **common), venv
+    return SAC("MlpPolicy", venv, **common), venv
+
+
+def _callbacks(args: TrainArgs, eval_env, run_dir: Path) -> tuple[list, Any]:
+    """Evaluation on the validation tasks, atomic checkpoints and the progress bar (the last
+    also returned, to be closed on Ctrl-C)."""
+    from stable_baselines3.common.callbacks import EvalCallback, ProgressBarCallback
+
+    callbacks: list = []
+    bar = None
+    per_env = lambda steps: max(1, steps // args.n_envs)  # noqa: E731 - SB3 counts calls
+    if args.eval_freq:
+        # EvalCallback rewrites its .npz in place; it writes a hidden one, published whole.
+        callbacks.append(EvalCallback(eval_env, n_eval_episodes=args.n_eval_episodes,
+                                      eval_freq=per_env(args.eval_freq),
+                                      log_path=str(run_dir / _EVAL_DIR),
+                                      best_model_save_path=None, deterministic=True,
+                                      verbose=0,
+                                      callback_after_eval=_publish_evaluations(run_dir)))
+    if args.checkpoint_freq:
+        callbacks.append(atomic_checkpoint(per_env(args.checkpoint_freq),
+                                           run_dir / "checkpoints",
+                                           name_prefix=f"{args.algo}_crawler"))
+    if args.progress_bar:
+        bar = ProgressBarCallback()
+        callbacks.append(bar)
+    return callbacks, bar
+
+
 def train(args: TrainArgs) -> dict:
     """Train, save the run folder, and return a summary (steps, wall time, throughput).
 
@@ -365,16 +424,10 @@ def train(args: TrainArgs) -> dict:
     last complete checkpoint.
     """
     import torch
-    from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import (
-        CallbackList,
-        EvalCallback,
-        ProgressBarCallback,
-    )
+    from stable_baselines3.common.callbacks import CallbackList, ProgressBarCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     from crawler_env.common.io import atomic_open
-    from crawler_env.control.rl_policy import vecnormalize_beside
     from crawler_env.rl.vec_env import ShardedVecEnv
     from crawler_env.runs.evaluation import VALIDATION_SEED
 
@@ -399,32 +452,7 @@ def train(args: TrainArgs) -> dict:
         eval_env = VecMonitor(DummyVecEnv([make_env_fn(0, VALIDATION_SEED, env_kwargs,
                                                         args.env)]))
 
-        algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
-        if args.resume:
-            stats = vecnormalize_beside(Path(args.resume))
-            venv = VecNormalize.load(str(stats), venv)
-            venv.training = True
-            # The resumed run takes --learning-rate (a constant schedule), e.g. to fine-tune.
-            lr = args.learning_rate
-            model = algo_cls.load(args.resume, env=venv, device="cpu",
-                                  custom_objects={"learning_rate": lr,
-                                                  "lr_schedule": lambda _: lr})
-        else:
-            venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0,
-                                gamma=args.gamma)
-            lr0 = args.learning_rate
-            # SB3 calls the schedule with the remaining progress, 1 at the start, 0 at the end.
-            schedule = (lambda remaining: lr0 * remaining) if args.anneal_lr else lr0
-            common = dict(learning_rate=schedule, gamma=args.gamma, seed=args.seed,
-                          batch_size=args.batch_size, device="cpu", verbose=0,
-                          policy_kwargs=dict(net_arch=list(args.net_arch),
-                                             log_std_init=args.log_std_init))
-            if args.algo == "ppo":
-                model = PPO("MlpPolicy", venv, n_steps=args.n_steps, n_epochs=args.n_epochs,
-                            gae_lambda=args.gae_lambda, clip_range=args.clip_range,
-                            ent_coef=args.ent_coef, use_sde=args.use_sde, **common)
-            else:
-                model = SAC("MlpPolicy", venv, **common)
+        model, venv = _model_and_normalized_env(args, venv)
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False, clip_obs=10.0)
 
         with atomic_open(run_dir / "config.json") as fh:
@@ -435,24 +463,7 @@ def train(args: TrainArgs) -> dict:
                        "observation_size": int(venv.observation_space.shape[0]),
                        "action_size": int(venv.action_space.shape[0])}, fh, indent=2)
 
-        # --- callbacks: evaluation on validation tasks, atomic checkpoints, progress ---------
-        callbacks = []
-        per_env = lambda steps: max(1, steps // args.n_envs)  # noqa: E731 - SB3 counts calls
-        if args.eval_freq:
-            # EvalCallback rewrites its .npz in place; it writes a hidden one, published whole.
-            callbacks.append(EvalCallback(eval_env, n_eval_episodes=args.n_eval_episodes,
-                                          eval_freq=per_env(args.eval_freq),
-                                          log_path=str(run_dir / _EVAL_DIR),
-                                          best_model_save_path=None, deterministic=True,
-                                          verbose=0,
-                                          callback_after_eval=_publish_evaluations(run_dir)))
-        if args.checkpoint_freq:
-            callbacks.append(atomic_checkpoint(per_env(args.checkpoint_freq),
-                                               run_dir / "checkpoints",
-                                               name_prefix=f"{args.algo}_crawler"))
-        if args.progress_bar:
-            bar = ProgressBarCallback()
-            callbacks.append(bar)
+        callbacks, bar = _callbacks(args, eval_env, run_dir)
 
         # --- training ---------------------------------------------------------------------------
         remaining = max(0, args.total_timesteps - model.num_timesteps)
