@@ -195,17 +195,8 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = STAGE_TIME_S,
         result.supports_m, result.fixed = np.array(supports), np.array(fixed)
         result.stage_of_step = np.array(stage)
         result.energy_j = float(info.get("energy_j", 0.0))
-        slips = np.array(slip)
-        l0 = float(u.l0_m.mean())
-        for log in controller.stages:
-            steps = (result.stage_of_step == log.index)
-            held = steps.any() and any(log.fixed)
-            run = slips[steps][:, list(log.fixed)] if held else []
-            result.stages.append(StageResult(
-                name=log.name, fixed=log.fixed, duration_s=log.steps * u.dt,
-                max_slip_fixed_rel=float(np.max(run)) / l0 if len(run) else 0.0,
-                friction_use=float(uses[steps][:, list(log.fixed)].max()) if held else 0.0,
-                impossible=log.impossible, message=log.message, planning_s=log.planning_s))
+        result.stages = _stage_results(controller.stages, result.stage_of_step, np.array(slip),
+                                       uses, float(u.l0_m.mean()), u.dt)
         gait_made = made.get("gait")
         prediction = None if gait_made is None else gait_made.predicted_cycle(u.l0_m)
         if prediction is not None:
@@ -220,6 +211,23 @@ def run_gait(gait: str, *, cycles: int = 2, stage_time_s: float = STAGE_TIME_S,
         return result
     finally:
         env.close()
+
+
+def _stage_results(logs, stage_of_step: np.ndarray, slips: np.ndarray, uses: np.ndarray,
+                   l0_m: float, dt_s: float) -> list[StageResult]:
+    """Each stage's measures: the largest slip of its fixed supports (over l^0) and their
+    largest friction use during the steps it ran."""
+    out = []
+    for log in logs:
+        steps = stage_of_step == log.index
+        held = steps.any() and any(log.fixed)
+        run = slips[steps][:, list(log.fixed)] if held else []
+        out.append(StageResult(
+            name=log.name, fixed=log.fixed, duration_s=log.steps * dt_s,
+            max_slip_fixed_rel=float(np.max(run)) / l0_m if len(run) else 0.0,
+            friction_use=float(uses[steps][:, list(log.fixed)].max()) if held else 0.0,
+            impossible=log.impossible, message=log.message, planning_s=log.planning_s))
+    return out
 
 
 def goto_summary(result: CrawlResult) -> dict:
