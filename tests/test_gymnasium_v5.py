@@ -387,3 +387,37 @@ def test_render_uses_the_tracking_view_by_default():
         assert frame.shape == (48, 64, 3) and frame.std() > 0
     finally:
         env.close()
+
+
+@pytest.mark.parametrize(("env_id", "field", "value"), [
+    (ENV_ID, "maneuver_time_s", 4.0), (HOLD_ENV_ID, "hold_time_s", 1.0),
+    (LOCOMOTION_ENV_ID, "episode_time_s", 2.0)])
+def test_each_task_takes_one_frozen_config_or_its_fields_as_keywords(env_id, field, value):
+    import dataclasses
+    import pickle
+
+    from crawler_env.envs import env_class
+
+    cls = env_class(env_id)
+    config = dataclasses.replace(cls.default_config(), **{field: value})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.w_slip = 0.0
+    by_config = crawler_env.make(env_id, config=config)
+    by_keyword = crawler_env.make(env_id, **{field: value})
+    try:
+        assert by_config.unwrapped.config == by_keyword.unwrapped.config == config
+        seconds = sum(getattr(config, name) for name in cls.EPISODE_SECONDS_ARGS)
+        assert by_config.spec.max_episode_steps == by_keyword.spec.max_episode_steps \
+            == round(seconds / by_config.unwrapped.dt)
+        # a keyword wins over the config's field; the env pickles with its config
+        other = crawler_env.make(env_id, config=config, w_slip=7.0)
+        assert other.unwrapped.config == dataclasses.replace(config, w_slip=7.0)
+        assert pickle.loads(pickle.dumps(other.unwrapped)).config == other.unwrapped.config
+        other.close()
+    finally:
+        by_config.close()
+        by_keyword.close()
+    with pytest.raises(ValueError, match=rf"{field}=-1.0 is outside the allowed range"):
+        dataclasses.replace(config, **{field: -1.0})
+    with pytest.raises(ValueError, match="config must be a"):
+        crawler_env.make(env_id, config={"w_slip": 1.0})

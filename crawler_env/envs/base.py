@@ -19,6 +19,7 @@ env never truncates itself.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import math
 from collections import deque
@@ -256,12 +257,44 @@ class CrawlerEnv(MujocoEnv):
     episodes of no fixed length. A task sets the attributes of the same names before the
     base's ``__init__``."""
 
+    CONFIG: ClassVar[type | None] = None
+    """The task's frozen config dataclass (times, tolerances, reward weights), validated in its
+    ``__post_init__``; its fields are also keyword arguments of the env."""
+
+    @classmethod
+    def default_config(cls) -> Any:
+        """The task's config with every default (MuJoCo Playground's ``default_config()``)."""
+        if cls.CONFIG is None:
+            raise TypeError(f"{cls.__name__} has no config")
+        return cls.CONFIG()
+
+    @classmethod
+    def split_config(cls, config: Any, kwargs: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+        """(the task's config: ``config``, default the task's defaults, with the config fields
+        given in ``kwargs`` replaced; the other keyword arguments, the robot base's)."""
+        assert cls.CONFIG is not None
+        if config is not None and not isinstance(config, cls.CONFIG):
+            raise ValueError(f"config must be a {cls.CONFIG.__name__} or None, got {config!r}")
+        names = {f.name for f in dataclasses.fields(cls.CONFIG)}
+        given = {k: kwargs[k] for k in kwargs if k in names}
+        base = {k: v for k, v in kwargs.items() if k not in names}
+        config = cls.default_config() if config is None else config
+        return (dataclasses.replace(config, **given) if given else config), base
+
     @classmethod
     def argument(cls, kwargs: dict[str, Any], name: str) -> Any:
-        """Constructor argument ``name``: from ``kwargs``, else its default in the signature
-        of the task's (or the base's) ``__init__``."""
+        """Constructor argument ``name``: from the ``config`` in ``kwargs``, from ``kwargs``,
+        else its default (the config's, or in the signature of the task's or the base's
+        ``__init__``)."""
+        config = kwargs.get("config")
+        if config is not None and hasattr(config, name):
+            return getattr(config, name)
         if name in kwargs:
             return kwargs[name]
+        if cls.CONFIG is not None:
+            for f in dataclasses.fields(cls.CONFIG):
+                if f.name == name:
+                    return f.default
         for klass in cls.__mro__:
             parameter = inspect.signature(klass.__init__).parameters.get(name)
             if parameter is not None and parameter.default is not inspect.Parameter.empty:

@@ -7,6 +7,7 @@ distribution, observation, reward terms, termination) and nothing else.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -19,6 +20,21 @@ from crawler_env.model.physics import SupportMode
 
 REWARD_TERMS = ("pose", "slip", "effort")
 ALL_FIXED = (SupportMode.FIXED,) * 4
+
+
+@dataclass(frozen=True)
+class HoldConfig:
+    """The hold task's time and reward weights (see the class docstring's table)."""
+
+    hold_time_s: float = 5.0
+    w_pose: float = 1.0
+    w_slip: float = 100.0
+    w_effort: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_scalar("hold_time_s", self.hold_time_s, 0.0, 3600.0, lo_open=True)
+        for name in ("w_pose", "w_slip", "w_effort"):
+            check_scalar(name, getattr(self, name), 0.0, 1e6)
 
 
 class CrawlerHoldEnv(CrawlerEnv, utils.EzPickle):
@@ -53,14 +69,16 @@ class CrawlerHoldEnv(CrawlerEnv, utils.EzPickle):
     Only the ``TimeLimit`` (``hold_time_s`` / dt steps, 250 by default) or ``sim_unstable``.
 
     ## Arguments
-    ``hold_time_s`` (5, in (0, 3600]), ``w_pose`` (1), ``w_slip`` (100), ``w_effort`` (1), and
-    every argument of the robot base (see ``CrawlerReconfigure``'s table, with its bounds on
-    the steps of an episode).
+    ``config``, a frozen ``HoldConfig`` (``CrawlerHoldEnv.default_config()``), whose fields
+    are keyword arguments too: ``hold_time_s`` (5, in (0, 3600]), ``w_pose`` (1),
+    ``w_slip`` (100), ``w_effort`` (1); and every argument of the robot base (see
+    ``CrawlerReconfigure``'s table, with its bounds on the steps of an episode).
 
     ## Version history
     - v0: initial release.
     """
 
+    CONFIG = HoldConfig
     EPISODE_SECONDS_ARGS = ("hold_time_s",)
 
     reset_options = frozenset({"phi_star_deg", "perturbation"})
@@ -69,13 +87,12 @@ class CrawlerHoldEnv(CrawlerEnv, utils.EzPickle):
         "l_rel": slice(0, 3), "phi_error": slice(3, 6), "dl_rel": slice(6, 9),
         "dphi": slice(9, 12), "time": slice(12, 13), "setpoints": slice(13, 18)}
 
-    def __init__(self, hold_time_s: float = 5.0, w_pose: float = 1.0, w_slip: float = 100.0,
-                 w_effort: float = 1.0, **kwargs: Any) -> None:
-        utils.EzPickle.__init__(self, hold_time_s=hold_time_s, w_pose=w_pose, w_slip=w_slip,
-                                w_effort=w_effort, **kwargs)
-        self.hold_time_s = check_scalar("hold_time_s", hold_time_s, 0.0, 3600.0, lo_open=True)
-        self._w = tuple(check_scalar(name, w, 0.0, 1e6) for name, w in (
-            ("w_pose", w_pose), ("w_slip", w_slip), ("w_effort", w_effort)))
+    def __init__(self, config: HoldConfig | None = None, **kwargs: Any) -> None:
+        config, kwargs = self.split_config(config, kwargs)
+        utils.EzPickle.__init__(self, config=config, **kwargs)
+        self.config = config
+        self.hold_time_s = config.hold_time_s
+        self._w = (config.w_pose, config.w_slip, config.w_effort)
         CrawlerEnv.__init__(self, **kwargs)
 
 

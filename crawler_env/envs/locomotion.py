@@ -10,6 +10,7 @@ so a learner can discover a gait, and the analytic gait block
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -42,6 +43,33 @@ def check_goal(goal: Any, body_length_m: float) -> tuple[float, float, float]:
                          f"({reach:.3g} m)")
     check_scalar("goal heading_deg", heading_deg, -360.0, 360.0)
     return x, y, math.radians(heading_deg)
+
+
+@dataclass(frozen=True)
+class LocomotionConfig:
+    """The locomotion tasks' time, goal tolerances, reward weights and goal spread (see the
+    class docstring's table), validated."""
+
+    episode_time_s: float = 20.0
+    goal_tol_bl: float = 0.03
+    goal_tol_heading_deg: float = 3.0
+    w_forward: float = 10.0
+    w_progress: float = 10.0
+    w_heading: float = 2.0
+    w_slip: float = 100.0
+    w_effort: float = 1.0
+    w_limit: float = 1.0
+    w_success: float = 100.0
+    goal_spread: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_scalar("episode_time_s", self.episode_time_s, 0.0, MAX_TIME_S, lo_open=True)
+        check_scalar("goal_tol_bl", self.goal_tol_bl, 0.0, 3.0, lo_open=True)
+        check_scalar("goal_tol_heading_deg", self.goal_tol_heading_deg, 0.0, 180.0,
+                     lo_open=True)
+        for name in REWARD_TERMS:
+            check_scalar(f"w_{name}", getattr(self, f"w_{name}"), 0.0, 1e6)
+        check_scalar("goal_spread", self.goal_spread, 0.0, 1.0, lo_open=True)
 
 
 class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
@@ -119,6 +147,10 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     the reward terms.
 
     ## Arguments
+    ``config``, a frozen ``LocomotionConfig`` (``CrawlerLocomotionEnv.default_config()``):
+    the rows below from ``episode_time_s`` on are its fields, keyword arguments too (a keyword
+    replaces the config's field).
+
     | argument | default | meaning |
     |---|---|---|
     | task | "forward" | "forward" or "goal" |
@@ -134,6 +166,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
     - v0: initial release.
     """
 
+    CONFIG = LocomotionConfig
     EPISODE_SECONDS_ARGS = ("episode_time_s",)
 
     reset_options = RESET_OPTIONS
@@ -145,27 +178,17 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
         "time": slice(35, 36), "velocity": slice(36, 39)}
 
     def __init__(self, task: str = "forward", goal: tuple[float, float, float] | None = None,
-                 episode_time_s: float = 20.0, goal_tol_bl: float = 0.03,
-                 goal_tol_heading_deg: float = 3.0, w_forward: float = 10.0,
-                 w_progress: float = 10.0, w_heading: float = 2.0, w_slip: float = 100.0,
-                 w_effort: float = 1.0, w_limit: float = 1.0, w_success: float = 100.0,
-                 goal_spread: float = 1.0, **kwargs: Any) -> None:
-        utils.EzPickle.__init__(
-            self, task=task, goal=goal, episode_time_s=episode_time_s, goal_tol_bl=goal_tol_bl,
-            goal_tol_heading_deg=goal_tol_heading_deg, w_forward=w_forward,
-            w_progress=w_progress, w_heading=w_heading, w_slip=w_slip, w_effort=w_effort,
-            w_limit=w_limit, w_success=w_success, goal_spread=goal_spread, **kwargs)
+                 config: LocomotionConfig | None = None, **kwargs: Any) -> None:
+        config, kwargs = self.split_config(config, kwargs)
+        utils.EzPickle.__init__(self, task=task, goal=goal, config=config, **kwargs)
         self.task = check_choice("task", task, TASKS)
         self.fixed_goal = None if goal is None else check_vector("goal", goal, 3)
-        self.episode_time_s = check_scalar("episode_time_s", episode_time_s, 0.0, MAX_TIME_S,
-                                           lo_open=True)
-        self.goal_tol_bl = check_scalar("goal_tol_bl", goal_tol_bl, 0.0, 3.0, lo_open=True)
-        self.goal_tol_heading_rad = math.radians(check_scalar(
-            "goal_tol_heading_deg", goal_tol_heading_deg, 0.0, 180.0, lo_open=True))
-        self._w = tuple(check_scalar(f"w_{name}", w, 0.0, 1e6) for name, w in zip(
-            REWARD_TERMS, (w_forward, w_progress, w_heading, w_slip, w_effort, w_limit,
-                           w_success), strict=True))
-        self.goal_spread = check_scalar("goal_spread", goal_spread, 0.0, 1.0, lo_open=True)
+        self.config = config
+        self.episode_time_s = config.episode_time_s
+        self.goal_tol_bl = config.goal_tol_bl
+        self.goal_tol_heading_rad = math.radians(config.goal_tol_heading_deg)
+        self._w = tuple(getattr(config, f"w_{name}") for name in REWARD_TERMS)
+        self.goal_spread = config.goal_spread
         CrawlerEnv.__init__(self, **kwargs)
         info = scenes.scene_info(self.model)
         self._scene_goal = None if info is None else info.goal

@@ -115,6 +115,43 @@ class ReconfigurationTask:
         return plan(self.corrector_task(np.ones(3)), n_samples=n_samples).worst_region
 
 
+@dataclass(frozen=True)
+class ReconfigureConfig:
+    """The reconfiguration task's times, success tolerances and reward weights (see the
+    class docstring's table), validated."""
+
+    maneuver_time_s: float = 8.0
+    settle_time_s: float = 2.0
+    support_modes: tuple[str, ...] = PAPER_MODES
+    success_tol_phi_deg: float = 0.5
+    success_tol_l_rel: float = 0.005
+    success_tol_slip_rel: float = 0.01
+    terminate_on_success: bool = True
+    w_progress: float = 10.0
+    w_limit: float = 1.0
+    w_slip: float = 300.0
+    w_effort: float = 1.0
+    w_success: float = 100.0
+    w_near: float = 0.1
+    near_scale: float = 0.05
+
+    def __post_init__(self) -> None:
+        check_scalar("maneuver_time_s", self.maneuver_time_s, 0.0, MAX_TIME_S, lo_open=True)
+        check_scalar("settle_time_s", self.settle_time_s, 0.0, MAX_TIME_S)
+        physics.parse_modes(self.support_modes)
+        check_scalar("success_tol_phi_deg", self.success_tol_phi_deg, 0.0, 180.0, lo_open=True)
+        check_scalar("success_tol_l_rel", self.success_tol_l_rel, 0.0, 1.0, lo_open=True)
+        check_scalar("success_tol_slip_rel", self.success_tol_slip_rel, 0.0, 10.0, lo_open=True)
+        for name in ("w_progress", "w_limit", "w_slip", "w_effort", "w_success", "w_near"):
+            check_scalar(name, getattr(self, name), 0.0, 1e6)
+        check_scalar("near_scale", self.near_scale, 0.0, 100.0, lo_open=True)
+
+    @property
+    def episode_time_s(self) -> float:
+        """T + the settle time."""
+        return self.maneuver_time_s + self.settle_time_s
+
+
 class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
     r"""Change the configuration of the three-link crawler with both end supports fixed.
 
@@ -213,6 +250,10 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
     the same keys.
 
     ## Arguments
+    ``config``, a frozen ``ReconfigureConfig`` (``CrawlerReconfigureEnv.default_config()``):
+    the task's rows below (times, tolerances, reward weights) are its fields, keyword arguments
+    too (a keyword replaces the config's field); the robot base's rows are keyword arguments.
+
     | argument | default | meaning |
     |---|---|---|
     | task | None | a fixed ``ReconfigurationTask``; None draws from the family |
@@ -254,6 +295,7 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
       0, ``near_scale`` 0.1, ``w_success`` 10).
     """
 
+    CONFIG = ReconfigureConfig
     EPISODE_SECONDS_ARGS = ("maneuver_time_s", "settle_time_s")
 
     reset_options = RESET_OPTIONS
@@ -264,52 +306,26 @@ class CrawlerReconfigureEnv(CrawlerEnv, utils.EzPickle):
         "time": slice(21, 22), "support_modes": slice(22, 26), "slip_o1": slice(26, 28),
         "slip_o4": slice(28, 30), "setpoints": slice(30, 35), "phi_error": slice(35, 38)}
 
-    def __init__(
-        self,
-        task: ReconfigurationTask | None = None,
-        maneuver_time_s: float = 8.0,
-        settle_time_s: float = 2.0,
-        support_modes: tuple[str, ...] = PAPER_MODES,
-        success_tol_phi_deg: float = 0.5,
-        success_tol_l_rel: float = 0.005,
-        success_tol_slip_rel: float = 0.01,
-        terminate_on_success: bool = True,
-        w_progress: float = 10.0,
-        w_limit: float = 1.0,
-        w_slip: float = 300.0,
-        w_effort: float = 1.0,
-        w_success: float = 100.0,
-        w_near: float = 0.1,
-        near_scale: float = 0.05,
-        **kwargs: Any,
-    ) -> None:
-        utils.EzPickle.__init__(
-            self, task=task, maneuver_time_s=maneuver_time_s, settle_time_s=settle_time_s,
-            support_modes=support_modes, success_tol_phi_deg=success_tol_phi_deg,
-            success_tol_l_rel=success_tol_l_rel, success_tol_slip_rel=success_tol_slip_rel,
-            terminate_on_success=terminate_on_success, w_progress=w_progress, w_limit=w_limit,
-            w_slip=w_slip, w_effort=w_effort, w_success=w_success, w_near=w_near,
-            near_scale=near_scale, **kwargs)
+    def __init__(self, task: ReconfigurationTask | None = None,
+                 config: ReconfigureConfig | None = None, **kwargs: Any) -> None:
+        config, kwargs = self.split_config(config, kwargs)
+        utils.EzPickle.__init__(self, task=task, config=config, **kwargs)
         if task is not None and not isinstance(task, ReconfigurationTask):
             raise ValueError(f"task must be a ReconfigurationTask or None, got {task!r}")
+        self.config = config
         self.fixed_task = task
-        self.maneuver_time_s = check_scalar("maneuver_time_s", maneuver_time_s, 0.0, MAX_TIME_S,
-                                            lo_open=True)
-        self.settle_time_s = check_scalar("settle_time_s", settle_time_s, 0.0, MAX_TIME_S)
-        self.episode_time_s = self.maneuver_time_s + self.settle_time_s
-        self.initial_support_modes = physics.parse_modes(support_modes)
-        self.success_tol_phi_rad = math.radians(
-            check_scalar("success_tol_phi_deg", success_tol_phi_deg, 0.0, 180.0, lo_open=True))
-        self.success_tol_l_rel = check_scalar("success_tol_l_rel", success_tol_l_rel, 0.0, 1.0,
-                                              lo_open=True)
-        self.success_tol_slip_rel = check_scalar("success_tol_slip_rel", success_tol_slip_rel,
-                                                 0.0, 10.0, lo_open=True)
-        self.terminate_on_success = bool(terminate_on_success)
-        self.weights = {name: check_scalar(name, w, 0.0, 1e6) for name, w in (
-            ("w_progress", w_progress), ("w_limit", w_limit), ("w_slip", w_slip),
-            ("w_effort", w_effort), ("w_success", w_success), ("w_near", w_near))}
+        self.maneuver_time_s = config.maneuver_time_s
+        self.settle_time_s = config.settle_time_s
+        self.episode_time_s = config.episode_time_s
+        self.initial_support_modes = physics.parse_modes(config.support_modes)
+        self.success_tol_phi_rad = math.radians(config.success_tol_phi_deg)
+        self.success_tol_l_rel = config.success_tol_l_rel
+        self.success_tol_slip_rel = config.success_tol_slip_rel
+        self.terminate_on_success = bool(config.terminate_on_success)
+        self.weights = {name: getattr(config, name) for name in (
+            "w_progress", "w_limit", "w_slip", "w_effort", "w_success", "w_near")}
         self._w = tuple(self.weights[f"w_{k}"] for k in REWARD_TERMS)
-        self.near_scale = check_scalar("near_scale", near_scale, 0.0, 100.0, lo_open=True)
+        self.near_scale = config.near_scale
         self.task: ReconfigurationTask | None = None
         CrawlerEnv.__init__(self, **kwargs)
 
