@@ -98,6 +98,16 @@ def _fails_on_three(x: int) -> float:
     return 1.0 / (x - 3)
 
 
+def _slow_or_fails_on_three(arg: tuple[int, str]) -> int:
+    """Item 3 raises at once; the others take a second, then leave a marker."""
+    x, folder = arg
+    if x == 3:
+        raise ZeroDivisionError("item 3")
+    time.sleep(1.0)
+    Path(folder, f"{x}.done").write_text("")
+    return x
+
+
 def _toy_and_node_ip(x: int) -> tuple[tuple[int, float, float], str]:
     import ray
 
@@ -420,6 +430,16 @@ def test_an_exception_in_a_ray_task_propagates_naming_the_item(ray_head):
     with pytest.raises(ZeroDivisionError) as info:
         run_batch(_fails_on_three, range(6), backend=Backend("ray", 2, ray_head))
     assert "run_batch: raised by item 3 of 6: 3" in "\n".join(info.value.__notes__)
+
+
+def test_an_exception_on_ray_lets_the_tasks_in_flight_end_first(ray_head, tmp_path):
+    """Item 2 is still running when item 3 raises: it runs to its end (a force-cancel of a task
+    whose reply is on its way aborts the driver inside Ray), then the error propagates; items
+    4 and 5 never start."""
+    items = [(x, str(tmp_path)) for x in range(6)]
+    with pytest.raises(ZeroDivisionError):
+        run_batch(_slow_or_fails_on_three, items, backend=Backend("ray", 2, ray_head))
+    assert sorted(p.stem for p in tmp_path.glob("*.done")) == ["0", "1", "2"]
 
 
 def test_a_ray_worker_that_cannot_import_the_task_is_a_clear_error(ray_head, monkeypatch):

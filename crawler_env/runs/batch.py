@@ -15,7 +15,9 @@ clock) the results are the same objects, bit for bit, on every backend.
 
 A worker that dies (killed, out of memory, a crash in native code) costs no item: what it was
 running is run again, up to ``retries`` times. An exception raised by ``fn`` propagates with a
-note naming the item. Ctrl-C cancels what is outstanding, stops the workers and re-raises.
+note naming the item (on Ray once the other tasks in flight have ended, ``DRAIN_TIMEOUT_S`` at
+most; a pool stops its workers at once). Ctrl-C cancels what is outstanding, stops the
+workers and re-raises.
 
 Ray is an optional extra (``pip install 'telescopic-crawler[cluster]'``), imported only when a
 Ray backend runs. Where the caller has connected already (``ray.init``, or ``session``), that
@@ -49,6 +51,7 @@ INSTALL_RAY = "pip install 'telescopic-crawler[cluster]'"
 _OWN_PACKAGES = ("crawler_env", "controllers")
 _POLL_S = 0.25  # waits are sliced so that Ctrl-C is handled promptly
 _STOP_GRACE_S = 1.0  # from SIGTERM to SIGKILL for pool workers
+DRAIN_TIMEOUT_S = 60.0  # a Ray batch that failed waits this long for its tasks in flight
 
 
 class WorkerLostError(RuntimeError):
@@ -572,9 +575,27 @@ def _ray_loop(ray, fn, items, backend, tick, retries) -> list:
                         f"item {i} ({items[i]!r:.80}) was lost {retries + 1} times: "
                         f"{type(err).__name__}: {str(err).splitlines()[0]}") from err
                 tick(i, results[i])
-    except BaseException:
+    except Exception:
+        # A task raised (or was lost): the others in flight run to their end before the
+        # error propagates. Force-cancelling a task whose reply is already on its way aborts
+        # this process inside Ray ("Tried to complete task that was not pending", Ray 2.61:
+        # 1 batch in about 35 of tests/test_batch.py).
+        _drain(ray, list(pending))
+        raise
+    except BaseException:  # Ctrl-C: stop now
         for ref in pending:
             with contextlib.suppress(Exception):
                 ray.cancel(ref, force=True)
         raise
     return results
+
+
+def _drain(ray, refs: list, timeout_s: float = DRAIN_TIMEOUT_S) -> None:
+    """Wait for ``refs`` to finish (their results and errors dropped), ``timeout_s`` at most;
+    force-cancel what is still running then."""
+    deadline = time.monotonic() + timeout_s
+    while refs and time.monotonic() < deadline:
+        _, refs = ray.wait(refs, num_returns=len(refs), timeout=_POLL_S)
+    for ref in refs:
+        with contextlib.suppress(Exception):
+            ray.cancel(ref, force=True)
