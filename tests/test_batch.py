@@ -234,7 +234,9 @@ def ray_head(ray_token):
         if not re.fullmatch(r"127\.0\.0\.1:\d+", address):
             pytest.fail(f"ray start wrote no 127.0.0.1 address to {address_file} (found "
                         f"{address!r}):\n{out[-2000:]}")
-        print(f"ray head on {address} up in {time.perf_counter() - start:.1f} s")
+        # the logs are there; a run that dies before the teardown leaves them for the soak
+        print(f"ray head on {address} up in {time.perf_counter() - start:.1f} s, logs in "
+              f"{temp_dir}")
         yield address
     finally:
         if proc.poll() is None:
