@@ -40,6 +40,8 @@ ROW_KEYS = (
     "7b",
     "7c",
     "8a",
+    "8b",
+    "8c",
     "9a",
     "9b",
     "9c",
@@ -84,7 +86,7 @@ def test_quick_run_writes_every_row_machine_and_command(bench_main, tmp_path, ca
             assert math.isfinite(ratio) and ratio > 0, (key, row)
     for key in ("2e", "2g", "4a", "4b", "5a"):  # the rows with targets are judged
         assert rows[key]["status"] in {"PASS", "MISS"}, key
-    assert rows["6a"]["status"] == rows["8a"]["status"] == "SKIP"  # --quick skips training
+    assert rows["6a"]["status"] == rows["8a"]["status"] == rows["8b"]["status"] == "SKIP"
     assert rows["7c"]["status"] in {"PASS", "MISS"}  # the gait block against real time
     assert "## Machine" in md and "mujoco: " in md and "OPENBLAS" in md and "CPU: " in md
     assert re.search(
@@ -134,8 +136,9 @@ def test_training_row_is_skipped_when_the_module_is_missing(monkeypatch):
     assert common.measure_training_throughput(100) is None
     (row,) = training.bench_training(common.BenchConfig(training_steps=100))
     assert row.status == "SKIP" and "not available" in row.note
-    (row,) = training.bench_locomotion_training(common.BenchConfig(training_steps=100))
-    assert row.key == "8a" and row.status == "SKIP" and "not available" in row.note
+    for key in ("8a", "8b"):
+        (row,) = training._training_row(common.BenchConfig(training_steps=100), key, "env")
+        assert row.key == key and row.status == "SKIP" and "not available" in row.note
 
 
 def test_training_row_calls_train_with_its_defaults(monkeypatch):

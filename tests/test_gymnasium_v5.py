@@ -29,7 +29,9 @@ from crawler_env import ENV_ID, HOLD_ENV_ID, LOCOMOTION_ENV_ID
 from crawler_env.envs import ENVS, env_class
 from crawler_env.model import consts
 
-IDS = list(ENVS)
+IDS = [env_id for env_id in ENVS if issubclass(env_class(env_id), MujocoEnv)]
+"""The MuJoCo envs; the stage env (a step is one primitive of the gait block, not a physics
+step) has its own contract tests in ``tests/test_stage_env.py``."""
 ROOT = Path(__file__).resolve().parents[1]
 # Gymnasium's own MuJoCo tests accept this remark: the observation Box is unbounded.
 CHECK_ENV_IGNORE = ("infinity",)

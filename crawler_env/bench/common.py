@@ -64,7 +64,9 @@ class BenchConfig:
         gaits = 2.0 + 0.5 * self.repeats  # section 7: the planner's tasks, a crawl per round
         backends = 20.0 if self.quick else 140.0  # section 9: five `compare` runs
         sweep = 3.0 if self.quick else 40.0  # section 10, one level of the sweep
-        return 5.0 + rounds + 2 * training + gaits + backends + sweep  # training: rows 6a, 8a
+        stage_env = 1.0 + 0.005 * self.steps  # row 8c: steps / 25 decisions at ~13/s
+        # training: rows 6a, 8a, 8b
+        return 5.0 + rounds + 3 * training + gaits + backends + sweep + stage_env
 
     @classmethod
     def preset(cls, quick: bool = False, **overrides: int | None) -> BenchConfig:

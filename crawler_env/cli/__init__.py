@@ -34,6 +34,7 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "passages_cmd",
     "gait_sweep_cmd",
     "compare_gaits_cmd",
+    "compare_goals_cmd",
     "regions_cmd",
     "figures_cmd",
     "model_cmd",

@@ -14,7 +14,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from crawler_env.control.registry import controller_names
     from crawler_env.runs.batch import add_backend_arguments
 
-    names = controller_names("CrawlerGoal-v0")
+    names = both_tasks(controller_names)
     p = subparsers.add_parser(
         "compare-gaits",
         help="gait block vs RL on the forward task and held-out goals",
@@ -83,13 +83,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def both_tasks(controller_names) -> list[str]:
+    """The controllers that run on the forward task and the goal task (``crawler
+    compare-goals`` takes the goal-only ones)."""
+    forward = set(controller_names("CrawlerLocomotion-v0"))
+    return [n for n in controller_names("CrawlerGoal-v0") if n in forward]
+
+
 def run(args: argparse.Namespace) -> int:
     from crawler_env.common.io import atomic_open
     from crawler_env.control.registry import controller_names, load_controller, takes_model
     from crawler_env.runs import locomotion_eval as le
     from crawler_env.runs.batch import backend_from_args, run_batch
 
-    allowed = controller_names("CrawlerGoal-v0")
+    allowed = both_tasks(controller_names)
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
     unknown = [n for n in names if n not in allowed]
     if not names or unknown:

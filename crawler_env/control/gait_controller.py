@@ -149,6 +149,16 @@ class GaitController:
         self._modes = [FIXED] * 4
         self._step = 0
 
+    def restart(self, gait: Callable[[tuple[float, float, float] | None], Gait]) -> None:
+        """Begin ``gait`` at the next step, from the chain where it is (at rest, after the
+        last gait's settle): the link control block and its model are kept, so that a
+        sequence of gaits (one per decision of ``CrawlerStages``) costs no rebuild."""
+        step = self._step
+        self.make_gait = gait
+        self.reset()
+        self._step = step
+        self._stage_end = 0
+
     # --- the gait block and the reference-input block -------------------------------------------
 
     def chain(self, obs: np.ndarray) -> ChainState:

@@ -45,6 +45,8 @@ class ControllerSpec:
 
 RECONFIGURE = "CrawlerReconfigure-v1"
 LOCOMOTION = ("CrawlerLocomotion-v0", "CrawlerGoal-v0")
+GOAL_DICT = ("CrawlerGoalDictLoose-v0", "CrawlerGoalDictMedium-v0", "CrawlerGoalDict-v0")
+STAGES = "CrawlerStages-v0"
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,8 @@ class Entry:
     envs: tuple[str, ...] = (RECONFIGURE,)  # the env ids it runs on
     episode_s: float = 0.5  # wall time of one held-out episode (the CLI's estimates)
     memory_bytes: float = 0.5e9  # resident memory of an evaluation with this controller
+    policy_env: str | None = None  # the env its shipped policy was trained on (None: each
+    # env it runs on has its own)
 
     @property
     def takes_model(self) -> bool:
@@ -136,6 +140,25 @@ CONTROLLERS: dict[str, Entry] = {
         episode_s=0.5,
         memory_bytes=0.1e9,
         envs=LOCOMOTION,
+    ),
+    "sac-her": Entry(
+        "crawler_env.control.rl_policy:spec",
+        "SAC with hindsight experience replay on the goal-conditioned Dict envs, the policy "
+        "shipped for each level of the tolerance ladder",
+        options=("model", "env"),
+        episode_s=3.0,
+        memory_bytes=0.4e9,
+        envs=GOAL_DICT,
+    ),
+    "stages": Entry(
+        "crawler_env.control.stage_env:spec",
+        "the learner over the gait block's stages: a SAC policy of CrawlerStages-v0 choosing "
+        "each primitive (crawl, step, approach) that the gait block runs",
+        options=("model", "env"),
+        episode_s=2.0,
+        memory_bytes=0.4e9,
+        envs=("CrawlerGoal-v0", STAGES),
+        policy_env=STAGES,
     ),
     "rl-dr": Entry(
         "crawler_env.control.rl_policy:randomized_spec",

@@ -14,7 +14,7 @@ import re
 import zipfile
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -32,6 +32,10 @@ SHIPPED_POLICIES = {
     "CrawlerReconfigure-v1": SHIPPED_POLICY,
     "CrawlerLocomotion-v0": "ppo_locomotion",
     "CrawlerGoal-v0": "ppo_goal",
+    "CrawlerGoalDictLoose-v0": "sac_her_loose",
+    "CrawlerGoalDictMedium-v0": "sac_her_medium",
+    "CrawlerGoalDict-v0": "sac_her_tight",
+    "CrawlerStages-v0": "sac_stages",
 }
 
 
@@ -49,13 +53,18 @@ def shipped_policy_dir(env_id: str = DEFAULT_ENV, name: str | None = None) -> Pa
 
 
 class RLPolicy:
-    """A trained policy with observation normalisation (SB3 ``predict`` signature)."""
+    """A trained policy with observation normalisation (SB3 ``predict`` signature).
+
+    ``obs_mean`` and ``obs_var`` are arrays for a ``Box`` observation, or dicts of arrays by
+    key for a ``Dict`` one (the keys the training ``VecNormalize`` scaled; the others pass
+    through unscaled).
+    """
 
     def __init__(
         self,
         model,
-        obs_mean: np.ndarray,
-        obs_var: np.ndarray,
+        obs_mean: np.ndarray | dict[str, np.ndarray],
+        obs_var: np.ndarray | dict[str, np.ndarray],
         clip_obs: float,
         epsilon: float,
         env_kwargs: dict | None = None,
@@ -64,23 +73,42 @@ class RLPolicy:
         self.model = model
         self.env_id = env_id  # the env it was trained on
         self.env_kwargs = dict(env_kwargs or {})  # how the env was made in training
-        self.obs_size = int(np.shape(obs_mean)[0])
+        self.obs_size = None if isinstance(obs_mean, dict) else int(np.shape(obs_mean)[0])
         self.obs_mean, self.obs_var = obs_mean, obs_var
         self.clip_obs, self.epsilon = clip_obs, epsilon
 
-    def normalize(self, obs: np.ndarray) -> np.ndarray:
-        """Apply the training ``VecNormalize`` observation transform."""
-        scale = np.sqrt(self.obs_var + self.epsilon)
-        z = (np.asarray(obs, dtype=np.float64) - self.obs_mean) / scale
+    def _scaled(self, x: np.ndarray, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
+        z = (np.asarray(x, dtype=np.float64) - mean) / np.sqrt(var + self.epsilon)
         return np.clip(z, -self.clip_obs, self.clip_obs).astype(np.float32)
 
+    def normalize(self, obs):
+        """Apply the training ``VecNormalize`` observation transform."""
+        if isinstance(self.obs_mean, dict):
+            assert isinstance(self.obs_var, dict)
+            return {
+                key: self._scaled(value, self.obs_mean[key], self.obs_var[key])
+                if key in self.obs_mean
+                else np.asarray(value, dtype=np.float32)
+                for key, value in obs.items()
+            }
+        assert isinstance(self.obs_var, np.ndarray)
+        return self._scaled(obs, self.obs_mean, self.obs_var)
+
     def predict(
-        self, obs: np.ndarray, state=None, episode_start=None, deterministic: bool = True
+        self, obs, state=None, episode_start=None, deterministic: bool = True
     ) -> tuple[np.ndarray, None]:
         """Return the action for ``obs`` (one observation or a batch)."""
-        obs = np.asarray(obs)
-        if obs.shape[-1] != self.obs_size:
-            raise ValueError(f"observation must have {self.obs_size} values, got shape {obs.shape}")
+        if isinstance(self.obs_mean, dict):
+            if not isinstance(obs, dict) or set(obs) != set(self.model.observation_space.spaces):
+                raise ValueError(
+                    f"observation must be a dict of {sorted(self.model.observation_space.spaces)}"
+                )
+        else:
+            obs = np.asarray(obs)
+            if obs.shape[-1] != self.obs_size:
+                raise ValueError(
+                    f"observation must have {self.obs_size} values, got shape {obs.shape}"
+                )
         action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
         return action, None
 
@@ -103,27 +131,46 @@ def load_policy(path: str | Path | None = None, env_id: str = DEFAULT_ENV) -> RL
         with open(stats_path, "rb") as fh:
             stats = pickle.load(fh)
         rms = stats.obs_rms
-        mean, var = np.asarray(rms.mean, dtype=np.float64), np.asarray(rms.var, dtype=np.float64)
+        mean: np.ndarray | dict[str, np.ndarray]
+        var: np.ndarray | dict[str, np.ndarray]
+        if isinstance(rms, dict):  # a Dict observation: statistics per scaled key
+            mean = {k: np.asarray(r.mean, dtype=np.float64) for k, r in rms.items()}
+            var = {k: np.asarray(r.var, dtype=np.float64) for k, r in rms.items()}
+        else:
+            mean = np.asarray(rms.mean, dtype=np.float64)
+            var = np.asarray(rms.var, dtype=np.float64)
         clip_obs, epsilon = float(stats.clip_obs), float(stats.epsilon)
     except Exception as exc:
         raise ValueError(
             f"{str(stats_path)!r} is not valid VecNormalize statistics: {type(exc).__name__}: {exc}"
         ) from None
     env_id, env_kwargs = _run_config(model_path.parent)
-    obs_size, act_size = _space_sizes(env_id)
-    if mean.shape != (obs_size,) or var.shape != (obs_size,):
+    obs_sizes, act_size = _space_sizes(env_id)
+    stat_sizes: dict[str | None, int] = (
+        {k: int(np.shape(v)[0]) for k, v in mean.items()}
+        if isinstance(mean, dict)
+        else {None: int(np.shape(mean)[0])}
+    )
+    if any(obs_sizes.get(k) != n for k, n in stat_sizes.items()):
         raise ValueError(
-            f"normalisation statistics {str(stats_path)!r} are for observations of "
-            f"shape {mean.shape}, {env_id} has ({obs_size},)"
+            f"normalisation statistics {str(stats_path)!r} are for observations "
+            f"{_sizes(stat_sizes)}; {env_id}, which the run's config.json names, has "
+            f"{_sizes(obs_sizes)}"
         )
 
     from stable_baselines3 import PPO, SAC
 
     model = None
     errors = []
+    # no replay buffer for acting (HER's needs the training env to be built)
+    inference: dict[str, Any] = {
+        "replay_buffer_class": None,
+        "replay_buffer_kwargs": {},
+        "buffer_size": 1,
+    }
     for cls in (PPO, SAC):
         try:
-            model = cls.load(str(model_path), device="cpu")
+            model = cls.load(str(model_path), device="cpu", custom_objects=inference)
             break
         except Exception as exc:
             errors.append(f"{cls.__name__}: {type(exc).__name__}: {exc}")
@@ -131,22 +178,40 @@ def load_policy(path: str | Path | None = None, env_id: str = DEFAULT_ENV) -> RL
         raise ValueError(
             f"cannot load {str(model_path)!r} as a PPO or SAC model ({'; '.join(errors)[:300]})"
         )
-    obs_shape = tuple(model.observation_space.shape or ())  # no shape: a Dict space
+    space = model.observation_space
+    model_sizes: dict[str | None, int] = (
+        {k: int(sub.shape[0]) for k, sub in space.spaces.items()}
+        if hasattr(space, "spaces")
+        else {None: int((space.shape or (0,))[0])}
+    )
     act_shape = tuple(model.action_space.shape or ())
-    if obs_shape != (obs_size,) or act_shape != (act_size,):
+    if model_sizes != obs_sizes or act_shape != (act_size,):
         raise ValueError(
-            f"model {str(model_path)!r} was trained for observations {obs_shape} and "
-            f"actions {act_shape}; {env_id} has ({obs_size},) and ({act_size},)"
+            f"model {str(model_path)!r} was trained for observations {_sizes(model_sizes)} "
+            f"and actions {act_shape}; {env_id} has {_sizes(obs_sizes)} and ({act_size},)"
         )
     return RLPolicy(model, mean, var, clip_obs, epsilon, env_kwargs, env_id)
 
 
-def _space_sizes(env_id: str) -> tuple[int, int]:
-    """(observation size, action size) of ``env_id`` (one env built to read them)."""
+def _sizes(sizes: dict[str | None, int]) -> str:
+    """``(35,)`` for a Box's size, ``{observation: 35, ...}`` for a Dict's."""
+    if list(sizes) == [None]:
+        return f"({sizes[None]},)"
+    return "{" + ", ".join(f"{k}: {v}" for k, v in sizes.items()) + "}"
+
+
+def _space_sizes(env_id: str) -> tuple[dict[str | None, int], int]:
+    """(observation sizes: ``{None: n}`` for a Box, per key for a Dict; action size) of
+    ``env_id`` (one env built to read them)."""
     env = env_class(env_id)()
     try:
-        obs_space, act_space = cast("Box", env.observation_space), cast("Box", env.action_space)
-        return int(obs_space.shape[0]), int(act_space.shape[0])
+        obs_space, act_space = env.observation_space, cast("Box", env.action_space)
+        sizes: dict[str | None, int] = (
+            {k: int(sub.shape[0]) for k, sub in obs_space.spaces.items()}
+            if hasattr(obs_space, "spaces")
+            else {None: int(cast("Box", obs_space).shape[0])}
+        )
+        return sizes, int(act_space.shape[0])
     finally:
         env.close()
 

@@ -9,6 +9,7 @@
 | ``CrawlerGoalDict-v0`` | ``goal`` | the goal task as a goal-conditioned ``Dict`` env (HER) |
 | ``CrawlerGoalDictMedium-v0`` | ``goal`` | the same, 10 % of BL and 10° |
 | ``CrawlerGoalDictLoose-v0`` | ``goal`` | the same, 30 % of BL and 30° |
+| ``CrawlerStages-v0`` | ``control.stage_env`` | the goal task, a gait-block primitive per step |
 
 ``CrawlerReconfigure-v0`` stays registered with that version's defaults (absolute actions,
 no near term, a success bonus of 10). A new task is one module here with a ``CrawlerEnv``
@@ -34,6 +35,7 @@ ENVS: dict[str, tuple[str, int]] = {
     "CrawlerGoalDict-v0": ("crawler_env.envs.goal:CrawlerGoalDictEnv", 3000),
     "CrawlerGoalDictMedium-v0": ("crawler_env.envs.goal:CrawlerGoalDictEnv", 3000),
     "CrawlerGoalDictLoose-v0": ("crawler_env.envs.goal:CrawlerGoalDictEnv", 3000),
+    "CrawlerStages-v0": ("crawler_env.control.stage_env:CrawlerStagesEnv", 80),
 }
 SPEC_KWARGS: dict[str, dict[str, Any]] = {
     # id: the arguments it is registered with (a task of a shared module)

@@ -37,7 +37,9 @@ TRAIN_SEED_STRIDE = 1000
 
 # What a run costs on a 2-core machine (the up-front estimate, ``estimate``).
 PPO_STEPS_PER_SECOND = 2500.0  # the TrainArgs defaults (`crawler bench` row 6a)
-SAC_STEPS_PER_SECOND_PER_ENV = 75.0  # one gradient step per vector step: 1,170/s with 16 envs
+SAC_GRADIENT_STEP_S = 0.02  # one SAC gradient step, batch 256 (with HER's relabelling)
+DEFAULT_ENV_STEP_S = 1 / 1200  # one step of a MuJoCo env of ours in one process
+ENV_STEP_S = {"CrawlerStages-v0": 1 / 13}  # one decision: a primitive of two stages
 EVAL_EPISODE_S = 0.5  # one validation episode of the policy on the default env, 500 steps
 EVAL_EPISODE_S_PER_STEP = EVAL_EPISODE_S / 500
 EPISODE_STEPS = ENVS[ENV_ID][1]  # the registered TimeLimit of the default env (500 steps)
@@ -45,7 +47,7 @@ LEARNER_BYTES = 400e6  # the learner's process: torch, SB3, MuJoCo, the model an
 WORKER_BYTES = 380e6  # a worker process (300 MB) and the forkserver's share (80 MB)
 ENV_BYTES = 6e6  # one environment (model, data, renderer-free)
 ROLLOUT_BYTES_PER_STEP = 2 * 196  # PPO's rollout buffer (float32) and its flattened copy
-REPLAY_BYTES = 640e6  # SAC's replay buffer of 1e6 transitions (float64 observations)
+REPLAY_BYTES_PER_TRANSITION = 640.0  # SAC's replay buffer (float64 observations)
 CHECKPOINT_BYTES_PER_PARAM = 12  # weights and Adam's two moments, float32
 MAX_ROLLOUT = 2**20
 """Most samples of a PPO rollout, n_steps x n_envs (about 400 MB of buffer)."""
@@ -196,6 +198,25 @@ class TrainArgs:
         hi=1.0,
         lo_open=True,
     )
+    reward_type: str = _arg(
+        "sparse",
+        "CrawlerGoalDict: the goal-conditioned reward, sparse (0 on success, else -1) or dense "
+        "(minus the distance in goal space)",
+        choices=("sparse", "dense"),
+    )
+    her_goals: int = _arg(
+        4,
+        "SAC on a goal-conditioned Dict env (CrawlerGoalDict): goals relabelled per stored "
+        "transition by hindsight experience replay ('future' strategy); 0 = no relabelling",
+        lo=0,
+        hi=16,
+    )
+    gradient_steps: int = _arg(
+        1, "SAC: gradient steps per vector step (of n_envs transitions)", lo=1, hi=64
+    )
+    buffer_size: int = _arg(
+        1_000_000, "SAC: transitions the replay buffer holds", lo=1000, hi=10_000_000
+    )
     switch_from: str = _arg(
         "",
         "CrawlerReconfigure: the modes the pads rest in before each episode, comma-separated "
@@ -244,6 +265,7 @@ class TrainArgs:
 
         check_choice("env", self.env, sorted([*ENVS, *LEGACY]))
         check_choice("algo", self.algo, ("ppo", "sac"))
+        check_choice("reward_type", self.reward_type, ("sparse", "dense"))
         check_choice("action_mode", self.action_mode, ("delta", "absolute"))
         check_choice("randomize", self.randomize, list(RANDOMIZATIONS))
         if self.switch_from:
@@ -345,10 +367,15 @@ class TrainArgs:
 
 
 def steps_per_second(args: TrainArgs) -> float:
-    """Training throughput measured on 2 cores with the default network."""
-    if args.algo == "ppo":
+    """Training throughput measured on 2 cores with the default network: PPO's, or SAC's
+    from the cost of an env step (``ENV_STEP_S``, per process) and of a gradient step."""
+    env_step_s = ENV_STEP_S.get(args.env, DEFAULT_ENV_STEP_S)
+    if args.algo == "ppo" and args.env not in ENV_STEP_S:
         return PPO_STEPS_PER_SECOND
-    return min(PPO_STEPS_PER_SECOND, SAC_STEPS_PER_SECOND_PER_ENV * args.n_envs)
+    per_vector_step = args.n_envs * env_step_s / args.processes + args.gradient_steps * (
+        SAC_GRADIENT_STEP_S if args.algo == "sac" else 0.0
+    )
+    return args.n_envs / per_vector_step
 
 
 def estimate(args: TrainArgs) -> dict[str, float]:
@@ -365,7 +392,7 @@ def estimate(args: TrainArgs) -> dict[str, float]:
         + (
             ROLLOUT_BYTES_PER_STEP * args.n_steps * args.n_envs
             if args.algo == "ppo"
-            else REPLAY_BYTES
+            else REPLAY_BYTES_PER_TRANSITION * args.buffer_size
         )
     )
     return {
@@ -472,7 +499,7 @@ def env_kwargs_of(args: TrainArgs) -> dict:
 
     takes = inspect.signature(env_class(args.env).__init__).parameters
     kwargs: dict = {"action_mode": args.action_mode}
-    for name in ("w_near", "near_scale", "w_success", "goal_spread"):
+    for name in ("w_near", "near_scale", "w_success", "goal_spread", "reward_type"):
         if name in takes:
             kwargs[name] = getattr(args, name)
     config = getattr(env_class(args.env), "CONFIG", None)
@@ -523,13 +550,26 @@ def _model_and_normalized_env(args: TrainArgs, venv):
         lr = args.learning_rate
         algos: dict[str, type[PPO] | type[SAC]] = {"ppo": PPO, "sac": SAC}
         algo_cls = algos[args.algo]
-        return algo_cls.load(
+        model = algo_cls.load(
             args.resume,
             env=venv,
             device="cpu",
             custom_objects={"learning_rate": lr, "lr_schedule": lambda _: lr},
-        ), venv
-    venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=args.gamma)
+        )
+        if isinstance(model, SAC) and hindsight(args, venv.observation_space):
+            # a checkpoint holds no replay buffer: HER samples once every env's first
+            # episode of the resumed run has ended
+            model.learning_starts = model.num_timesteps + args.episode_steps * args.n_envs
+        return model, venv
+    her = hindsight(args, venv.observation_space)
+    venv = VecNormalize(
+        venv,
+        norm_obs=True,
+        norm_reward=not her,  # relabelled rewards are recomputed from the goals, unscaled
+        clip_obs=10.0,
+        gamma=args.gamma,
+        norm_obs_keys=normalized_keys(venv.observation_space),
+    )
     lr0 = args.learning_rate
     # SB3 calls the schedule with the remaining progress, 1 at the start, 0 at the end.
     schedule = (lambda remaining: lr0 * remaining) if args.anneal_lr else lr0
@@ -544,7 +584,7 @@ def _model_and_normalized_env(args: TrainArgs, venv):
     )
     if args.algo == "ppo":
         return PPO(
-            "MlpPolicy",
+            policy_name(venv.observation_space),
             venv,
             n_steps=args.n_steps,
             n_epochs=args.n_epochs,
@@ -554,7 +594,62 @@ def _model_and_normalized_env(args: TrainArgs, venv):
             use_sde=args.use_sde,
             **common,
         ), venv
-    return SAC("MlpPolicy", venv, **common), venv
+    her_kwargs: dict[str, Any] = {}
+    if her:
+        from stable_baselines3 import HerReplayBuffer
+
+        her_kwargs = dict(
+            # HER samples from finished episodes only: every env's first one ends by then
+            learning_starts=args.episode_steps * args.n_envs,
+            replay_buffer_class=HerReplayBuffer,
+            replay_buffer_kwargs=dict(
+                n_sampled_goal=args.her_goals, goal_selection_strategy="future"
+            ),
+        )
+    return SAC(
+        policy_name(venv.observation_space),
+        venv,
+        gradient_steps=args.gradient_steps,
+        buffer_size=args.buffer_size,
+        **her_kwargs,
+        **common,
+    ), venv
+
+
+def goal_conditioned(space: Any) -> bool:
+    """True for a goal-conditioned ``Dict`` observation (``observation``, ``achieved_goal``,
+    ``desired_goal``: the Gymnasium-Robotics convention)."""
+    from gymnasium import spaces
+
+    return isinstance(space, spaces.Dict) and {"achieved_goal", "desired_goal"} <= set(space)
+
+
+def hindsight(args: TrainArgs, space: Any) -> bool:
+    """Whether the run relabels goals (SAC, ``her_goals`` > 0, a goal-conditioned env)."""
+    return args.algo == "sac" and args.her_goals > 0 and goal_conditioned(space)
+
+
+def policy_name(space: Any) -> str:
+    """SB3's policy for the observation space: ``MultiInputPolicy`` for a ``Dict``."""
+    from gymnasium import spaces
+
+    return "MultiInputPolicy" if isinstance(space, spaces.Dict) else "MlpPolicy"
+
+
+def normalized_keys(space: Any) -> list[str] | None:
+    """The keys of a ``Dict`` observation ``VecNormalize`` scales: ``observation`` alone in a
+    goal-conditioned one (the goals stay in their units, so that relabelling and
+    ``compute_reward`` see what the env sees); None (all) otherwise."""
+    return ["observation"] if goal_conditioned(space) else None
+
+
+def observation_sizes(space: Any) -> int | dict[str, int]:
+    """The observation's size (a ``Dict``'s: per key), as config.json records it."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Dict):
+        return {key: int(np.prod(sub.shape or (1,))) for key, sub in space.spaces.items()}
+    return int(np.prod(space.shape or (1,)))
 
 
 def _callbacks(args: TrainArgs, eval_env, run_dir: Path) -> tuple[list, Any]:
@@ -632,7 +727,13 @@ def train(args: TrainArgs) -> dict:
         )
 
         model, venv = _model_and_normalized_env(args, venv)
-        eval_env = VecNormalize(eval_env, training=False, norm_reward=False, clip_obs=10.0)
+        eval_env = VecNormalize(
+            eval_env,
+            training=False,
+            norm_reward=False,
+            clip_obs=10.0,
+            norm_obs_keys=normalized_keys(eval_env.observation_space),
+        )
 
         with atomic_open(run_dir / "config.json") as fh:
             json.dump(
@@ -642,7 +743,7 @@ def train(args: TrainArgs) -> dict:
                     "env_kwargs": env_kwargs,
                     "robot_params": robot_params_of(env_kwargs),
                     "randomize_ranges": None if ranges is None else dataclasses.asdict(ranges),
-                    "observation_size": int(venv.observation_space.shape[0]),
+                    "observation_size": observation_sizes(venv.observation_space),
                     "action_size": int(venv.action_space.shape[0]),
                 },
                 fh,

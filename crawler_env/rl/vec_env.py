@@ -59,6 +59,13 @@ class _Shard(DummyVecEnv):
         )
 
 
+def _concatenate(parts: Sequence[Any]) -> Any:
+    """The shards' observations as one batch: arrays end to end, a ``Dict`` space's key by key."""
+    if isinstance(parts[0], dict):
+        return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+    return np.concatenate(parts)
+
+
 MAX_PROCESSES = 16
 """Most processes of a ``ShardedVecEnv``: each holds about 300 MB (torch, SB3, MuJoCo)."""
 
@@ -154,7 +161,7 @@ class ShardedVecEnv(VecEnv):
         self.waiting = False
         obs, rewards, dones, infos = zip(*results, strict=True)
         return (
-            np.concatenate(obs),
+            _concatenate(obs),
             np.concatenate(rewards),
             np.concatenate(dones),
             [info for shard in infos for info in shard],
@@ -170,7 +177,7 @@ class ShardedVecEnv(VecEnv):
         self.reset_infos = [info for _, infos in results for info in infos]
         self._reset_seeds()
         self._reset_options()
-        return np.concatenate([obs for obs, _ in results])
+        return _concatenate([obs for obs, _ in results])
 
     def terminate(self) -> None:
         """Stop the workers at once (after Ctrl-C: a step may be half sent or received)."""

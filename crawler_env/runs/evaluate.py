@@ -7,7 +7,8 @@ for a controller, the function that runs one, and the summary. Every summary has
 
 * ``CrawlerReconfigure-v1``: the held-out tasks of ``evaluation.held_out_tasks``, the same
   number from each corrector region 2, 1, 3, 4; the summary adds ``by_region``;
-* ``CrawlerGoal-v0``: the held-out goals of ``locomotion_eval.held_out_goals``;
+* ``CrawlerGoal-v0``, the goal-conditioned ``CrawlerGoalDict*`` ladder and ``CrawlerStages-v0``:
+  the held-out goals of ``locomotion_eval.held_out_goals``, each at its env's tolerance;
 * ``CrawlerLocomotion-v0``: the forward task, one episode per seed of
   ``locomotion_eval.FORWARD_SEEDS`` (it starts from the same state every time: no success,
   speed, slip and cost of transport).
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from crawler_env import ENV_ID, GOAL_ENV_ID, LOCOMOTION_ENV_ID
+from crawler_env.control.registry import GOAL_DICT, STAGES
 from crawler_env.runs import evaluation as reconfigure
 from crawler_env.runs import locomotion_eval as locomotion
 
@@ -64,11 +66,14 @@ def _reconfigure_jobs(controller: str, episodes: int, model: str | None) -> list
     return reconfigure.episode_jobs(controller, tasks, model)
 
 
-def _goal_jobs(controller: str, episodes: int, model: str | None) -> list:
-    return [
-        locomotion.LocomotionJob(controller, GOAL_ENV_ID, goal, 0, model)
-        for goal in locomotion.held_out_goals(episodes)
-    ]
+def _goal_jobs(env_id: str) -> Callable[[str, int, str | None], list]:
+    def jobs(controller: str, episodes: int, model: str | None) -> list:
+        return [
+            locomotion.LocomotionJob(controller, env_id, goal, 0, model)
+            for goal in locomotion.held_out_goals(episodes)
+        ]
+
+    return jobs
 
 
 def _forward_jobs(controller: str, episodes: int, model: str | None) -> list:
@@ -98,15 +103,18 @@ EVALUATIONS: dict[str, EnvEvaluation] = {
         reconfigure.run_job,
         reconfigure.summarize,
     ),
-    GOAL_ENV_ID: EnvEvaluation(
-        GOAL_ENV_ID,
-        "held-out goals drawn with a fixed seed from the env's distribution",
-        40,
-        (1, 1000),
-        _goal_jobs,
-        locomotion.run_job,
-        _locomotion_summary("goal"),
-    ),
+    **{
+        env_id: EnvEvaluation(
+            env_id,
+            "held-out goals drawn with a fixed seed from the env's distribution",
+            40,
+            (1, 1000),
+            _goal_jobs(env_id),
+            locomotion.run_job,
+            _locomotion_summary("goal"),
+        )
+        for env_id in (GOAL_ENV_ID, *GOAL_DICT, STAGES)
+    },
     LOCOMOTION_ENV_ID: EnvEvaluation(
         LOCOMOTION_ENV_ID,
         "the forward task from its one start state",

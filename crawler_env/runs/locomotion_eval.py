@@ -18,11 +18,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID
+from crawler_env.envs.goal import TOLERANCES
 from crawler_env.envs.locomotion import GOAL_DISTANCE_BL
 from crawler_env.model.params import DEFAULT_BODY_LENGTH_M
 from crawler_env.runs.rollout import rollout
@@ -70,6 +71,9 @@ class LocomotionMetrics:
     final_heading_error_deg: float | None
     steps: int
     wall_time_s: float
+    first_within_s: dict[str, float | None] | None = None
+    """Goal task: the first time [s] the pose came within each level of the tolerance ladder
+    (``crawler_env.envs.goal.TOLERANCES``), None where it never did."""
 
 
 _CACHE: dict[tuple, tuple] = {}
@@ -93,10 +97,21 @@ def run_episode(env, controller, job: LocomotionJob, on_step=None) -> Locomotion
     is called as ``rollout``'s hook too."""
     u = env.unwrapped
     modes: list[list[float]] = []
-    structure = u.observation_structure["support_modes"]
+    structure = u.observation_structure.get("support_modes")  # none in the stage env's
+
+    within: dict[str, float | None] = dict.fromkeys(TOLERANCES)
 
     def record(env_, obs, action, info) -> None:
-        modes.append(obs[structure].tolist())
+        if isinstance(obs, dict):  # a goal-conditioned env's
+            obs = obs["observation"]
+        if structure is not None:
+            modes.append(obs[structure].tolist())
+        if job.goal is not None and "distance_to_goal_bl" in info:
+            for level, (tol_bl, tol_deg) in TOLERANCES.items():
+                if within[level] is None and (
+                    info["distance_to_goal_bl"] <= tol_bl and info["heading_error_deg"] <= tol_deg
+                ):
+                    within[level] = float(info.get("time_s", info.get("sim_time_s", 0.0)))
         if on_step is not None:
             on_step(env_, obs, action, info)
 
@@ -108,7 +123,7 @@ def run_episode(env, controller, job: LocomotionJob, on_step=None) -> Locomotion
     )
     info = episode.final_info
     bl = float(u.l0_m.sum())
-    t = float(info.get("time_s", episode.steps * u.dt))
+    t = float(info.get("time_s", info.get("sim_time_s", episode.steps * getattr(u, "dt", 0.0))))
     x0, y0 = episode.reset_info["x_m"], episode.reset_info["y_m"]
     x, y = info["x_m"], info["y_m"]
     if job.goal is None:
@@ -120,7 +135,8 @@ def run_episode(env, controller, job: LocomotionJob, on_step=None) -> Locomotion
         speed = straight / t if info.get("is_success") else 0.0
     m = np.array(modes)
     per_support = np.abs(np.diff(m, axis=0)).sum(axis=0) if len(m) > 1 else np.zeros(4)
-    cycles = float(per_support.max() / 2.0)  # round trips of the support switching most
+    cycles = float(info.get("switch_cycles", per_support.max() / 2.0))  # round trips of the
+    # support switching most (the stage env counts them inside its steps)
     cot = info.get("cost_of_transport")
     return LocomotionMetrics(
         controller=job.controller,
@@ -140,6 +156,7 @@ def run_episode(env, controller, job: LocomotionJob, on_step=None) -> Locomotion
         final_heading_error_deg=None if job.goal is None else float(info["heading_error_deg"]),
         steps=episode.steps,
         wall_time_s=episode.wall_time_s,
+        first_within_s=None if job.goal is None else within,
     )
 
 
@@ -196,7 +213,7 @@ def summarize(episodes: Sequence[LocomotionMetrics]) -> dict:
     forward = [e for e in episodes if e.goal is None]
     goal = [e for e in episodes if e.goal is not None]
     reached = [e for e in goal if e.success]
-    out = {}
+    out: dict[str, dict[str, Any]] = {}
     if forward:
         out["forward"] = {
             "episodes": len(forward),
@@ -222,8 +239,19 @@ def summarize(episodes: Sequence[LocomotionMetrics]) -> dict:
             "mean_max_slip_fixed_rel": mean(e.max_slip_fixed_rel for e in goal),
             "energy_j": mean(e.energy_j for e in reached),
             "final_distance_bl": mean(e.final_distance_bl for e in goal),
+            "success_by_level": {
+                level: sum(_within(e, level) is not None for e in goal) / len(goal)
+                for level in TOLERANCES
+            },
+            "time_to_goal_by_level_s": {
+                level: mean(_within(e, level) for e in goal) for level in TOLERANCES
+            },
         }
     return out
+
+
+def _within(e: LocomotionMetrics, level: str) -> float | None:
+    return None if e.first_within_s is None else e.first_within_s.get(level)
 
 
 def as_dicts(episodes: Sequence[LocomotionMetrics]) -> list[dict]:
@@ -370,6 +398,31 @@ def record_forward(
         from crawler_env.viz.video import FrameGrabber
 
         with FrameGrabber(until_s=gif_seconds) as grab:
+            metrics = run_episode(env, ctrl, job, on_step=grab)
+            grab.save(gif_path)
+        return metrics
+    finally:
+        env.close()
+
+
+def record_goal(
+    controller: str,
+    env_id: str,
+    goal: tuple[float, float, float],
+    gif_path,
+    model: str | None = None,
+) -> LocomotionMetrics:
+    """One goal episode of ``controller`` on ``env_id`` as an animated GIF (the chase camera
+    of ``crawler_env.viz.video`` keeps the robot in frame)."""
+    from crawler_env.control.registry import load_controller, make_env
+    from crawler_env.viz.video import FrameGrabber
+
+    spec = load_controller(controller, model, env=env_id)
+    env = make_env(controller, spec, env_id)
+    try:
+        ctrl = spec.make(env)
+        job = LocomotionJob(controller, env_id, goal, 0, model)
+        with FrameGrabber(speedup=4.0) as grab:
             metrics = run_episode(env, ctrl, job, on_step=grab)
             grab.save(gif_path)
         return metrics

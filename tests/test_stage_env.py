@@ -1,0 +1,239 @@
+"""The learner over the gait block's stages: the primitives, the stage env, its controller."""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import crawler_env
+from controllers.gait.catalogue import GaitSettings
+from controllers.gait.primitives import (
+    ACTION_SIZE,
+    PRIMITIVES,
+    Primitive,
+    PrimitiveGait,
+    PrimitiveScales,
+    decode,
+    encode,
+)
+from controllers.gait.stages import ChainState, body_pose
+from crawler_env.control.stage_env import HEADING_BL_PER_RAD, CrawlerStagesEnv, StageRewards
+from crawler_env.model.params import RobotParams
+
+BL = float(sum(RobotParams().l0_m))
+STAGES = "CrawlerStages-v0"
+
+
+def _settings() -> GaitSettings:
+    p = RobotParams()
+    return GaitSettings(l_min_m=p.l_min_m, l_max_m=p.l_max_m, body_length_m=BL)
+
+
+def _straight() -> ChainState:
+    return ChainState(np.zeros(2), np.asarray(RobotParams().l0_m), np.zeros(3))
+
+
+# --- the primitives (pure numpy) -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "primitive",
+    [
+        Primitive("crawl", distance_m=0.1),
+        Primitive("crawl", distance_m=-0.2),
+        Primitive("step", dx_m=0.05, dy_m=-0.1, dpsi_rad=math.radians(30.0)),
+        Primitive("approach"),
+    ],
+)
+def test_decode_inverts_encode(primitive):
+    assert decode(encode(primitive, BL), BL) == pytest.approx(primitive)
+
+
+@pytest.mark.parametrize(
+    ("action", "match"),
+    [
+        (np.zeros(ACTION_SIZE + 1), r"has 6 entries"),
+        (
+            np.r_[np.zeros(ACTION_SIZE - 1), np.nan],
+            r"action\[5\]=nan is outside the allowed range \[-1, 1\]",
+        ),
+        (
+            np.r_[1.5, np.zeros(ACTION_SIZE - 1)],
+            r"action\[0\]=1.5 is outside the allowed range \[-1, 1\]",
+        ),
+    ],
+)
+def test_a_stage_action_outside_its_bounds_is_refused_naming_it(action, match):
+    with pytest.raises(ValueError, match=match):
+        decode(action, BL)
+
+
+def test_the_highest_score_picks_the_kind():
+    for k, kind in enumerate(PRIMITIVES):
+        a = np.zeros(ACTION_SIZE)
+        a[k] = 0.5
+        assert decode(a, BL).kind == kind
+
+
+@pytest.mark.parametrize("distance_bl", [0.1, 0.3, -0.25])
+def test_a_crawl_primitive_plans_the_distance_along_the_heading(distance_bl):
+    """Reach, then pull from where the reach ends: the pose moves by the distance (the
+    quasi-static kinematics), both stages on the line, the rear support fixed first."""
+    gait = PrimitiveGait(_settings(), Primitive("crawl", distance_m=distance_bl * BL))
+    start = _straight()
+    first = gait.stage(0, start)
+    assert first is not None
+    assert first.fixed == (
+        (True, False, False, False) if distance_bl > 0 else (False, False, False, True)
+    )
+    reached = _after(start, first)
+    second = gait.stage(1, reached)
+    assert second is not None and second.fixed == tuple(reversed(first.fixed))
+    end = _after(reached, second)
+    x0 = body_pose(start.points())[0]
+    x1, y1, h1 = body_pose(end.points())
+    assert x1 - x0 == pytest.approx(distance_bl * BL, abs=1e-9)
+    assert (y1, h1) == pytest.approx((0.0, 0.0), abs=1e-12)
+    assert gait.stage(2, end) is None
+
+
+def _after(start: ChainState, stage) -> ChainState:
+    """The chain at the stage's target with its anchored support held."""
+    from controllers.paper.kinematics import chain_points
+
+    pts = chain_points(np.zeros(2), np.asarray(stage.l_target_m), np.asarray(stage.phi_target_rad))
+    a = stage.anchors[0] - 1
+    o1 = start.points()[a] - pts[a]
+    return ChainState(o1, np.asarray(stage.l_target_m), np.asarray(stage.phi_target_rad))
+
+
+def test_primitive_scales_are_validated():
+    with pytest.raises(ValueError, match="turn_max_deg"):
+        PrimitiveScales(turn_max_deg=120.0)
+
+
+# --- the stage env in physics ---------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = crawler_env.make(STAGES)
+    yield e
+    e.close()
+
+
+def _act(primitive: Primitive) -> np.ndarray:
+    return encode(primitive, BL).astype(np.float32)
+
+
+def test_one_step_is_one_crawl_cycle_in_physics_with_the_supports_held(env):
+    obs, info0 = env.reset(seed=3, options={"goal": (1.5, 0.0, 0.0)})
+    assert obs.shape == (11,) and info0["decisions"] == 0
+    d = 0.3 * BL
+    obs, reward, terminated, truncated, info = env.step(_act(Primitive("crawl", distance_m=d)))
+    assert info["primitive"] == "crawl"
+    assert info["stages"] == ["reach ahead", "pull ahead"]
+    assert info["elapsed_s"] == pytest.approx(2 * (1.3 + 0.2), abs=0.05)
+    assert info["x_m"] - info0["x_m"] == pytest.approx(d, rel=0.05)
+    assert info["max_slip_fixed_rel"] < 0.01
+    assert not (terminated or truncated)
+    r = StageRewards()
+    before = info0["distance_to_goal_bl"] + HEADING_BL_PER_RAD * math.radians(
+        info0["heading_error_deg"]
+    )
+    after = info["distance_to_goal_bl"] + HEADING_BL_PER_RAD * math.radians(
+        info["heading_error_deg"]
+    )
+    want = (
+        r.w_progress * (before - after)
+        - r.w_time * info["elapsed_s"]
+        - r.w_slip * info["max_slip_fixed_rel"]
+    )
+    assert reward == pytest.approx(want)
+    # the observation: the goal in the robot's frame, nearer by the crawl
+    assert obs[0] == pytest.approx((1.5 - info["x_m"]) / BL, abs=0.01)
+
+
+def test_a_backward_crawl_moves_the_robot_backward(env):
+    _, info0 = env.reset(seed=3, options={"goal": (-1.0, 0.0, 0.0)})
+    _, reward, *_, info = env.step(_act(Primitive("crawl", distance_m=-0.3 * BL)))
+    assert info["stages"] == ["reach back", "pull back"]
+    assert info["x_m"] - info0["x_m"] == pytest.approx(-0.3 * BL, rel=0.05)
+    assert reward > 0  # progress towards the goal behind
+
+
+def test_approach_reaches_a_near_goal_at_the_tight_tolerance_and_terminates(env):
+    env.reset(seed=0, options={"goal": (0.06, 0.04, 10.0)})
+    for _ in range(6):
+        _, reward, terminated, truncated, info = env.step(_act(Primitive("approach")))
+        if terminated:
+            break
+    assert terminated and info["is_success"] and not truncated
+    assert info["distance_to_goal_bl"] <= 0.03 and info["heading_error_deg"] <= 3.0
+    assert reward > StageRewards().w_success - 1.0
+
+
+def test_a_refused_primitive_moves_nothing_and_costs_the_refusal(env, monkeypatch):
+    """A first stage the message module refuses (its target leaves the drives' limits): no
+    step is taken, and the reward is the refusal's cost alone."""
+    import dataclasses
+
+    original = PrimitiveGait._first
+
+    def beyond_the_limits(self, start):
+        stage = original(self, start)
+        return dataclasses.replace(stage, l_target_m=(0.5, 0.5, 0.5))
+
+    monkeypatch.setattr(PrimitiveGait, "_first", beyond_the_limits)
+    _, info0 = env.reset(seed=0, options={"goal": (1.0, 0.0, 0.0)})
+    _, reward, terminated, truncated, info = env.step(_act(Primitive("crawl", distance_m=0.1)))
+    assert info["refused"] and info["stages"] == []
+    assert info["elapsed_s"] == 0.0 and info["x_m"] == info0["x_m"]
+    assert reward == pytest.approx(-StageRewards().w_refused)
+    assert not (terminated or truncated)
+
+
+def test_seeded_episodes_are_bitwise_identical():
+    runs = []
+    for _ in range(2):
+        e = crawler_env.make(STAGES)
+        obs, _ = e.reset(seed=11)
+        rng = np.random.default_rng(5)
+        trace = [obs]
+        for _ in range(3):
+            obs, r, *_ = e.step(rng.uniform(-1, 1, ACTION_SIZE).astype(np.float32))
+            trace += [obs, np.array([r])]
+        runs.append(np.concatenate(trace))
+        e.close()
+    assert np.array_equal(runs[0], runs[1])
+
+
+@pytest.mark.slow
+def test_the_stage_env_passes_check_env_and_pickles():
+    e = gym.make(STAGES).unwrapped
+    check_env(e, skip_render_check=True)
+    for clone in (pickle.loads(pickle.dumps(e)), copy.deepcopy(e)):
+        a, _ = e.reset(seed=1)
+        b, _ = clone.reset(seed=1)
+        assert np.array_equal(a, b)
+        act = _act(Primitive("crawl", distance_m=0.1))
+        assert np.array_equal(e.step(act)[0], clone.step(act)[0])
+
+
+def test_bad_arguments_are_refused_naming_the_value():
+    with pytest.raises(ValueError, match="tolerance"):
+        CrawlerStagesEnv(tolerance="lax")
+    with pytest.raises(ValueError, match="w_time"):
+        CrawlerStagesEnv(w_time=-1.0)
+    e = CrawlerStagesEnv()
+    e.reset(seed=0)
+    with pytest.raises(ValueError, match=r"outside the allowed range \[-1, 1\]"):
+        e.step(np.full(ACTION_SIZE, 2.0, np.float32))
+    with pytest.raises(ValueError, match="goal"):
+        e.reset(options={"goal": (9.0, 0.0, 0.0)})
