@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 import crawler_env
-from controllers.gait.primitives import Primitive, encode
-from crawler_env.control.stage_env import StagePolicy
+from crawler_env.control.stage_env import ScriptedChooser, StagePolicy
 from crawler_env.rl.train import TrainArgs, latest_checkpoint, train
 
 LOOSE = "CrawlerGoalDictLoose-v0"
@@ -91,31 +90,13 @@ def test_a_policy_for_another_env_is_refused_naming_both(tmp_path):
         load_policy(run)
 
 
-def _expert(obs: np.ndarray) -> np.ndarray:
-    """A scripted chooser: crawl straight at the goal, forward or backward (whichever needs
-    less turning), turning first by steps; approach once near."""
-    gx, gy = obs[0], obs[1]
-    d = math.hypot(gx, gy)
-    if d > 0.25:
-        bearing = math.atan2(gy, gx)
-        back = abs(bearing) > math.pi / 2
-        aim = bearing - math.copysign(math.pi, bearing) if back else bearing
-        if abs(aim) > math.radians(8.0):
-            return encode(Primitive("step", dpsi_rad=max(-0.78, min(0.78, aim))), BL)
-        return encode(Primitive("crawl", distance_m=(-1.0 if back else 1.0) * (d - 0.1) * BL), BL)
-    return encode(Primitive("approach"), BL)
-
-
-class _Scripted:
-    def predict(self, obs, deterministic=True):
-        return _expert(np.asarray(obs)), None
-
-
 def test_the_stage_policy_drives_crawler_goal_and_reaches_a_goal_behind_by_crawling_back():
+    """The scripted chooser (goto's rules with backward crawling) through ``StagePolicy``:
+    a goal 1.5 BL behind is reached without turning round."""
     from crawler_env.runs.rollout import rollout
 
     env = crawler_env.make("CrawlerGoal-v0", action_mode="absolute")
-    controller = StagePolicy(_Scripted(), env)
+    controller = StagePolicy(ScriptedChooser(), env)
     episode = rollout(env, controller, seed=0, options={"goal": (-0.9, 0.1, 0.0)}, history=False)
     assert episode.success
     assert "crawl" in controller.primitives
@@ -123,3 +104,93 @@ def test_the_stage_policy_drives_crawler_goal_and_reaches_a_goal_behind_by_crawl
     assert episode.final_info["max_slip_fixed_m"] / 0.2 < 0.01
     # it never turned round: the heading stayed within the tolerance of the start's
     assert abs(episode.final_info["heading_deg"]) <= 3.0
+
+
+# --- the comparison ---------------------------------------------------------------------------------
+
+
+def test_compare_goals_measures_every_ladder_level_from_one_episode(tmp_path, cli_with):
+    """The gait block on CrawlerGoal-v0 reaches the tight level, so every looser one too,
+    and each sooner than the next."""
+    main = cli_with("compare_goals_cmd")
+    args = ["compare-goals", "--controllers", "gait", "--goals", "2", "--map-step", "3"]
+    assert main([*args, "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "compare_goals.json").read_text())
+    s = data["summaries"]["gait"]
+    assert s["env_id"] == "CrawlerGoal-v0" and s["episodes"] == 2
+    assert s["success_by_level"] == {"loose": 1.0, "medium": 1.0, "tight": 1.0}
+    t = s["time_to_goal_by_level_s"]
+    assert 0 < t["loose"] <= t["medium"] <= t["tight"] == pytest.approx(s["time_to_goal_s"])
+    assert (
+        "| gait | CrawlerGoal-v0 | 100% / 100% / 100% |"
+        in (tmp_path / "compare_goals.md").read_text()
+    )
+    assert (tmp_path / "goal_success_maps.png").stat().st_size > 0
+    assert len(data["maps"]["gait"]) == 4
+
+
+def test_compare_goals_refuses_an_unknown_controller_and_writes_nothing(tmp_path, cli_with, capsys):
+    main = cli_with("compare_goals_cmd")
+    out = tmp_path / "o"
+    assert main(["compare-goals", "--controllers", "gait,analytic", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "unknown ['analytic']" in err and "'sac-her'" in err and "'stages'" in err
+    assert not out.exists()
+
+
+# --- the stage learner ---------------------------------------------------------------------------
+
+
+def _stage_return(policy, episodes: int = 2) -> float:
+    env = crawler_env.make("CrawlerStages-v0", goal=(1.5, 0.0, 0.0), episode_time_s=15.0)
+    total = 0.0
+    for k in range(episodes):
+        obs, _ = env.reset(seed=100 + k)
+        done = False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(policy(obs))
+            total += reward
+            done = terminated or truncated
+    return total / episodes
+
+
+@pytest.mark.slow
+def test_sac_on_the_stage_env_learns_to_crawl_to_a_goal_ahead():
+    """400 decisions of SAC from scratch: the deterministic policy's return beats the random
+    policy's on the same goal (1.5 BL ahead, 15 s)."""
+    from stable_baselines3 import SAC
+
+    env = crawler_env.make("CrawlerStages-v0", goal=(1.5, 0.0, 0.0), episode_time_s=15.0)
+    rng = np.random.default_rng(0)
+    random_return = _stage_return(lambda obs: rng.uniform(-1, 1, 6).astype(np.float32))
+    model = SAC("MlpPolicy", env, seed=0, learning_starts=100, gradient_steps=2, batch_size=128)
+    model.learn(400)
+    learned = _stage_return(lambda obs: model.predict(obs, deterministic=True)[0])
+    assert learned > random_return + 5.0, (learned, random_return)
+
+
+def test_demonstrations_fill_the_replay_buffer_and_are_refused_elsewhere(tmp_path):
+    """``crawler train --demonstrations``: the scripted chooser's transitions are in SAC's
+    buffer before training, unnormalised; PPO or an env without a demonstrator is refused."""
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from crawler_env.rl.train import make_env_fn, store_demonstrations
+
+    args = TrainArgs(
+        algo="sac", env="CrawlerStages-v0", action_mode="absolute", n_envs=2,
+        n_processes=1, demonstrations=2, eval_freq=0, checkpoint_freq=0,
+    )  # fmt: skip
+    venv = VecNormalize(
+        DummyVecEnv([make_env_fn(k, 0, {"action_mode": "absolute"}, args.env) for k in range(2)])
+    )
+    model = SAC("MlpPolicy", venv, buffer_size=1000)
+    stored = store_demonstrations(model, venv, args)
+    assert stored == model.replay_buffer.size() * 2 >= 4
+    goal = model.replay_buffer.observations[: model.replay_buffer.size(), 0, :2]
+    assert np.abs(goal).max() > 0.25  # the goal in BL, not a normalised value near 0
+    demo = ScriptedChooser()
+    first = model.replay_buffer.observations[0, 0]
+    assert np.allclose(model.replay_buffer.actions[0, 0], demo.predict(first)[0])
+    with pytest.raises(ValueError, match="--demonstrations applies to SAC"):
+        store_demonstrations(model, venv, TrainArgs(env="CrawlerGoal-v0", demonstrations=1))

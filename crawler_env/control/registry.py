@@ -160,6 +160,15 @@ CONTROLLERS: dict[str, Entry] = {
         envs=("CrawlerGoal-v0", STAGES),
         policy_env=STAGES,
     ),
+    "stages-scripted": Entry(
+        "crawler_env.control.stage_env:scripted_spec",
+        "goto's rules with backward crawling as a chooser of the same primitives (the stage "
+        "learner's demonstrator)",
+        options=("env",),
+        episode_s=1.0,
+        memory_bytes=0.15e9,
+        envs=("CrawlerGoal-v0", STAGES),
+    ),
     "rl-dr": Entry(
         "crawler_env.control.rl_policy:randomized_spec",
         "the shipped RL policy fine-tuned with domain randomisation (crawler train "

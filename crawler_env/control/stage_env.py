@@ -32,6 +32,7 @@ from controllers.gait.primitives import (
     PrimitiveGait,
     PrimitiveScales,
     decode,
+    encode,
 )
 from controllers.gait.stages import body_pose
 from controllers.validation import check_choice, check_scalar
@@ -254,6 +255,13 @@ class CrawlerStagesEnv(gym.Env):
         self._info: dict[str, Any] = {}
         self._decisions = 0
 
+    @staticmethod
+    def demonstrator(**env_kwargs: Any) -> ScriptedChooser:
+        """The scripted chooser whose episodes ``crawler train --demonstrations`` stores in
+        SAC's replay buffer before training."""
+        scales = env_kwargs.get("scales")
+        return ScriptedChooser(scales if isinstance(scales, PrimitiveScales) else None)
+
     @property
     def reset_options(self) -> frozenset[str]:
         """The reset options it takes: ``CrawlerGoal``'s (``goal``, ``perturbation``)."""
@@ -392,7 +400,62 @@ class StagePolicy:
         return action, None
 
 
+class ScriptedChooser:
+    """Goto's rules as a chooser of primitives, with backward crawling: a demonstrator for
+    the stage learner and a baseline beside it (SB3 ``predict`` on the stage observation).
+
+    Far from the goal (more than ``near_bl``), turn by steps of at most 45° until the goal
+    lies within ``aim_deg`` of the heading or of the tail's direction, then crawl towards it,
+    forward or backward, to within ``near_bl / 2``; near it, approach (goto's fine steps).
+    """
+
+    def __init__(
+        self,
+        scales: PrimitiveScales | None = None,
+        near_bl: float = 0.25,
+        aim_deg: float = 8.0,
+        body_length_m: float = 0.6,
+    ) -> None:
+        self.scales = scales or PrimitiveScales()
+        self.near_bl, self.aim_rad = near_bl, math.radians(aim_deg)
+        self.body_length_m = body_length_m
+
+    def choose(self, obs: np.ndarray) -> Primitive:
+        """The primitive for one stage observation."""
+        gx, gy = float(obs[0]), float(obs[1])
+        distance = math.hypot(gx, gy)
+        if distance <= self.near_bl:
+            return Primitive("approach")
+        bearing = math.atan2(gy, gx)
+        back = abs(bearing) > math.pi / 2
+        aim = bearing - math.copysign(math.pi, bearing) if back else bearing
+        if abs(aim) > self.aim_rad:
+            turn = math.radians(self.scales.turn_max_deg)
+            return Primitive("step", dpsi_rad=max(-turn, min(turn, aim)))
+        along = (distance - 0.5 * self.near_bl) * self.body_length_m
+        return Primitive("crawl", distance_m=-along if back else along)
+
+    def predict(
+        self, obs: np.ndarray, state=None, episode_start=None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
+        obs = np.asarray(obs, dtype=float)
+        if obs.ndim == 2:
+            return np.stack([self.predict(o)[0] for o in obs]), None
+        return encode(self.choose(obs), self.body_length_m, self.scales).astype(np.float32), None
+
+
 STAGES_ENV_ID = "CrawlerStages-v0"
+
+
+def scripted_spec(env: str = "CrawlerGoal-v0") -> ControllerSpec:
+    """The registry's entry ``stages-scripted``: ``ScriptedChooser`` choosing primitives on
+    ``CrawlerGoal-v0``, or acting on ``CrawlerStages-v0`` itself."""
+    chooser = ScriptedChooser()
+    if env == STAGES_ENV_ID:
+        return ControllerSpec(make=lambda env: chooser, env_kwargs={})
+    return ControllerSpec(
+        make=lambda env: StagePolicy(chooser, env), env_kwargs={"action_mode": "absolute"}
+    )
 
 
 def spec(model: str | Path | None = None, env: str = "CrawlerGoal-v0") -> ControllerSpec:
@@ -423,7 +486,9 @@ __all__ = [
     "PRIMITIVES",
     "CrawlerStagesEnv",
     "PrimitiveRunner",
+    "ScriptedChooser",
     "StagePolicy",
     "StageRewards",
+    "scripted_spec",
     "spec",
 ]

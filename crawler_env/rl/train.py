@@ -217,6 +217,22 @@ class TrainArgs:
     buffer_size: int = _arg(
         1_000_000, "SAC: transitions the replay buffer holds", lo=1000, hi=10_000_000
     )
+    frame_skip: int = _arg(
+        0,
+        "physics steps per env step (the control period = frame_skip x 2 ms); 0 = the env's "
+        "default (10: 50 Hz). Longer periods shorten the horizon that credit has to cross "
+        "(CrawlerGoalDict: 60 s is 3,000 steps at 50 Hz, 600 at 10 Hz)",
+        lo=0,
+        hi=1000,
+    )
+    demonstrations: int = _arg(
+        0,
+        "SAC: episodes of the env's demonstrator (CrawlerStages-v0: goto's rules with "
+        "backward crawling, stage_env.ScriptedChooser) stored in the replay buffer before "
+        "training; 0 = none",
+        lo=0,
+        hi=10_000,
+    )
     switch_from: str = _arg(
         "",
         "CrawlerReconfigure: the modes the pads rest in before each episode, comma-separated "
@@ -343,10 +359,17 @@ class TrainArgs:
 
     @property
     def episode_steps(self) -> int:
-        """The registered TimeLimit of ``env`` (its longest episode)."""
-        from crawler_env.envs import ENVS, LEGACY
+        """The TimeLimit of ``env`` (its longest episode): the registered one, or the one
+        ``frame_skip`` gives."""
+        import gymnasium as gym
 
-        return ENVS[LEGACY[self.env][0] if self.env in LEGACY else self.env][1]
+        from crawler_env.envs import ENVS, LEGACY, env_class
+
+        registered = ENVS[LEGACY[self.env][0] if self.env in LEGACY else self.env][1]
+        if not self.frame_skip:
+            return registered
+        kwargs = {**gym.spec(self.env).kwargs, "frame_skip": self.frame_skip}
+        return env_class(self.env).time_limit_steps(**kwargs) or registered
 
     @property
     def parameters(self) -> int:
@@ -366,10 +389,18 @@ class TrainArgs:
         return each * (self.total_timesteps // self.checkpoint_freq)
 
 
+def env_step_seconds(args: TrainArgs, default_s: float = DEFAULT_ENV_STEP_S) -> float:
+    """One env step's cost in one process: ``ENV_STEP_S``'s, or ``default_s`` at the default
+    10 physics steps per env step, scaled by ``frame_skip``."""
+    if args.env in ENV_STEP_S:
+        return ENV_STEP_S[args.env]
+    return default_s * (args.frame_skip or 10) / 10
+
+
 def steps_per_second(args: TrainArgs) -> float:
     """Training throughput measured on 2 cores with the default network: PPO's, or SAC's
     from the cost of an env step (``ENV_STEP_S``, per process) and of a gradient step."""
-    env_step_s = ENV_STEP_S.get(args.env, DEFAULT_ENV_STEP_S)
+    env_step_s = env_step_seconds(args)
     if args.algo == "ppo" and args.env not in ENV_STEP_S:
         return PPO_STEPS_PER_SECOND
     per_vector_step = args.n_envs * env_step_s / args.processes + args.gradient_steps * (
@@ -397,7 +428,10 @@ def estimate(args: TrainArgs) -> dict[str, float]:
     )
     return {
         "train_s": steps / steps_per_second(args),
-        "eval_s": evaluations * args.n_eval_episodes * args.episode_steps * EVAL_EPISODE_S_PER_STEP,
+        "eval_s": evaluations
+        * args.n_eval_episodes
+        * args.episode_steps
+        * env_step_seconds(args, EVAL_EPISODE_S_PER_STEP),  # at most: every episode whole
         "evaluations": evaluations,
         "memory_bytes": memory,
         "checkpoints": steps // args.checkpoint_freq if args.checkpoint_freq else 0,
@@ -415,7 +449,7 @@ def describe_estimate(args: TrainArgs) -> str:
     )
     if e["evaluations"]:
         text += (
-            f" + {format_duration(e['eval_s'])} for {e['evaluations']:,} evaluations of "
+            f" + up to {format_duration(e['eval_s'])} for {e['evaluations']:,} evaluations of "
             f"{args.n_eval_episodes} episodes"
         )
     text += f"; memory about {format_megabytes(e['memory_bytes'])}"
@@ -499,6 +533,8 @@ def env_kwargs_of(args: TrainArgs) -> dict:
 
     takes = inspect.signature(env_class(args.env).__init__).parameters
     kwargs: dict = {"action_mode": args.action_mode}
+    if args.frame_skip:
+        kwargs["frame_skip"] = args.frame_skip
     for name in ("w_near", "near_scale", "w_success", "goal_spread", "reward_type"):
         if name in takes:
             kwargs[name] = getattr(args, name)
@@ -750,6 +786,8 @@ def train(args: TrainArgs) -> dict:
                 indent=2,
             )
 
+        if args.demonstrations:
+            store_demonstrations(model, venv, args)
         callbacks, bar = _callbacks(args, eval_env, run_dir)
 
         # --- training ---------------------------------------------------------------------------
@@ -789,6 +827,37 @@ def train(args: TrainArgs) -> dict:
     with atomic_open(run_dir / "train_summary.json") as fh:
         json.dump(summary, fh, indent=2)
     return summary
+
+
+def store_demonstrations(model, venv, args: TrainArgs) -> int:
+    """Run ``args.demonstrations`` episodes of the env's demonstrator in the training envs
+    and store their transitions in SAC's replay buffer (unnormalised, as SB3 stores its own;
+    the ``VecNormalize`` statistics learn from them too). Returns the transitions stored."""
+    from crawler_env.envs import env_class
+
+    demonstrator = getattr(env_class(args.env), "demonstrator", None)
+    if demonstrator is None or args.algo != "sac":
+        raise ValueError(
+            f"--demonstrations applies to SAC on an env with a demonstrator "
+            f"(CrawlerStages-v0), not to {args.algo} on {args.env}"
+        )
+    chooser = demonstrator(**env_kwargs_of(args))
+    venv.reset()
+    obs = venv.get_original_obs()
+    episodes = stored = 0
+    while episodes < args.demonstrations:
+        actions, _ = chooser.predict(obs)
+        _, _, dones, infos = venv.step(actions)
+        new_obs, rewards = venv.get_original_obs(), venv.get_original_reward()
+        next_obs = new_obs.copy()
+        for i, done in enumerate(dones):
+            if done and infos[i].get("terminal_observation") is not None:
+                next_obs[i] = venv.unnormalize_obs(infos[i]["terminal_observation"])
+        model.replay_buffer.add(obs, next_obs, actions, rewards, dones, infos)
+        stored += len(dones)
+        episodes += int(np.sum(dones))
+        obs = new_obs
+    return stored
 
 
 _EVAL_DIR = ".evaluations"  # where EvalCallback writes, beside the published evaluations.npz
