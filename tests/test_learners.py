@@ -4,7 +4,6 @@ the comparison of every goal-reaching controller."""
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pytest
@@ -106,7 +105,7 @@ def test_the_stage_policy_drives_crawler_goal_and_reaches_a_goal_behind_by_crawl
     assert abs(episode.final_info["heading_deg"]) <= 3.0
 
 
-# --- the comparison ---------------------------------------------------------------------------------
+# --- the comparison ------------------------------------------------------------------------------
 
 
 def test_compare_goals_measures_every_ladder_level_from_one_episode(tmp_path, cli_with):
