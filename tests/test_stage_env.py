@@ -237,3 +237,24 @@ def test_bad_arguments_are_refused_naming_the_value():
         e.step(np.full(ACTION_SIZE, 2.0, np.float32))
     with pytest.raises(ValueError, match="goal"):
         e.reset(options={"goal": (9.0, 0.0, 0.0)})
+
+
+def test_the_residual_env_at_zero_is_the_scripted_chooser():
+    """``CrawlerStagesResidual-v0``: a zero action repeats the scripted chooser's choice,
+    bitwise; a residual of +2 on another score picks that primitive instead."""
+    from crawler_env.control.stage_env import RESIDUAL_SCALE, ScriptedChooser, residual_action
+
+    residual, plain = crawler_env.make("CrawlerStagesResidual-v0"), crawler_env.make(STAGES)
+    chooser = ScriptedChooser()
+    a, _ = residual.reset(seed=4)
+    b, _ = plain.reset(seed=4)
+    for _ in range(3):
+        a, ra, *_ = residual.step(np.zeros(ACTION_SIZE, np.float32))
+        b, rb, *_ = plain.step(chooser.predict(b)[0])
+        assert np.array_equal(a, b) and ra == rb
+    obs = np.array([2.0, 0.0, 1.0, 0.0, 0, 0, 0, 0, 0, 0, 0.0])  # far ahead: crawl
+    assert decode(chooser.predict(obs)[0], BL).kind == "crawl"
+    push = np.zeros(ACTION_SIZE)
+    push[0], push[1] = -1.0, 1.0  # away from crawl, towards step
+    assert RESIDUAL_SCALE[0] == 2.0
+    assert decode(residual_action(chooser, obs, push), BL).kind == "step"

@@ -47,6 +47,7 @@ RECONFIGURE = "CrawlerReconfigure-v1"
 LOCOMOTION = ("CrawlerLocomotion-v0", "CrawlerGoal-v0")
 GOAL_DICT = ("CrawlerGoalDictLoose-v0", "CrawlerGoalDictMedium-v0", "CrawlerGoalDict-v0")
 STAGES = "CrawlerStages-v0"
+STAGES_RESIDUAL = "CrawlerStagesResidual-v0"
 
 
 @dataclass(frozen=True)
@@ -157,7 +158,7 @@ CONTROLLERS: dict[str, Entry] = {
         options=("model", "env"),
         episode_s=2.0,
         memory_bytes=0.4e9,
-        envs=("CrawlerGoal-v0", STAGES),
+        envs=("CrawlerGoal-v0", STAGES, STAGES_RESIDUAL),
         policy_env=STAGES,
     ),
     "stages-scripted": Entry(

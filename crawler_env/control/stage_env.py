@@ -223,9 +223,11 @@ class CrawlerStagesEnv(gym.Env):
         rewards: StageRewards | None = None,
         scales: PrimitiveScales | None = None,
         action_mode: str = "absolute",
+        residual: bool = False,
         **kwargs: Any,
     ) -> None:
         check_choice("tolerance", tolerance, list(TOLERANCES))
+        self.residual = bool(residual)
         check_choice("action_mode", action_mode, ["absolute"])  # the gait block's, always
         weights = {k: kwargs.pop(k) for k in list(kwargs) if k.startswith("w_")}
         self.rewards = rewards if rewards is not None else StageRewards(**weights)
@@ -244,6 +246,7 @@ class CrawlerStagesEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.inner.dt)}
         self.episode_time_s = float(episode_time_s)
         self.runner = PrimitiveRunner(self.inner, self.scales, stage_time_s, settle_s)
+        self.scripted = ScriptedChooser(self.scales, body_length_m=self.runner.body_length_m)
         self.params = self.inner.params
         self.l0_m = self.inner.l0_m
         self.body_length_m = self.runner.body_length_m
@@ -286,7 +289,11 @@ class CrawlerStagesEnv(gym.Env):
             raise RuntimeError("call reset before step")
         before = self._distance(self._info)
         t0 = float(self._info["time_s"])
-        primitive = self.runner.start(np.asarray(action))
+        action = np.asarray(action)
+        if self.residual:
+            decode(action, self.body_length_m, self.scales)  # its bounds
+            action = residual_action(self.scripted, self.runner.observation(self._obs), action)
+        primitive = self.runner.start(action)
         self._decisions += 1
         terminated = truncated = False
         slip = 0.0
@@ -363,6 +370,19 @@ class CrawlerStagesEnv(gym.Env):
         self.inner.close()
 
 
+RESIDUAL_SCALE = np.array([2.0] * len(PRIMITIVES) + [1.0] * (ACTION_SIZE - len(PRIMITIVES)))
+"""A residual action's reach: ±2 on the scores (enough to pick another primitive than the
+scripted one), ±1 on the parameters."""
+
+
+def residual_action(chooser: ScriptedChooser, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
+    """The primitive action of a residual policy: the scripted chooser's for ``obs``, plus
+    ``action`` scaled by ``RESIDUAL_SCALE``, clipped to [-1, 1]."""
+    base, _ = chooser.predict(obs)
+    out: np.ndarray = np.clip(base + RESIDUAL_SCALE * np.asarray(action), -1.0, 1.0)
+    return out
+
+
 class StagePolicy:
     """A policy of ``CrawlerStages-v0`` as a controller of ``CrawlerGoal-v0``: at every
     primitive's end it chooses the next from the locomotion observation and runs it.
@@ -374,9 +394,13 @@ class StagePolicy:
 
     MAX_REFUSALS = 8  # refused decisions in a row before the controller holds
 
-    def __init__(self, policy: Any, env: gym.Env, **runner_kwargs: Any) -> None:
+    def __init__(
+        self, policy: Any, env: gym.Env, residual: bool = False, **runner_kwargs: Any
+    ) -> None:
         self.policy = policy
+        self.residual = residual  # the policy corrects the scripted chooser's choice
         self.runner = PrimitiveRunner(env, **runner_kwargs)
+        self.scripted = ScriptedChooser(self.runner.scales, body_length_m=self.runner.body_length_m)
         self.hold: np.ndarray | None = None
         self.primitives: list[str] = []
 
@@ -392,8 +416,12 @@ class StagePolicy:
             if act is not None:
                 self.hold = act
                 return act, None
-            choice, _ = self.policy.predict(self.runner.observation(obs), deterministic=True)
-            self.primitives.append(self.runner.start(np.clip(choice, -1.0, 1.0)).kind)
+            decision_obs = self.runner.observation(obs)
+            choice, _ = self.policy.predict(decision_obs, deterministic=True)
+            choice = np.clip(choice, -1.0, 1.0)
+            if self.residual:
+                choice = residual_action(self.scripted, decision_obs, choice)
+            self.primitives.append(self.runner.start(choice).kind)
         # every choice refused: hold the chain where it is
         assert self.runner.controller is not None
         action, _ = self.runner.controller.predict(obs)
@@ -445,6 +473,7 @@ class ScriptedChooser:
 
 
 STAGES_ENV_ID = "CrawlerStages-v0"
+RESIDUAL_ENV_ID = "CrawlerStagesResidual-v0"
 
 
 def scripted_spec(env: str = "CrawlerGoal-v0") -> ControllerSpec:
@@ -465,17 +494,16 @@ def spec(model: str | Path | None = None, env: str = "CrawlerGoal-v0") -> Contro
     from crawler_env.control.rl_policy import load_policy
 
     policy = load_policy(model, STAGES_ENV_ID)
-    if env == STAGES_ENV_ID:
+    residual = policy.env_id == RESIDUAL_ENV_ID or bool(policy.env_kwargs.get("residual"))
+    if env in (STAGES_ENV_ID, RESIDUAL_ENV_ID):
+        if (env == RESIDUAL_ENV_ID) != residual:
+            raise ValueError(
+                f"the stage policy {str(model)!r} was trained on {policy.env_id}, not on {env}"
+            )
         return ControllerSpec(make=lambda env: policy, env_kwargs={})
-    kwargs = dict(policy.env_kwargs)
-    scales = kwargs.get("scales")
 
     def make(env) -> StagePolicy:
-        return StagePolicy(
-            policy,
-            env,
-            **({"scales": PrimitiveScales(**scales)} if isinstance(scales, dict) else {}),
-        )
+        return StagePolicy(policy, env, residual=residual)
 
     return ControllerSpec(make=make, env_kwargs={"action_mode": "absolute"})
 

@@ -10,6 +10,7 @@
 | ``CrawlerGoalDictMedium-v0`` | ``goal`` | the same, 10 % of BL and 10° |
 | ``CrawlerGoalDictLoose-v0`` | ``goal`` | the same, 30 % of BL and 30° |
 | ``CrawlerStages-v0`` | ``control.stage_env`` | the goal task, a gait-block primitive per step |
+| ``CrawlerStagesResidual-v0`` | ``control.stage_env`` | the same, correcting a scripted choice |
 
 ``CrawlerReconfigure-v0`` stays registered with that version's defaults (absolute actions,
 no near term, a success bonus of 10). A new task is one module here with a ``CrawlerEnv``
@@ -36,6 +37,7 @@ ENVS: dict[str, tuple[str, int]] = {
     "CrawlerGoalDictMedium-v0": ("crawler_env.envs.goal:CrawlerGoalDictEnv", 3000),
     "CrawlerGoalDictLoose-v0": ("crawler_env.envs.goal:CrawlerGoalDictEnv", 3000),
     "CrawlerStages-v0": ("crawler_env.control.stage_env:CrawlerStagesEnv", 80),
+    "CrawlerStagesResidual-v0": ("crawler_env.control.stage_env:CrawlerStagesEnv", 80),
 }
 SPEC_KWARGS: dict[str, dict[str, Any]] = {
     # id: the arguments it is registered with (a task of a shared module)
@@ -43,6 +45,7 @@ SPEC_KWARGS: dict[str, dict[str, Any]] = {
     "CrawlerGoalDict-v0": {"tolerance": "tight", "episode_time_s": 60.0},
     "CrawlerGoalDictMedium-v0": {"tolerance": "medium", "episode_time_s": 60.0},
     "CrawlerGoalDictLoose-v0": {"tolerance": "loose", "episode_time_s": 60.0},
+    "CrawlerStagesResidual-v0": {"residual": True},
 }
 LEGACY: dict[str, tuple[str, dict[str, Any]]] = {
     # id: (the id it is a version of, the defaults it keeps)

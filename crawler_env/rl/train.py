@@ -39,7 +39,10 @@ TRAIN_SEED_STRIDE = 1000
 PPO_STEPS_PER_SECOND = 2500.0  # the TrainArgs defaults (`crawler bench` row 6a)
 SAC_GRADIENT_STEP_S = 0.02  # one SAC gradient step, batch 256 (with HER's relabelling)
 DEFAULT_ENV_STEP_S = 1 / 1200  # one step of a MuJoCo env of ours in one process
-ENV_STEP_S = {"CrawlerStages-v0": 1 / 13}  # one decision: a primitive of two stages
+ENV_STEP_S = {
+    "CrawlerStages-v0": 1 / 13,
+    "CrawlerStagesResidual-v0": 1 / 13,
+}  # one decision: a primitive of two stages
 EVAL_EPISODE_S = 0.5  # one validation episode of the policy on the default env, 500 steps
 EVAL_EPISODE_S_PER_STEP = EVAL_EPISODE_S / 500
 EPISODE_STEPS = ENVS[ENV_ID][1]  # the registered TimeLimit of the default env (500 steps)
@@ -211,6 +214,11 @@ class TrainArgs:
         lo=0,
         hi=16,
     )
+    sac_ent_coef: str = _arg(
+        "auto",
+        "SAC: the entropy coefficient, a number, 'auto' (learned, from 1) or 'auto_X' (learned, "
+        "from X; small keeps a residual policy near the chooser it corrects)",
+    )
     gradient_steps: int = _arg(
         1, "SAC: gradient steps per vector step (of n_envs transitions)", lo=1, hi=64
     )
@@ -282,6 +290,10 @@ class TrainArgs:
         check_choice("env", self.env, sorted([*ENVS, *LEGACY]))
         check_choice("algo", self.algo, ("ppo", "sac"))
         check_choice("reward_type", self.reward_type, ("sparse", "dense"))
+        if not re.fullmatch(r"auto(_\d*\.?\d+(e-?\d+)?)?|\d*\.?\d+(e-?\d+)?", self.sac_ent_coef):
+            raise ValueError(
+                f"sac_ent_coef={self.sac_ent_coef!r} must be a number, 'auto' or 'auto_X'"
+            )
         check_choice("action_mode", self.action_mode, ("delta", "absolute"))
         check_choice("randomize", self.randomize, list(RANDOMIZATIONS))
         if self.switch_from:
@@ -642,9 +654,13 @@ def _model_and_normalized_env(args: TrainArgs, venv):
                 n_sampled_goal=args.her_goals, goal_selection_strategy="future"
             ),
         )
+    ent_coef: str | float = (
+        args.sac_ent_coef if args.sac_ent_coef.startswith("auto") else float(args.sac_ent_coef)
+    )
     return SAC(
         policy_name(venv.observation_space),
         venv,
+        ent_coef=ent_coef,
         gradient_steps=args.gradient_steps,
         buffer_size=args.buffer_size,
         **her_kwargs,
