@@ -193,3 +193,26 @@ def test_demonstrations_fill_the_replay_buffer_and_are_refused_elsewhere(tmp_pat
     assert np.allclose(model.replay_buffer.actions[0, 0], demo.predict(first)[0])
     with pytest.raises(ValueError, match="--demonstrations applies to SAC"):
         store_demonstrations(model, venv, TrainArgs(env="CrawlerGoal-v0", demonstrations=1))
+
+
+def test_a_resumed_run_continues_the_learning_curve_of_the_run_it_resumes(tmp_path):
+    """The evaluations up to the checkpoint's steps are taken over, the later ones (of the
+    interrupted run, past the checkpoint) dropped."""
+    from types import SimpleNamespace
+
+    from crawler_env.rl.train import continue_evaluations
+
+    npz = tmp_path / "evaluations.npz"
+    np.savez(
+        npz,
+        timesteps=np.array([100, 200, 300]),
+        results=np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]),
+        ep_lengths=np.array([[10, 10], [9, 9], [8, 8]]),
+        successes=np.array([[0, 0], [0, 1], [1, 1]], dtype=bool),
+    )
+    callback = SimpleNamespace()
+    assert continue_evaluations(callback, npz, 200) == 2
+    assert callback.evaluations_timesteps == [100, 200]
+    assert callback.evaluations_results == [[1.0, 2.0], [3.0, 4.0]]
+    assert callback.evaluations_successes == [[False, False], [False, True]]
+    assert continue_evaluations(SimpleNamespace(), tmp_path / "none.npz", 200) == 0

@@ -360,14 +360,18 @@ class TrainArgs:
         return self.n_processes or min(self.n_envs, os.cpu_count() or 1)
 
     @property
+    def steps_done(self) -> int:
+        """The steps of the ``resume`` checkpoint (its name's N in ``*_<N>_steps.zip``, else
+        the ``num_timesteps`` it stores; 0 when neither says or without one)."""
+        if self.resume is None:
+            return 0
+        m = re.search(r"_(\d+)_steps\.zip$", str(self.resume))
+        return int(m.group(1)) if m else _stored_timesteps(Path(self.resume))
+
+    @property
     def steps_to_train(self) -> int:
-        """``total_timesteps`` less the steps of the ``resume`` checkpoint (its name's N in
-        ``*_<N>_steps.zip``, else the ``num_timesteps`` it stores; 0 when neither says)."""
-        done = 0
-        if self.resume is not None:
-            m = re.search(r"_(\d+)_steps\.zip$", str(self.resume))
-            done = int(m.group(1)) if m else _stored_timesteps(Path(self.resume))
-        return max(0, self.total_timesteps - done)
+        """``total_timesteps`` less ``steps_done``."""
+        return max(0, self.total_timesteps - self.steps_done)
 
     @property
     def episode_steps(self) -> int:
@@ -714,18 +718,19 @@ def _callbacks(args: TrainArgs, eval_env, run_dir: Path) -> tuple[list, Any]:
     per_env = lambda steps: max(1, steps // args.n_envs)  # noqa: E731 - SB3 counts calls
     if args.eval_freq:
         # EvalCallback rewrites its .npz in place; it writes a hidden one, published whole.
-        callbacks.append(
-            EvalCallback(
-                eval_env,
-                n_eval_episodes=args.n_eval_episodes,
-                eval_freq=per_env(args.eval_freq),
-                log_path=str(run_dir / _EVAL_DIR),
-                best_model_save_path=None,
-                deterministic=True,
-                verbose=0,
-                callback_after_eval=_publish_evaluations(run_dir),
-            )
+        evaluate = EvalCallback(
+            eval_env,
+            n_eval_episodes=args.n_eval_episodes,
+            eval_freq=per_env(args.eval_freq),
+            log_path=str(run_dir / _EVAL_DIR),
+            best_model_save_path=None,
+            deterministic=True,
+            verbose=0,
+            callback_after_eval=_publish_evaluations(run_dir),
         )
+        if args.resume:
+            continue_evaluations(evaluate, run_dir / "evaluations.npz", args.steps_done)
+        callbacks.append(evaluate)
     if args.checkpoint_freq:
         callbacks.append(
             atomic_checkpoint(
@@ -874,6 +879,22 @@ def store_demonstrations(model, venv, args: TrainArgs) -> int:
         episodes += int(np.sum(dones))
         obs = new_obs
     return stored
+
+
+def continue_evaluations(callback, npz: Path, up_to_steps: int) -> int:
+    """Give a resumed run's ``EvalCallback`` the evaluations of the run it continues (those
+    of ``npz`` at most ``up_to_steps``), so that its learning curve goes on from them.
+    Returns how many it took over."""
+    if not npz.is_file():
+        return 0
+    data = np.load(npz)
+    keep = data["timesteps"] <= up_to_steps
+    callback.evaluations_timesteps = [int(t) for t in data["timesteps"][keep]]
+    callback.evaluations_results = [list(r) for r in data["results"][keep]]
+    callback.evaluations_length = [list(n) for n in data["ep_lengths"][keep]]
+    if "successes" in data and len(data["successes"]) == len(keep):
+        callback.evaluations_successes = [list(x) for x in data["successes"][keep]]
+    return int(keep.sum())
 
 
 _EVAL_DIR = ".evaluations"  # where EvalCallback writes, beside the published evaluations.npz
