@@ -158,6 +158,10 @@ def test_every_env_with_a_controller_has_one_evaluation():
         ("CrawlerReconfigure-v1", "analytic", 4, 0.75),  # one task per region: 4 is singular
         ("CrawlerGoal-v0", "gait", 2, 1.0),
         ("CrawlerLocomotion-v0", "gait", 1, None),  # the forward task has no success
+        ("CrawlerGoal-v0", "stages-scripted", 2, 1.0),  # primitives through StagePolicy
+        ("CrawlerStages-v0", "stages-scripted", 2, 1.0),  # one decision per step
+        ("CrawlerStages-v0", "stages", 1, 1.0),  # the shipped stage policy
+        ("CrawlerGoalDictLoose-v0", "sac-her", 1, None),  # the shipped HER policy
     ],
 )
 def test_evaluate_runs_on_every_env_with_one_summary_shape(
@@ -181,8 +185,12 @@ def test_evaluate_runs_on_every_env_with_one_summary_shape(
     summary = json.loads(capsys.readouterr().out)
     assert summary["env_id"] == env_id and summary["controller"] == controller
     assert len(summary["episodes"]) == summary["overall"]["episodes"] == episodes
-    assert summary["overall"].get("success_rate") == success
-    assert all(e["max_slip_fixed_rel"] < 0.01 for e in summary["episodes"])
+    if success is not None or env_id != "CrawlerGoalDictLoose-v0":
+        assert summary["overall"].get("success_rate") == success
+    else:  # a learner's success is what it is; the summary has the same shape
+        assert 0.0 <= summary["overall"]["success_rate"] <= 1.0
+    if controller not in ("sac-her",):
+        assert all(e["max_slip_fixed_rel"] < 0.01 for e in summary["episodes"])
 
 
 @pytest.mark.parametrize(

@@ -216,3 +216,44 @@ def test_a_resumed_run_continues_the_learning_curve_of_the_run_it_resumes(tmp_pa
     assert callback.evaluations_results == [[1.0, 2.0], [3.0, 4.0]]
     assert callback.evaluations_successes == [[False, False], [False, True]]
     assert continue_evaluations(SimpleNamespace(), tmp_path / "none.npz", 200) == 0
+
+
+@pytest.mark.slow
+def test_her_learns_the_goal_conditioned_value_a_reached_goal_above_a_far_one():
+    """SAC+HER, 1,500 steps on 1 s episodes: the critic, trained on relabelled goals alone
+    (no drawn goal is reached), values the goal the robot is at above one 2 BL away, for the
+    same state and action (the random policy's critic does not)."""
+    import torch
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    env = crawler_env.make(LOOSE, episode_time_s=1.0)
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
+        learning_starts=100,
+        batch_size=128,
+        gamma=0.9,
+        policy_kwargs={"net_arch": [64, 64]},
+        seed=0,
+    )
+
+    def gap() -> float:
+        obs, _ = env.reset(seed=7)
+        at = {k: v.copy() for k, v in obs.items()}
+        at["desired_goal"] = obs["achieved_goal"].copy()
+        far = {k: v.copy() for k, v in obs.items()}
+        far["desired_goal"] = obs["achieved_goal"] + np.array([2.0, 0.0, 0.0, 0.0])
+        action = torch.zeros((1, 9))
+        with torch.no_grad():
+            q = [
+                min(c.item() for c in model.critic(model.policy.obs_to_tensor(o)[0], action))
+                for o in (at, far)
+            ]
+        return q[0] - q[1]
+
+    untrained = gap()
+    model.learn(total_timesteps=1500)
+    learned = gap()
+    assert learned > untrained + 0.3 and learned > 10 * abs(untrained), (untrained, learned)
