@@ -258,3 +258,22 @@ def test_the_residual_env_at_zero_is_the_scripted_chooser():
     push[0], push[1] = -1.0, 1.0  # away from crawl, towards step
     assert RESIDUAL_SCALE[0] == 2.0
     assert decode(residual_action(chooser, obs, push), BL).kind == "step"
+
+
+def test_a_residual_policy_starts_at_no_correction_and_pays_for_one():
+    """``crawler train`` on the residual env zeroes the mean's last layer (the policy starts
+    as the scripted chooser); the reward charges ``w_residual`` · mean(a²)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from crawler_env.rl.train import TrainArgs, _model_and_normalized_env, make_env_fn
+
+    args = TrainArgs(algo="sac", env="CrawlerStagesResidual-v0", action_mode="absolute", n_envs=1)
+    venv = DummyVecEnv([make_env_fn(0, 0, {"action_mode": "absolute"}, args.env)])
+    model, venv = _model_and_normalized_env(args, venv)
+    action, _ = model.predict(venv.reset(), deterministic=True)
+    assert np.array_equal(action, np.zeros((1, ACTION_SIZE), np.float32))
+    a = crawler_env.make("CrawlerStagesResidual-v0", w_residual=0.0)
+    b = crawler_env.make("CrawlerStagesResidual-v0", w_residual=2.0)
+    nudge = np.full(ACTION_SIZE, 0.1, np.float32)
+    ra = [e.reset(seed=2) and e.step(nudge)[1] for e in (a, b)]
+    assert ra[0] - ra[1] == pytest.approx(2.0 * 0.01, rel=1e-6)

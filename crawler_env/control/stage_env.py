@@ -63,9 +63,10 @@ class StageRewards:
     w_slip: float = 100.0
     w_refused: float = 1.0
     w_success: float = 10.0
+    w_residual: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("w_progress", "w_time", "w_slip", "w_refused", "w_success"):
+        for name in ("w_progress", "w_time", "w_slip", "w_refused", "w_success", "w_residual"):
             check_scalar(name, getattr(self, name), 0.0, 1e6)
 
 
@@ -181,9 +182,11 @@ class CrawlerStagesEnv(gym.Env):
 
     ## Rewards
     ``w_progress · (D_before − D_after) − w_time · Δt − w_slip · s − w_refused · refused +
-    w_success · success``, where D = distance [BL] + 0.3 · |heading error| [rad], Δt the
-    primitive's simulated seconds, s the largest slip of a fixed support over the primitive
-    [l^0], refused 1 when the message module refused its first stage (nothing moved).
+    w_success · success − w_residual · mean(a²)``, where D = distance [BL] + 0.3 · |heading
+    error| [rad], Δt the primitive's simulated seconds, s the largest slip of a fixed support
+    over the primitive [l^0], refused 1 when the message module refused its first stage
+    (nothing moved), and the last term only in the residual env (``residual=True``): the
+    correction's size, so that the policy departs from the scripted choice where that pays.
 
     ## Episode end
     Terminates on success (the inner ``CrawlerGoal``'s: within the tolerance at any control
@@ -290,8 +293,10 @@ class CrawlerStagesEnv(gym.Env):
         before = self._distance(self._info)
         t0 = float(self._info["time_s"])
         action = np.asarray(action)
+        correction = 0.0
         if self.residual:
             decode(action, self.body_length_m, self.scales)  # its bounds
+            correction = float(np.mean(np.square(action)))
             action = residual_action(self.scripted, self.runner.observation(self._obs), action)
         primitive = self.runner.start(action)
         self._decisions += 1
@@ -322,6 +327,7 @@ class CrawlerStagesEnv(gym.Env):
             - r.w_slip * slip_rel
             - r.w_refused * float(refused)
             + r.w_success * float(success)
+            - r.w_residual * correction
         )
         info = self._stage_info(self._info)
         info.update(

@@ -21,7 +21,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -589,6 +589,7 @@ class TrainingInterrupted(KeyboardInterrupt):
 def _model_and_normalized_env(args: TrainArgs, venv):
     """The model to train (``args.resume``'s, or a new PPO or SAC) and the training env
     wrapped in its ``VecNormalize`` (the resumed run's statistics, or new ones)."""
+    import gymnasium as gym
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -658,10 +659,11 @@ def _model_and_normalized_env(args: TrainArgs, venv):
                 n_sampled_goal=args.her_goals, goal_selection_strategy="future"
             ),
         )
+    zero_start = bool(gym.spec(args.env).kwargs.get("residual", False))
     ent_coef: str | float = (
         args.sac_ent_coef if args.sac_ent_coef.startswith("auto") else float(args.sac_ent_coef)
     )
-    return SAC(
+    model = SAC(
         policy_name(venv.observation_space),
         venv,
         ent_coef=ent_coef,
@@ -669,7 +671,15 @@ def _model_and_normalized_env(args: TrainArgs, venv):
         buffer_size=args.buffer_size,
         **her_kwargs,
         **common,
-    ), venv
+    )
+    if zero_start:  # a residual policy starts at no correction (its mean's last layer at 0)
+        import torch
+
+        mu = cast(torch.nn.Linear, model.actor.mu)
+        with torch.no_grad():
+            mu.weight.zero_()
+            mu.bias.zero_()
+    return model, venv
 
 
 def goal_conditioned(space: Any) -> bool:
