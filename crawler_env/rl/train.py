@@ -609,10 +609,14 @@ def _model_and_normalized_env(args: TrainArgs, venv):
             device="cpu",
             custom_objects={"learning_rate": lr, "lr_schedule": lambda _: lr},
         )
-        if isinstance(model, SAC) and hindsight(args, venv.observation_space):
-            # a checkpoint holds no replay buffer: HER samples once every env's first
-            # episode of the resumed run has ended
-            model.learning_starts = model.num_timesteps + args.episode_steps * args.n_envs
+        if isinstance(model, SAC):
+            # a checkpoint holds no replay buffer: learning resumes once every env's first
+            # episode of the resumed run has ended (HER samples whole episodes only) and a
+            # batch is there to sample
+            model.learning_starts = model.num_timesteps + max(
+                args.episode_steps * args.n_envs if hindsight(args, venv.observation_space) else 0,
+                args.batch_size,
+            )
         return model, venv
     her = hindsight(args, venv.observation_space)
     venv = VecNormalize(
