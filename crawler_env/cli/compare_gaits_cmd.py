@@ -10,7 +10,6 @@ DEFAULT = ["gait", "rl"]
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from crawler_env.common.budget import add_bounded
     from crawler_env.control.registry import controller_names
     from crawler_env.runs.batch import add_backend_arguments
 
@@ -29,33 +28,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "controller's forward episode, <name>_forward.rrd."
         ),
     )
-    p.add_argument(
-        "--controllers",
-        default=",".join(DEFAULT),
-        metavar="LIST",
-        help=f"comma-separated, of {names} (default {','.join(DEFAULT)})",
-    )
-    add_bounded(
+    add_goal_set_arguments(
         p,
-        "--goals",
-        type=int,
-        lo=1,
-        hi=2000,
-        default=40,
-        metavar="N",
-        help="held-out goals per controller, in {range} (default 40; a goal episode "
+        names,
+        DEFAULT,
+        goals_help="held-out goals per controller, in {range} (default 40; a goal episode "
         "takes about 0.5 s with the gait block, 9 s with the RL policy, whose "
         "episodes run their full 60 s)",
-    )
-    add_bounded(
-        p,
-        "--map-step",
-        type=float,
-        lo=0.25,
-        hi=3.0,
-        default=0.8,
-        metavar="BL",
-        help="spacing of the success maps' goal grid [BL], in {range} (default 0.8; "
+        map_help="spacing of the success maps' goal grid [BL], in {range} (default 0.8; "
         "3 skips the maps but for a few cells)",
     )
     p.add_argument(
@@ -81,6 +61,37 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     add_backend_arguments(p)
     p.set_defaults(func=run)
+
+
+def add_goal_set_arguments(
+    p: argparse.ArgumentParser,
+    names: list[str],
+    default: list[str],
+    *,
+    goals_help: str,
+    map_help: str,
+) -> None:
+    """``--controllers``, ``--goals`` and ``--map-step``: who runs, on how many held-out goals
+    and on which success map (``compare-gaits`` and ``compare-goals``)."""
+    from crawler_env.common.budget import add_bounded
+
+    p.add_argument(
+        "--controllers",
+        default=",".join(default),
+        metavar="LIST",
+        help=f"comma-separated, of {names} (default {','.join(default)})",
+    )
+    add_bounded(p, "--goals", type=int, lo=1, hi=2000, default=40, metavar="N", help=goals_help)
+    add_bounded(
+        p,
+        "--map-step",
+        type=float,
+        lo=0.25,
+        hi=3.0,
+        default=0.8,
+        metavar="BL",
+        help=map_help,
+    )
 
 
 def both_tasks(controller_names) -> list[str]:

@@ -8,7 +8,7 @@ import json
 import math
 from pathlib import Path
 
-DEFAULT = ["gait", "stages", "sac-her", "rl"]
+DEFAULT = ["gait", "stages", "stages-scripted", "sac-her", "rl"]
 GOAL_ENVS = (
     "CrawlerGoal-v0",
     "CrawlerGoalDictLoose-v0",
@@ -20,7 +20,7 @@ BEHIND_GOAL = (-0.9, 0.3, 0.0)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from crawler_env.common.budget import add_bounded
+    from crawler_env.cli.compare_gaits_cmd import add_goal_set_arguments
     from crawler_env.control.registry import controller_names
     from crawler_env.runs.batch import add_backend_arguments
 
@@ -37,34 +37,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "ladder (the first time the pose came within it), BL/s, the largest fixed-support "
             "slip and the cost of transport; writes compare_goals.md, compare_goals.json, "
             "goal_success_maps.png, learning_curves.png (the shipped policies') and, with "
-            "--gifs, a GIF of each controller reaching a goal behind the robot."
+            "--gifs, <name>_behind.gif: each controller (a ladder level's policy: "
+            "<name>_<level>_behind.gif) reaching a goal behind the robot."
         ),
     )
-    p.add_argument(
-        "--controllers",
-        default=",".join(DEFAULT),
-        metavar="LIST",
-        help=f"comma-separated, of {names} (default {','.join(DEFAULT)})",
-    )
-    add_bounded(
+    add_goal_set_arguments(
         p,
-        "--goals",
-        type=int,
-        lo=1,
-        hi=2000,
-        default=40,
-        metavar="N",
-        help="held-out goals per controller and env, in {range} (default 40)",
-    )
-    add_bounded(
-        p,
-        "--map-step",
-        type=float,
-        lo=0.25,
-        hi=3.0,
-        default=0.8,
-        metavar="BL",
-        help="spacing of the success maps' goal grid [BL], in {range} (default 0.8: 44 cells)",
+        names,
+        DEFAULT,
+        goals_help="held-out goals per controller and env, in {range} (default 40)",
+        map_help="spacing of the success maps' goal grid [BL], in {range} (default 0.8: 44 cells)",
     )
     p.add_argument(
         "--gifs",
@@ -147,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         written.append("learning_curves.png")
     if args.gifs:
         for name, env_id in rows:
-            path = args.out / f"{label(name, env_id).replace(' ', '_')}_behind.gif"
+            path = args.out / f"{file_label(name, env_id)}_behind.gif"
             le.record_goal(name, env_id, BEHIND_GOAL, path)
             written.append(path.name)
     print(table)
@@ -163,6 +145,11 @@ def label(name: str, env_id: str) -> str:
         "CrawlerGoalDict-v0": "tight",
     }.get(env_id)
     return name if level is None else f"{name} ({level})"
+
+
+def file_label(name: str, env_id: str) -> str:
+    """``label`` as a file name: ``sac-her_loose`` for ``sac-her (loose)``."""
+    return label(name, env_id).replace(" (", "_").replace(")", "")
 
 
 def format_table(summaries: dict[str, dict]) -> str:
