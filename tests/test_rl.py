@@ -149,7 +149,7 @@ def test_bad_model_files_give_clear_errors(tmp_path, smoke_run, capsys):
     (no_stats / "vecnormalize.pkl").write_bytes(
         (tmp_path / "pendulum" / "vecnormalize.pkl").read_bytes()
     )
-    with pytest.raises(ValueError, match=r"shape \(3,\)"):
+    with pytest.raises(ValueError, match=r"are for observations \(3,\); CrawlerReconfigure-v1"):
         load_policy(no_stats)
     # the CLI turns each into one line and exit code 2
     assert main(["evaluate", "--controller", "rl", "--model", str(corrupt), "--episodes", "4"]) == 2
