@@ -56,7 +56,8 @@ OBSERVATION_STRUCTURE = {
 
 @dataclass(frozen=True)
 class StageRewards:
-    """The stage env's reward weights (each in [0, 1e6])."""
+    """The stage env's reward weights (each in [0, 1e6]; ``w_residual`` counts in the
+    residual env only)."""
 
     w_progress: float = 10.0
     w_time: float = 0.1
@@ -88,7 +89,8 @@ def decision_observation(
 
 
 class PrimitiveRunner:
-    """Runs one primitive at a time on a ``CrawlerGoal`` env through a fresh gait controller.
+    """Runs one primitive at a time on a ``CrawlerGoal`` env through one gait controller,
+    restarted with each primitive's gait (its link control block and model kept).
 
     Args:
         env: The locomotion env (``action_mode="absolute"``, task "goal").
@@ -202,6 +204,7 @@ class CrawlerStagesEnv(gym.Env):
     | stage_time_s, settle_s | 1.3, 0.2 | the gait block's stage time and settle |
     | rewards | ``StageRewards()`` | the weights above; or w_progress=..., ... |
     | scales | ``PrimitiveScales()`` | what the action's ±1 mean |
+    | residual | False | the action corrects the scripted choice (``residual_action``) |
     | render_mode, robot_params, goal, ... | | ``CrawlerLocomotionEnv``'s |
 
     ## Info
@@ -407,8 +410,7 @@ class StagePolicy:
         self.residual = residual  # the policy corrects the scripted chooser's choice
         self.runner = PrimitiveRunner(env, **runner_kwargs)
         self.scripted = ScriptedChooser(self.runner.scales, body_length_m=self.runner.body_length_m)
-        self.hold: np.ndarray | None = None
-        self.primitives: list[str] = []
+        self.primitives: list[str] = []  # the kinds chosen this episode
 
     def predict(
         self, obs: np.ndarray, state=None, episode_start=None, deterministic: bool = True
@@ -416,11 +418,10 @@ class StagePolicy:
         obs = np.asarray(obs, dtype=float)
         if float(obs[self.runner.structure["time"].start]) == 0.0:
             self.runner.end()
-            self.hold, self.primitives = None, []
+            self.primitives = []
         for _ in range(self.MAX_REFUSALS):
             act = self.runner.predict(obs)
             if act is not None:
-                self.hold = act
                 return act, None
             decision_obs = self.runner.observation(obs)
             choice, _ = self.policy.predict(decision_obs, deterministic=True)
