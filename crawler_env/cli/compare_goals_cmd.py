@@ -8,13 +8,10 @@ import json
 import math
 from pathlib import Path
 
+from crawler_env.control.registry import GOAL_DICT
+
 DEFAULT = ["gait", "stages", "stages-scripted", "sac-her", "rl"]
-GOAL_ENVS = (
-    "CrawlerGoal-v0",
-    "CrawlerGoalDictLoose-v0",
-    "CrawlerGoalDictMedium-v0",
-    "CrawlerGoalDict-v0",
-)
+GOAL_ENVS = ("CrawlerGoal-v0", *GOAL_DICT)
 BEHIND_GOAL = (-0.9, 0.3, 0.0)
 """The GIFs' goal: 1.6 BL behind the robot, a little to its left, the start's heading."""
 
@@ -138,12 +135,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def label(name: str, env_id: str) -> str:
-    """The table's name of a controller on an env: the ladder's level for a Dict env."""
-    level = {
-        "CrawlerGoalDictLoose-v0": "loose",
-        "CrawlerGoalDictMedium-v0": "medium",
-        "CrawlerGoalDict-v0": "tight",
-    }.get(env_id)
+    """The table's name of a controller on an env: with the ladder's level for a Dict env."""
+    from crawler_env.envs import SPEC_KWARGS
+
+    level = SPEC_KWARGS.get(env_id, {}).get("tolerance")
     return name if level is None else f"{name} ({level})"
 
 
