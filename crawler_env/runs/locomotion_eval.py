@@ -111,7 +111,7 @@ def run_episode(env, controller, job: LocomotionJob, on_step=None) -> Locomotion
                 if within[level] is None and (
                     info["distance_to_goal_bl"] <= tol_bl and info["heading_error_deg"] <= tol_deg
                 ):
-                    within[level] = float(info.get("time_s", info.get("sim_time_s", 0.0)))
+                    within[level] = float(info["time_s"])
         if on_step is not None:
             on_step(env_, obs, action, info)
 
@@ -123,7 +123,7 @@ def run_episode(env, controller, job: LocomotionJob, on_step=None) -> Locomotion
     )
     info = episode.final_info
     bl = float(u.l0_m.sum())
-    t = float(info.get("time_s", info.get("sim_time_s", episode.steps * getattr(u, "dt", 0.0))))
+    t = float(info["time_s"])  # every goal and locomotion env reports its simulated time
     x0, y0 = episode.reset_info["x_m"], episode.reset_info["y_m"]
     x, y = info["x_m"], info["y_m"]
     if job.goal is None:
