@@ -78,31 +78,15 @@ def bench_locomotion_training(cfg: BenchConfig) -> list[Row]:
 
 def _training_row(cfg: BenchConfig, key: str, env: str) -> list[Row]:
     name, target = f"PPO training, {env}, TrainArgs defaults", ">= 2,500"
+
+    def skipped(note: str) -> list[Row]:
+        return [Row(key, name, None, "steps/s", target=target, status="SKIP", note=note)]
+
     if cfg.training_steps == 0:
-        return [
-            Row(
-                key,
-                name,
-                None,
-                "steps/s",
-                target=target,
-                status="SKIP",
-                note="skipped (training steps 0; --quick skips it by default)",
-            )
-        ]
+        return skipped("skipped (training steps 0; --quick skips it by default)")
     rate = measure_training_throughput(cfg.training_steps, env=env)
     if rate is None:
-        return [
-            Row(
-                key,
-                name,
-                None,
-                "steps/s",
-                target=target,
-                status="SKIP",
-                note="not available yet: crawler_env.rl.train is missing",
-            )
-        ]
+        return skipped("not available yet: crawler_env.rl.train is missing")
     return [
         Row(
             key,
