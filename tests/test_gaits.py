@@ -282,7 +282,7 @@ def test_crawl_gif_holds_a_frame_every_sixth_of_a_simulated_second(crawler, tmp_
 def test_crawl_list_names_every_gait(crawler, capsys):
     assert crawler(["crawl", "--list"]) == 0
     names = capsys.readouterr().out.split()
-    assert set(names) == set(GAITS) - {"goto"}
+    assert set(names) == {name for name, entry in GAITS.items() if not entry.seeks_goal}
 
 
 @pytest.mark.parametrize(

@@ -51,7 +51,9 @@ PURE = (
     "sys",
     "types",
     "warnings",
-)  # what the paper blocks may import
+    "json",
+    "pathlib",
+)  # what the paper blocks may import (json and pathlib: the shipped gaits' files)
 
 
 def _module_name(path: Path) -> str:

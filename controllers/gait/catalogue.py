@@ -28,6 +28,7 @@ from typing import ClassVar, cast
 
 import numpy as np
 
+from controllers.gait.bound import LumpedChain
 from controllers.gait.stages import ChainState, Gait, GaitBase, Stage, SupportMode, body_pose
 from controllers.validation import check_int, check_scalar, check_vector
 
@@ -72,6 +73,8 @@ class GaitSettings:
             O1..O4 (``RobotParams.switch_engage_s``): a stage holds its start until its pads
             have switched (``stages.switching_wait_s``) before it moves. A release may not
             outlast a stage's motion (``stage_time_s``).
+        chain: The robot's masses and support loads (``controllers.gait.bound``), which the
+            minimum-time law plans with; None where the runner has none.
     """
 
     l_min_m: tuple[float, float, float]
@@ -84,6 +87,7 @@ class GaitSettings:
     body_length_m: float | None = None
     switch_engage_s: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     switch_release_s: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    chain: LumpedChain | None = None
 
     @property
     def body_length(self) -> float:
@@ -241,6 +245,10 @@ class Inchworm(GaitBase):
     def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
         return None
 
+    def nominal_cycle_s(self) -> float:
+        """Reach and pull, each its stage time and settle."""
+        return 2.0 * (self.settings.stage_time_s + self.settings.settle_s)
+
 
 # --- steps: turn, shift, and the goal-seeking gait's approach ------------------------------------
 
@@ -292,6 +300,11 @@ def fit_lengths(lengths: np.ndarray, total: float, lo: np.ndarray, hi: np.ndarra
             break
         out = np.clip(out + free * (total - out.sum()) / free.sum(), lo, hi)
     return out
+
+
+def _wrap(angle_rad: float) -> float:
+    """``angle_rad`` wrapped to [−π, π)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def step_fits(
@@ -357,6 +370,12 @@ class Stepper(GaitBase):
             return first
         return self._bring_middle(start)
 
+    def nominal_cycle_s(self) -> float:
+        """The swing (at least |Δψ| / the turn rate), the bring and their two settles."""
+        s = self.settings
+        swing = max(s.stage_time_s, abs(self.dpsi_rad) / s.turn_rate_rad_per_s)
+        return swing + s.stage_time_s + 2.0 * s.settle_s
+
     def _fraction(self, start: ChainState) -> float:
         """The fraction of the step that keeps links 1 and 3 within their limits."""
         return largest_step(start, self.settings, self.dx_m, self.dy_m, self.dpsi_rad)
@@ -382,10 +401,12 @@ class Goto(GaitBase):
     At every stage boundary, from the measured state: if the goal is farther than
     ``approach_m``, turn towards it (steps of at most ``max_turn_rad``) until it lies within
     ``aim_rad`` of the heading, then crawl (inchworm cycles, the last one shortened to land
-    on the goal's distance); once near, turn to the goal's heading (the same steps) and step
-    onto the goal pose (steps scaled to fit the links' limits); links at a limit go back to
-    mid-stroke first. Done when within ``tol_bl`` · BL and ``tol_rad``, or after
-    ``max_stages``.
+    on the goal's distance); with ``reverse``, it crawls backward, its tail turned towards
+    the goal, where that turns it less in all (``turning_rad``: towards the goal and then to
+    the goal's heading); once near, turn to
+    the goal's heading (the same steps) and step onto the goal pose (steps scaled to fit the
+    links' limits); links at a limit go back to mid-stroke first. Done when within
+    ``tol_bl`` · BL and ``tol_rad``, or after ``max_stages``.
     """
 
     settings: GaitSettings
@@ -396,6 +417,7 @@ class Goto(GaitBase):
     aim_rad: float = math.radians(8.0)
     max_turn_rad: float = math.radians(45.0)
     max_stages: int = 400
+    reverse: bool = True
     name: str = "goto"
     seeks_goal: ClassVar[bool] = True
     _pending: Stage | None = field(default=None, repr=False)
@@ -436,7 +458,7 @@ class Goto(GaitBase):
                 start,
                 self.settings,
                 reach=False,
-                forward=True,
+                forward=stage.modes == HEAD,
                 lengths=np.asarray(stage.l_target_m),
             )
         if index >= self.max_stages or self.reached(start):
@@ -446,14 +468,27 @@ class Goto(GaitBase):
         distance = math.hypot(dx, dy)
         if distance > self.approach_m:
             bearing = math.atan2(dy, dx)
-            if abs(bearing) > self.aim_rad:
-                turn = max(-self.max_turn_rad, min(self.max_turn_rad, bearing))
+            forward = not self.reverse or self.turning_rad(bearing, dpsi, True) <= (
+                self.turning_rad(bearing, dpsi, False)
+            )
+            aim = bearing if forward else _wrap(bearing + math.pi)
+            if abs(aim) > self.aim_rad:
+                turn = max(-self.max_turn_rad, min(self.max_turn_rad, aim))
                 return self._step(start, 0.0, 0.0, turn, "turn towards the goal")
-            return self._crawl(start, distance - 0.5 * self.approach_m)
+            return self._crawl(start, distance - 0.5 * self.approach_m, forward)
         if abs(dpsi) > self.max_turn_rad:  # near: turn to the goal's heading first
             turn = math.copysign(self.max_turn_rad, dpsi)
             return self._step(start, 0.0, 0.0, turn, "turn to the goal's heading")
         return self._step(start, dx, dy, dpsi, "step onto the goal")
+
+    @staticmethod
+    def turning_rad(bearing_rad: float, dpsi_rad: float, forward: bool) -> float:
+        """How far the robot turns to reach the goal crawling ``forward`` (or backward): to
+        face the goal with its head (tail), then to the goal's heading. The crawl is as
+        long either way, so the least-time direction is the one of the least turning
+        (as a car's planner compares its forward and reverse paths)."""
+        aim = bearing_rad if forward else _wrap(bearing_rad + math.pi)
+        return abs(aim) + abs(_wrap(dpsi_rad - aim))
 
     def _step(self, start: ChainState, dx: float, dy: float, dpsi: float, name: str) -> Stage:
         k = largest_step(start, self.settings, dx, dy, dpsi)
@@ -472,10 +507,11 @@ class Goto(GaitBase):
             start, self.settings, reach=grows == forward, forward=forward, lengths=mid
         )
 
-    def _crawl(self, start: ChainState, distance_m: float) -> Stage:
+    def _crawl(self, start: ChainState, distance_m: float, forward: bool = True) -> Stage:
         """One inchworm cycle that moves the chain by at most ``distance_m``: reach with the
-        tail fixed, then pull with the head fixed, to the retracted lengths or, in the last
-        cycle, to mid-stroke (room for the steps onto the goal)."""
+        rear support fixed, then pull with the front one fixed (tail and head, or head and
+        tail for ``forward=False``), to the retracted lengths or, in the last cycle, to
+        mid-stroke (room for the steps onto the goal)."""
         lo = np.asarray(self.settings.l_min_m) + self.settings.margin_m
         hi = np.asarray(self.settings.l_max_m) - self.settings.margin_m
         mid = 0.5 * (np.asarray(self.settings.l_min_m) + np.asarray(self.settings.l_max_m))
@@ -487,15 +523,15 @@ class Goto(GaitBase):
         reach_sum = (2.0 * distance_m + now.sum() + pull.sum()) / 2.0
         reach = np.clip(now + (reach_sum - now.sum()) / 3.0, np.maximum(now, pull), hi)
         self._pending = Stage(
-            modes=HEAD,
+            modes=HEAD if forward else TAIL,
             phi_target_rad=tuple(start.phi_rad.tolist()),
             l_target_m=tuple(pull.tolist()),
             law=self.settings.law,
             duration_s=self.settings.stage_time_s,
             settle_s=self.settings.settle_s,
-            name="pull ahead",
+            name="pull ahead" if forward else "pull back",
         )
-        return inchworm_stage(start, self.settings, reach=True, forward=True, lengths=reach)
+        return inchworm_stage(start, self.settings, reach=True, forward=forward, lengths=reach)
 
     def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
         """A step of a quarter of the remaining error in place of a refused swing (the paper's
@@ -555,10 +591,15 @@ def _stepper(name: str, **step: float) -> GaitFactory:
     return make
 
 
-def _goto(settings: GaitSettings, goal: tuple[float, float, float] | None, cycles: int) -> Goto:
-    if goal is None:
-        raise ValueError("the goto gait needs a goal (the env's task='goal')")
-    return Goto(settings, goal=goal)
+def _goto(reverse: bool) -> GaitFactory:
+    def make(settings: GaitSettings, goal: tuple[float, float, float] | None, cycles: int) -> Goto:
+        if goal is None:
+            raise ValueError("the goto gait needs a goal (the env's task='goal')")
+        return Goto(
+            settings, goal=goal, reverse=reverse, name="goto" if reverse else "goto-forward"
+        )
+
+    return make
 
 
 GAITS: dict[str, GaitEntry] = {
@@ -573,7 +614,8 @@ GAITS: dict[str, GaitEntry] = {
     "turn-right": GaitEntry(Stepper, _stepper("turn-right", dpsi_rad=-TURN_PER_CYCLE_RAD)),
     "shift-left": GaitEntry(Stepper, _stepper("shift-left", dy_m=SHIFT_PER_CYCLE_BL)),
     "shift-right": GaitEntry(Stepper, _stepper("shift-right", dy_m=-SHIFT_PER_CYCLE_BL)),
-    "goto": GaitEntry(Goto, _goto),
+    "goto": GaitEntry(Goto, _goto(reverse=True)),
+    "goto-forward": GaitEntry(Goto, _goto(reverse=False)),
 }
 """Gaits by name: ``GAITS[name](settings, goal, cycles)`` (goal: goal-seeking gaits only). A
 new gait is one class (``GaitBase`` gives the defaults) and one line here."""

@@ -159,8 +159,15 @@ class Stage:
         l_target_m: (3,) link lengths at the end; None keeps the lengths of the start.
         law: Time profile s(τ) of the angles (and nominal lengths), one or one per link.
         duration_s: Time T of the motion.
-        settle_s: Time held at the target after T, before the next stage switches the pads.
+        settle_s: Time held at the target after T (and the coast), before the next stage
+            switches the pads.
         name: A label for plots and recordings.
+        coast_s: Time after T with every support free (f_min): the chain, its links held,
+            glides on what momentum it has.
+        lead_s: The pads take ``next_fixed`` this long before the stage ends (its settle,
+            coast and the end of its motion), overlapping the next stage's switch with the
+            deceleration; 0: they switch at the next stage's start.
+        next_fixed: The fixed supports the pads switch to ``lead_s`` before the end.
     """
 
     modes: tuple[SupportMode, ...]
@@ -170,9 +177,25 @@ class Stage:
     duration_s: float = 8.0
     settle_s: float = 0.0
     name: str = ""
+    coast_s: float = 0.0
+    lead_s: float = 0.0
+    next_fixed: tuple[bool, bool, bool, bool] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "modes", parse_modes(self.modes))
+        check_scalar("Stage.coast_s", self.coast_s, 0.0, 3600.0)
+        check_scalar(
+            "Stage.lead_s",
+            self.lead_s,
+            0.0,
+            self.duration_s + self.coast_s + self.settle_s,
+            note="within the stage",
+        )
+        if self.lead_s > 0 and self.next_fixed is None:
+            raise ValueError("Stage.lead_s > 0 needs next_fixed, the pads it switches to")
+        if self.next_fixed is not None:
+            nxt = tuple(m is SupportMode.FIXED for m in parse_modes(self.next_fixed))
+            object.__setattr__(self, "next_fixed", nxt)
         anchors_of(self.modes)
         object.__setattr__(
             self,
@@ -193,6 +216,23 @@ class Stage:
             resolve_law(law)
         check_scalar("Stage.duration_s", self.duration_s, 0.0, 3600.0, lo_open=True)
         check_scalar("Stage.settle_s", self.settle_s, 0.0, 3600.0)
+
+    @property
+    def total_s(self) -> float:
+        """The stage's time after its pads have switched: motion, coast and settle."""
+        return self.duration_s + self.coast_s + self.settle_s
+
+    def friction_schedule(self) -> list[tuple[float, tuple[bool, ...]]]:
+        """[(time from the motion's start [s], fixed supports from then on)]: the stage's
+        pads, every pad free for the coast, and the next stage's ``lead_s`` before the end."""
+        out: list[tuple[float, tuple[bool, ...]]] = [(0.0, self.fixed)]
+        if self.coast_s > 0:
+            out += [(self.duration_s, (False,) * 4), (self.duration_s + self.coast_s, self.fixed)]
+        if self.lead_s > 0:
+            assert self.next_fixed is not None  # __post_init__ checks it
+            at = self.total_s - self.lead_s
+            out = [(t, f) for t, f in out if t < at] + [(at, self.next_fixed)]
+        return out
 
     @property
     def anchors(self) -> tuple[int, int]:
@@ -272,6 +312,11 @@ class Gait(Protocol):
         supports held (None where it predicts none), from links of ``start_lengths_m``."""
         ...
 
+    def nominal_cycle_s(self) -> float | None:
+        """The time of one cycle on the nominal robot (motion, coast and settle of its
+        stages, the pads switching at once), or None where it has no fixed cycle."""
+        ...
+
 
 class GoalGait(Gait, Protocol):
     """What a goal-seeking gait (``seeks_goal``) has besides ``Gait``'s members."""
@@ -297,6 +342,9 @@ class GaitBase:
         return None
 
     def predicted_cycle(self, start_lengths_m: np.ndarray) -> tuple[float, float | None] | None:
+        return None
+
+    def nominal_cycle_s(self) -> float | None:
         return None
 
 

@@ -33,7 +33,20 @@ def quintic(tau: np.ndarray) -> np.ndarray:
     return cast(np.ndarray, t * t * t * (10.0 + t * (-15.0 + 6.0 * t)))
 
 
-ANGLE_LAWS: dict[str, AngleLaw] = {"linear": linear, "quintic": quintic}
+def bang_bang(tau: np.ndarray, share: float = 0.5) -> np.ndarray:
+    """Rest-to-rest bang-bang profile: constant acceleration 2/share up to τ = ``share``,
+    then constant braking 2/(1 − share); the time-optimal law of a move whose forward and
+    braking forces are bounded (``controllers.gait.bound.min_time_stage`` picks ``share``)."""
+    if not 0.0 < share < 1.0:
+        raise ValueError(f"bang_bang share must be in (0, 1), got {share!r}")
+    t = np.asarray(tau, dtype=float)
+    return cast(
+        np.ndarray,
+        np.where(t <= share, t * t / share, 1.0 - (1.0 - t) ** 2 / (1.0 - share)),
+    )
+
+
+ANGLE_LAWS: dict[str, AngleLaw] = {"linear": linear, "quintic": quintic, "bang-bang": bang_bang}
 
 
 def resolve_law(law: str | AngleLaw) -> AngleLaw:

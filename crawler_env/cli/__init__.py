@@ -33,6 +33,8 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "scenes_cmd",
     "passages_cmd",
     "gait_sweep_cmd",
+    "optimize_gait_cmd",
+    "gait_bound_cmd",
     "compare_gaits_cmd",
     "compare_goals_cmd",
     "regions_cmd",
@@ -54,7 +56,7 @@ _SUBCOMMANDS: tuple[str, ...] = (
 USAGE_ERROR = 2
 INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
 MAX_SEED = 2**32 - 1  # numpy's and Gymnasium's seeds
-ANGLE_LAW_NAMES = ("linear", "quintic")  # the keys of controllers.paper.angle_laws.ANGLE_LAWS
+ANGLE_LAW_NAMES = ("linear", "quintic", "bang-bang")  # controllers.paper.angle_laws.ANGLE_LAWS
 
 
 class OneLineParser(argparse.ArgumentParser):

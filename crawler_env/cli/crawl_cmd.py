@@ -41,6 +41,22 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("--gait", choices=gaits, default=None, help="the gait to run")
+    p.add_argument(
+        "--gait-file",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="run the gait of a gait file (crawler optimize-gait writes them; "
+        "models/gaits/ holds the shipped ones) instead of --gait",
+    )
+    p.add_argument(
+        "--robot",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="a JSON or TOML file of RobotParams fields (default: the default robot; with "
+        "--gait-file: the file's robot, which --robot must equal)",
+    )
     p.add_argument("--list", action="store_true", help="name the gaits and exit")
     p.add_argument(
         "--controller",
@@ -111,7 +127,9 @@ def run(args: argparse.Namespace) -> int:
     from controllers.gait.catalogue import GAITS
     from crawler_env.cli.switching_cmd import switching_params
     from crawler_env.common.io import atomic_open
+    from crawler_env.model.params import load_robot_file
     from crawler_env.runs.crawl import plot_paths, run_gait
+    from crawler_env.runs.gait_file import read_gait_file, run_gait_file
     from crawler_env.viz.video import FrameGrabber
 
     if args.list:
@@ -119,37 +137,54 @@ def run(args: argparse.Namespace) -> int:
             if not entry.seeks_goal:  # `crawler goto` runs those
                 print(name)
         return 0
-    if args.gait is None:
-        raise ValueError("--gait NAME is required (crawler crawl --list names the gaits)")
-    params = switching_params(args)  # a bad switching model fails before any work
+    if args.gait is None and args.gait_file is None:
+        raise ValueError(
+            "--gait NAME is required, or --gait-file FILE (crawler crawl --list names the gaits)"
+        )
+    if args.gait is not None and args.gait_file is not None:
+        raise ValueError("give --gait NAME or --gait-file FILE, not both")
+    robot = None if args.robot is None else load_robot_file(args.robot)
+    params = switching_params(args, base=robot)  # a bad switching model fails before any work
+    gait_file = None
+    if args.gait_file is not None:  # every check of the file before any work
+        if args.controller != "gait":
+            raise ValueError("--gait-file runs on the Python gait block: --controller gait")
+        gait_file = read_gait_file(args.gait_file)
+        gait_file.check_robot(params or gait_file.robot)
+    label = args.gait if gait_file is None else gait_file.name
     env_kwargs = None if params is None else {"robot_params": params}
     args.out.mkdir(parents=True, exist_ok=True)
-    record = None if args.no_record else _record_path(args.out / f"{args.gait}.rrd")
+    record = None if args.no_record else _record_path(args.out / f"{label}.rrd")
     with FrameGrabber() if args.gif else contextlib.nullcontext() as grab:
-        result = run_gait(
-            args.gait,
-            cycles=args.cycles,
-            stage_time_s=args.stage_time,
-            settle_s=args.settle,
-            record=record,
-            on_step=grab,
-            gait_block=args.controller,
-            env_kwargs=env_kwargs,
-        )
+        if gait_file is not None:
+            result = run_gait_file(
+                gait_file, cycles=args.cycles, robot=params, record=record, on_step=grab
+            )
+        else:
+            result = run_gait(
+                args.gait,
+                cycles=args.cycles,
+                stage_time_s=args.stage_time,
+                settle_s=args.settle,
+                record=record,
+                on_step=grab,
+                gait_block=args.controller,
+                env_kwargs=env_kwargs,
+            )
         summary = result.summary()
-        summary["outputs"] = {"plot": str(plot_paths(result, args.out / f"{args.gait}.png"))}
+        summary["outputs"] = {"plot": str(plot_paths(result, args.out / f"{label}.png"))}
         if grab is not None:
-            summary["outputs"]["gif"] = str(grab.save(args.out / f"{args.gait}.gif"))
+            summary["outputs"]["gif"] = str(grab.save(args.out / f"{label}.gif"))
     if record is not None:
         summary["outputs"]["recording"] = str(record)
-    with atomic_open(args.out / f"{args.gait}.json") as fh:
+    with atomic_open(args.out / f"{label}.json") as fh:
         json.dump(summary, fh, indent=2)
     if args.json:
         print(json.dumps(summary))
     else:
         print_summary(summary)
     if result.stopped is not None:  # as `crawler plan` does for "no plan"
-        print(f"crawler crawl: the {args.gait} gait stopped at {result.stopped}", file=sys.stderr)
+        print(f"crawler crawl: the {label} gait stopped at {result.stopped}", file=sys.stderr)
         return 1
     return 0
 

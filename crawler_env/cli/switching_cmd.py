@@ -60,8 +60,9 @@ def add_switching_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def switching_params(args: argparse.Namespace):
-    """The ``RobotParams`` of the switching flags, or None when none is given (instant)."""
+def switching_params(args: argparse.Namespace, base=None):
+    """The ``RobotParams`` of the switching flags on ``base`` (the default robot when None),
+    or ``base`` when none is given (None: the default robot, instant)."""
     from crawler_env.model.params import RobotParams
 
     changes = {
@@ -78,10 +79,9 @@ def switching_params(args: argparse.Namespace):
     if args.switch_residual is not None:
         changes["switch_residual_friction"] = args.switch_residual
     if args.switching is None and not changes:
-        return None
-    params = (
-        RobotParams() if args.switching is None else RobotParams().with_switching(args.switching)
-    )
+        return base
+    robot = base or RobotParams()
+    params = robot if args.switching is None else robot.with_switching(args.switching)
     return params.replace(**changes) if changes else params
 
 

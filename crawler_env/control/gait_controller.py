@@ -8,7 +8,9 @@ plans it with the anchored pair of supports the stage fixes (``Stage.corrector_t
 references too, and a "would collide" goes back the same way. During the
 stage the link control block (eq. 41) tracks the references and the friction commands hold
 the stage's support modes; after ``duration_s`` the references hold the target for
-``settle_s``, then the next stage switches the pads (eq. 2) at rest. Pads that take time to
+``settle_s``, then the next stage switches the pads (eq. 2) at rest (a stage may also coast
+with every pad free after its motion, and switch to the next stage's pads early:
+``Stage.friction_schedule``). Pads that take time to
 switch (``RobotParams.switch_engage_s``, ``switch_release_s`` of the controller's model) are
 waited for: a stage holds its start until the slowest of its switches is done
 (``controllers.gait.stages.switching_wait_s``), so that no link pulls on a pad that has not
@@ -147,6 +149,7 @@ class GaitController:
         self._stage_end: float = 0  # math.inf once the gait is over
         self._stage_start = 0
         self._modes = [FIXED] * 4
+        self._schedule: list[tuple[int, list[float]]] = []
         self._step = 0
 
     def restart(self, gait: Callable[[tuple[float, float, float] | None], Gait]) -> None:
@@ -200,14 +203,18 @@ class GaitController:
             start,
             impossible=False,
             message="ok",
-            steps=round((wait_s + stage.duration_s + stage.settle_s) / self.dt),
+            steps=round((wait_s + stage.total_s) / self.dt),
         )
         self.stages[-1].planning_s = time.perf_counter() - begin
         self.stages[-1].switch_wait_s = wait_s
         self._index += 1
         n = self.stages[-1].steps
         self._stage_start, self._stage_end = self._step, self._step + n
-        self._modes = [FIXED if f else FREE for f in stage.fixed]
+        self._schedule = [
+            (0 if t == 0 else round((wait_s + t) / self.dt), [FIXED if f else FREE for f in fixed])
+            for t, fixed in stage.friction_schedule()
+        ]
+        self._modes = self._schedule[0][1]
         self.links.set_references(traj.l, traj.phi, traj.o1, self.ctrl_lo, self.ctrl_hi)
 
     def _plan(
@@ -220,7 +227,7 @@ class GaitController:
             task = stage.corrector_task(start, *limits_from(start, self.l_min, self.l_max))
         except ValueError as exc:  # the target does not close the chain or leaves a limit
             return None, f"motion impossible: {exc}"
-        n = round((wait_s + stage.duration_s + stage.settle_s) / self.dt) + 3
+        n = round((wait_s + stage.total_s) / self.dt) + 3
         t = (np.arange(n) - 1) * self.dt - wait_s
         traj = evaluate(task, np.clip(t / stage.duration_s, 0.0, 1.0), stage.law)
         if not traj.feasible:
@@ -240,6 +247,7 @@ class GaitController:
         self.done = True
         self.stopped = stopped
         self._modes = [FIXED] * 4
+        self._schedule = []
         n = 3
         self.links.set_references(
             np.tile(start.l_m, (n, 1)),
@@ -286,6 +294,9 @@ class GaitController:
         self._step = k
         if not self.done and k >= self._stage_end:
             self._next_stage(obs)
+        for at, modes in self._schedule:  # the stage's coast and early switch, if any
+            if k - self._stage_start >= at:
+                self._modes = modes
         drives = self.links.action(obs[self._state_index].tolist(), k - self._stage_start + 1)
         return np.concatenate((drives, np.array(self._modes, dtype=np.float32))), None
 
@@ -328,6 +339,7 @@ def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
     (None: ``goto`` on a goal task, ``inchworm`` on the forward task), run until the episode
     ends."""
     from controllers.gait.catalogue import GAITS
+    from crawler_env.model.lumped import lumped_chain
 
     if gait is not None and gait not in GAITS:
         raise ValueError(f"unknown gait {gait!r}; allowed: {sorted(GAITS)}")
@@ -344,6 +356,7 @@ def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
             body_length_m=float(sum(p.l0_m)),
             switch_engage_s=p.switch_engage_s,
             switch_release_s=p.switch_release_s,
+            chain=lumped_chain(p),
         )
         cycles = options.get("cycles", 10_000)
         return GaitController.for_env(env, lambda goal: GAITS[name](settings, goal, cycles))

@@ -8,8 +8,12 @@ small hobby servos and lead-screw actuators. models/README.md says where each nu
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
+import tomllib
 from dataclasses import dataclass
-from typing import cast
+from pathlib import Path
+from typing import Any, cast
 
 from controllers.paper.experiment import MAX_SHORTENING_REL, MIN_LENGTH_FRACTION, paper_limits
 from controllers.validation import check_choice, check_int, check_scalar, check_vector
@@ -284,3 +288,48 @@ class RobotParams:
 DEFAULT_BODY_LENGTH_M: float = round(RobotParams().body_length_m, 9)
 """BL of the default robot (``models/crawler.xml``), 0.6 m: the nominal value, rounded off the
 float sum's last bit so that goals drawn in BL keep the values they were published with."""
+
+
+def params_to_dict(params: RobotParams) -> dict:
+    """Every field of ``params`` as JSON values (tuples as lists)."""
+    return {
+        f.name: list(v) if isinstance(v := getattr(params, f.name), tuple) else v
+        for f in dataclasses.fields(params)
+    }
+
+
+def params_from_dict(values: object, where: str = "robot") -> RobotParams:
+    """``RobotParams`` from ``values`` (the defaults where a field is absent); an unknown
+    field or a bad value is refused in one line naming it."""
+    if not isinstance(values, dict):
+        raise ValueError(f"{where} must be an object of RobotParams fields")
+    names = {f.name for f in dataclasses.fields(RobotParams)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ValueError(f"{where}: unknown field {unknown[0]!r}; RobotParams has {sorted(names)}")
+    kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    try:
+        return RobotParams(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def load_robot_file(path: str | os.PathLike[str]) -> RobotParams:
+    """The robot of a JSON or TOML file of ``RobotParams`` fields (``--robot FILE``): the
+    defaults where a field is absent, e.g. ``f_max = 0.4`` or
+    ``link_mass_kg = [0.6, 0.6, 0.6]``."""
+    p = Path(path)
+    try:
+        text = p.read_bytes()
+    except OSError as exc:
+        raise ValueError(f"--robot {p}: cannot read it ({exc.strerror})") from None
+    try:
+        if p.suffix.lower() == ".toml":
+            values = tomllib.loads(text.decode())
+        else:
+            values = json.loads(text)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(
+            f"--robot {p}: not valid {p.suffix.lstrip('.') or 'JSON'} ({exc})"
+        ) from None
+    return params_from_dict(values, where=f"--robot {p}")

@@ -60,6 +60,11 @@ class Indices:
     f_min: float
     l0_m: np.ndarray
 
+    @property
+    def geom_to_support(self) -> dict[int, int]:
+        """Support k (0-3) of each support geom's id."""
+        return {int(g): k for k, g in enumerate(self.support_geoms)}
+
     @classmethod
     def of(cls, model: mujoco.MjModel) -> Indices:
         """Look up every element by name (cached on the model object)."""
@@ -207,19 +212,26 @@ def support_positions(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return data.site_xpos[Indices.of(model).support_sites, :2].copy()
 
 
+_GEOM_TO_SUPPORT: dict[int, tuple[mujoco.MjModel, dict[int, int]]] = {}
+
+
 def _support_contacts(
     model: mujoco.MjModel, data: mujoco.MjData
 ) -> Iterator[tuple[int, Any, np.ndarray]]:
     """(support k, contact, its force in the contact frame: normal, then tangential) for each
     contact of a support's pad."""
-    geom_to_support = {int(g): k for k, g in enumerate(Indices.of(model).support_geoms)}
+    geom_to_support = _GEOM_TO_SUPPORT.get(id(model))
+    if geom_to_support is None or geom_to_support[0] is not model:
+        geom_to_support = _GEOM_TO_SUPPORT[id(model)] = (model, Indices.of(model).geom_to_support)
+    lookup = geom_to_support[1]
+    geoms = data.contact.geom[: data.ncon]
     for i in range(data.ncon):
-        con = data.contact[i]
-        k = geom_to_support.get(int(con.geom1), geom_to_support.get(int(con.geom2)))
+        g1, g2 = int(geoms[i, 0]), int(geoms[i, 1])
+        k = lookup.get(g1, lookup.get(g2))
         if k is not None:
             wrench = np.zeros(6)
             mujoco.mj_contactForce(model, data, i, wrench)
-            yield k, con, wrench
+            yield k, data.contact[i], wrench
 
 
 def support_normal_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
@@ -244,8 +256,8 @@ def friction_use(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 def supports_in_contact(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """(4,) True for each support whose pad touches anything (the floor, in our scenes)."""
     idx = Indices.of(model)
-    touching = data.contact.geom[: data.ncon].ravel()
-    return np.isin(idx.support_geoms, touching)
+    touching = set(data.contact.geom[: data.ncon].ravel().tolist())
+    return np.array([int(g) in touching for g in idx.support_geoms], dtype=bool)
 
 
 # --- friction switching, eq. (2)-(3) -----------------------------------------------------------

@@ -9,6 +9,7 @@ against the quasi-static prediction of the kinematics.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Callable
@@ -33,6 +34,7 @@ from crawler_env import GOAL_ENV_ID, LOCOMOTION_ENV_ID, make
 from crawler_env.common.io import atomic_path
 from crawler_env.control.gait_controller import GaitController
 from crawler_env.model import consts, physics
+from crawler_env.model.lumped import lumped_chain
 from crawler_env.model.params import DEFAULT_BODY_LENGTH_M
 from crawler_env.runs.rollout import StepHook, rollout
 
@@ -136,8 +138,9 @@ def gait_settings(
     settle_s: float,
     turn_rate_rad_per_s: float = GaitSettings.turn_rate_rad_per_s,
 ) -> GaitSettings:
-    """The gait block's settings for a robot (its pads' switching times included)."""
-    return GaitSettings(
+    """The gait block's settings for a robot (its pads' switching times and its lumped chain
+    included)."""
+    settings = GaitSettings(
         l_min_m=params.l_min_m,
         l_max_m=params.l_max_m,
         stage_time_s=stage_time_s,
@@ -147,6 +150,7 @@ def gait_settings(
         switch_engage_s=params.switch_engage_s,
         switch_release_s=params.switch_release_s,
     )
+    return dataclasses.replace(settings, chain=lumped_chain(params))  # checked first
 
 
 def run_gait(
@@ -164,6 +168,7 @@ def run_gait(
     on_step: StepHook | None = None,
     gait_factory: Callable[[GaitSettings, tuple[float, float, float]], Gait] | None = None,
     gait_block: str = "gait",
+    seeks_goal: bool = True,
 ) -> CrawlResult:
     """Run ``gait`` (a name of ``controllers.gait.catalogue.GAITS``) for ``cycles`` cycles, or, for
     ``goto``, until the goal (x_m, y_m, heading_deg) is reached or ``max_time_s``.
@@ -172,7 +177,9 @@ def run_gait(
     ``on_step``: called as ``rollout``'s hook after reset and every step (a video's frames).
     ``gait_factory``: a goal-seeking gait of one's own, made from the settings and the goal
     in the controller's frame (``gait`` is then its label); like ``goto``, it runs on
-    ``CrawlerGoal`` until its ``reached`` or ``max_time_s``.
+    ``CrawlerGoal`` until its ``reached`` or ``max_time_s``; with ``seeks_goal=False`` it is
+    a gait without a goal (a gait file's), run on ``CrawlerLocomotion`` until it is done or
+    ``max_time_s``.
 
     ``record``: a ``.rrd`` file to write the episode to (the stages as events, the gait
     block's references as the ghost, ``walls`` drawn).
@@ -183,7 +190,7 @@ def run_gait(
         raise ValueError(f"unknown controller {gait_block!r}; allowed: {list(CRAWL_CONTROLLERS)}")
     if gait_factory is None and gait not in GAITS:
         raise ValueError(f"unknown gait {gait!r}; allowed: {sorted(GAITS)}")
-    seeks = gait_factory is not None or GAITS[gait].seeks_goal
+    seeks = seeks_goal if gait_factory is not None else GAITS[gait].seeks_goal
     check_scalar("stage_time_s", stage_time_s, *STAGE_TIME_RANGE_S)
     check_scalar("settle_s", settle_s, *SETTLE_RANGE_S)
     # Room for the slowest stage a gait can ask for (a half turn at the settings' turn
@@ -276,6 +283,7 @@ def run_gait(
             result.stage_of_step,
             np.array(slip),
             uses,
+            result.fixed,
             float(u.l0_m.mean()),
             u.dt,
         )
@@ -299,22 +307,29 @@ def run_gait(
 
 
 def _stage_results(
-    logs, stage_of_step: np.ndarray, slips: np.ndarray, uses: np.ndarray, l0_m: float, dt_s: float
+    logs,
+    stage_of_step: np.ndarray,
+    slips: np.ndarray,
+    uses: np.ndarray,
+    fixed: np.ndarray,
+    l0_m: float,
+    dt_s: float,
 ) -> list[StageResult]:
-    """Each stage's measures: the largest slip of its fixed supports (over l^0) and their
-    largest friction use during the steps it ran."""
+    """Each stage's measures: the largest slip of a support while it was commanded fixed
+    (over l^0; from where it was fixed) and the largest friction use of one, during the
+    steps the stage ran."""
     out = []
     for log in logs:
         steps = stage_of_step == log.index
-        held = steps.any() and any(log.fixed)
-        run = slips[steps][:, list(log.fixed)] if held else []
+        held = fixed[steps]
+        any_held = bool(held.any())
         out.append(
             StageResult(
                 name=log.name,
                 fixed=log.fixed,
                 duration_s=log.steps * dt_s,
-                max_slip_fixed_rel=float(np.max(run)) / l0_m if len(run) else 0.0,
-                friction_use=float(uses[steps][:, list(log.fixed)].max()) if held else 0.0,
+                max_slip_fixed_rel=float(slips[steps][held].max()) / l0_m if any_held else 0.0,
+                friction_use=float(uses[steps][held].max()) if any_held else 0.0,
                 impossible=log.impossible,
                 message=log.message,
                 planning_s=log.planning_s,
