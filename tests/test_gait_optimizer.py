@@ -267,7 +267,7 @@ def test_a_bad_gait_file_is_refused_in_one_line(change, match):
 
 def test_a_gait_file_for_another_robot_is_refused():
     gf = gait_file_from_dict(_file_dict())
-    with pytest.raises(ValueError, match="made for f_max = 0.6, the run's robot has 0.4"):
+    with pytest.raises(ValueError, match=r"made for f_max = 0\.6, the run.s robot has 0\.4"):
         run_gait_file(gf, robot=RobotParams(f_max=0.4))
 
 
@@ -296,7 +296,7 @@ def test_robot_file_json_and_toml(tmp_path):
 
 
 def test_a_description_names_an_unknown_kind():
-    with pytest.raises(ValueError, match="gait.kind"):
+    with pytest.raises(ValueError, match=r"gait\.kind"):
         gait_from_description({"kind": "hop"}, _settings(), 1)
 
 
@@ -368,3 +368,30 @@ def test_goto_chooses_the_direction_of_least_turning():
     # behind, heading a quarter turn: backward turns 90°, forward 180° and then 90°
     assert Goto.turning_rad(math.pi, half, False) == pytest.approx(half)
     assert Goto.turning_rad(math.pi, half, True) == pytest.approx(3 * half)
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_best_gait_found_so_far(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "opt"
+    cmd = [sys.executable, "-m", "crawler_env.cli", "optimize-gait", "--gait", "inchworm"]
+    proc = subprocess.Popen(
+        [*cmd, "--budget", "400", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    time.sleep(15.0)  # the imports and a generation or two
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    assert "keeping the best gait found so far" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] and 0 < summary["evaluations"] < 400
+    best = read_gait_file(out / "inchworm-opt.json")
+    assert best.found["measured"]["slip"] <= SLIP_BOUND

@@ -492,11 +492,18 @@ class Goto(GaitBase):
 
     def _step(self, start: ChainState, dx: float, dy: float, dpsi: float, name: str) -> Stage:
         k = largest_step(start, self.settings, dx, dy, dpsi)
-        if k == 0.0:  # the links are at a limit: back to mid-stroke first
+        if k == 0.0 or (k < RECENTER_BELOW and self._off_mid(start)):
+            # the links at (or near) a limit leave room for a sliver of the step only: back
+            # to mid-stroke first
             return self._recenter(start, forward=dx >= 0.0)
         first, second = step_stages(start, self.settings, k * dx, k * dy, k * dpsi, name)
         self._pending = second
         return first
+
+    def _off_mid(self, start: ChainState) -> bool:
+        """Some link is more than half its half-stroke away from mid-stroke."""
+        lo, hi = np.asarray(self.settings.l_min_m), np.asarray(self.settings.l_max_m)
+        return bool(np.max(np.abs(start.l_m - 0.5 * (lo + hi)) / (0.5 * (hi - lo))) > 0.5)
 
     def _recenter(self, start: ChainState, forward: bool) -> Stage:
         """Bring every link to mid-stroke along the heading, with the rear support fixed when
@@ -551,6 +558,10 @@ class Goto(GaitBase):
         self._pending = second
         return first
 
+
+RECENTER_BELOW = 0.5
+"""``Goto`` brings links that are off mid-stroke back to it before a step of which less than
+this share fits."""
 
 TURN_PER_CYCLE_RAD = math.radians(45.0)
 """Heading change of one turn-in-place cycle (links 1 and 3 stretch to 1.2 l^0 for it)."""

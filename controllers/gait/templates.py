@@ -112,48 +112,45 @@ def _timing(tag: str, law: str) -> tuple[Param, ...]:
     )
 
 
+def _forward(phases: list[dict[str, Any]]) -> dict[str, Any]:
+    return {"kind": "periodic", "direction": "forward", "phases": phases}
+
+
+def _strokes(v: dict[str, float]) -> tuple[float, float]:
+    """(short, long): the shares of the stroke around mid-stroke that ``stroke`` spans."""
+    return 0.5 - v["stroke"] / 2, 0.5 + v["stroke"] / 2
+
+
 def _inchworm(law: str) -> Callable[[dict[str, float]], dict[str, Any]]:
     def describe(v: dict[str, float]) -> dict[str, Any]:
-        s = v["stroke"]
-        hi, lo = (0.5 + s / 2,) * 3, (0.5 - s / 2,) * 3
-        return {
-            "kind": "periodic",
-            "direction": "forward",
-            "phases": [
-                _phase((X, F, F, F), hi, v, "reach", law),
-                _phase((F, F, F, X), lo, v, "pull", law),
-            ],
-        }
+        a, b = _strokes(v)
+        return _forward(
+            [
+                _phase((X, F, F, F), (b, b, b), v, "reach", law),
+                _phase((F, F, F, X), (a, a, a), v, "pull", law),
+            ]
+        )
 
     return describe
 
 
 def _two_anchor(v: dict[str, float]) -> dict[str, Any]:
-    s = v["stroke"]
-    a, b = 0.5 - s / 2, 0.5 + s / 2
-    return {
-        "kind": "periodic",
-        "direction": "forward",
-        "phases": [
-            _phase((X, F, X, F), (b, a, b), v, "odd"),
-            _phase((F, X, F, X), (a, b, a), v, "even"),
-        ],
-    }
+    a, b = _strokes(v)
+    return _forward(
+        [_phase((X, F, X, F), (b, a, b), v, "odd"), _phase((F, X, F, X), (a, b, a), v, "even")]
+    )
 
 
 def _wave(v: dict[str, float]) -> dict[str, Any]:
-    s = v["stroke"]
-    a, b = 0.5 - s / 2, 0.5 + s / 2
-    return {
-        "kind": "periodic",
-        "direction": "forward",
-        "phases": [
+    a, b = _strokes(v)
+    return _forward(
+        [
             _phase((X, X, X, F), (a, a, b), v, "end"),
             _phase((X, X, F, X), (a, b, a), v, "mid"),
             _phase((X, F, X, X), (b, a, a), v, "mid"),
             _phase((F, X, X, X), (a, a, a), v, "end"),
-        ],
-    }
+        ]
+    )
 
 
 def _turn(law: str) -> Callable[[dict[str, float]], dict[str, Any]]:
@@ -173,8 +170,8 @@ def _turn(law: str) -> Callable[[dict[str, float]], dict[str, Any]]:
 
 
 _TURN = (
-    Param("dpsi_deg", 10.0, 60.0, 45.0),
-    Param("swing_s", 0.3, 3.0, 2.6),
+    Param("dpsi_deg", 10.0, 90.0, 45.0),
+    Param("swing_s", 0.3, 6.0, 2.6),
     Param("bring_share", 0.2, 1.0, 0.5),
     Param("settle_s", 0.0, 0.3, 0.2),
 )

@@ -93,6 +93,40 @@ def bench_gaits(cfg: BenchConfig) -> list[Row]:
     ]
 
 
+def bench_optimizer(cfg: BenchConfig) -> list[Row]:
+    """Section 7d: ``crawler optimize-gait``'s throughput, gait evaluations (3 cycles each in
+    closed loop) per minute in one process."""
+    from crawler_env.sweeps.optimize_gait import optimize
+
+    try:
+        import cma  # noqa: F401
+    except ImportError:
+        return [
+            Row(
+                "7d",
+                "optimize-gait, gait evaluations per minute",
+                None,
+                "1/min",
+                status="SKIP",
+                note="needs the cma package (the optimize extra)",
+            )
+        ]
+    budget = 12 if cfg.quick else 40
+    start = time.perf_counter()
+    result = optimize("inchworm", "speed", budget=budget)
+    wall = time.perf_counter() - start
+    rate = 60.0 * len(result.evaluations) / wall
+    return [
+        Row(
+            "7d",
+            "optimize-gait, gait evaluations per minute",
+            rate,
+            "1/min",
+            note=f"inchworm template, {len(result.evaluations)} evaluations in 1 process",
+        )
+    ]
+
+
 def bench_backends(cfg: BenchConfig) -> list[Row]:
     """Section 9: ``crawler compare`` with its defaults (three controllers on the held-out
     set and the p = 1 map; ``--quick``: 8 episodes and the small map, the analytic controller)

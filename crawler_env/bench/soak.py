@@ -77,8 +77,10 @@ def soak(steps: int, seed: int = 0, warmup_steps: int = 2_000, progress: bool = 
     }
 
 
-MAX_CRAWL_CYCLES = 100_000
-"""Most cycles of one crawl soak (about 2 s of simulated time a cycle)."""
+MAX_CRAWL_CYCLES = 1_100
+"""Most cycles of one crawl soak: one episode (``MAX_EPISODE_S``) of 3 s cycles."""
+MAX_EPISODE_S = 3600.0
+"""The longest episode a locomotion env allows."""
 
 
 def crawl_soak(
@@ -104,10 +106,16 @@ def crawl_soak(
     settings = gait_settings(RobotParams(), 1.3, 0.2)
     probe = GAITS[gait](settings, None, cycles)
     cycle_s = probe.nominal_cycle_s() or 3.0
+    episode_s = cycles * cycle_s + 60.0
+    if episode_s > MAX_EPISODE_S:
+        raise ValueError(
+            f"cycles={cycles} of {gait} take {episode_s:.0f} s, beyond one episode's "
+            f"{MAX_EPISODE_S:.0f} s: at most {int((MAX_EPISODE_S - 60.0) / cycle_s)} cycles"
+        )
     env = make(
         LOCOMOTION_ENV_ID,
         action_mode="absolute",
-        episode_time_s=1.2 * cycles * cycle_s + 10.0,
+        episode_time_s=episode_s,
         disable_env_checker=True,
     )
     controller = GaitController.for_env(env, lambda goal: GAITS[gait](settings, goal, cycles))

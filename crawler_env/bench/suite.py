@@ -127,7 +127,9 @@ def run_benchmarks(cfg: BenchConfig, progress: Callable[[str], None] | None = No
     say(f"[bench 6/{_SECTIONS}] PPO training")
     report.rows += training_rows.bench_training(cfg)
     say(f"[bench 7/{_SECTIONS}] gait block: planner and gaits")
-    report.rows += gait_rows.bench_planner(cfg) + gait_rows.bench_gaits(cfg)
+    report.rows += (
+        gait_rows.bench_planner(cfg) + gait_rows.bench_gaits(cfg) + gait_rows.bench_optimizer(cfg)
+    )
     say(f"[bench 8/{_SECTIONS}] PPO training on the locomotion and goal envs, the stage env")
     report.rows += training_rows.bench_locomotion_training(cfg)
     say(f"[bench 9/{_SECTIONS}] batch backends: process pool and Ray")

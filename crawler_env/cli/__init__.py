@@ -183,6 +183,26 @@ def add_seed_argument(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+def add_robot_argument(p: argparse.ArgumentParser, note: str = "") -> None:
+    """``--robot FILE``: a JSON or TOML file of ``RobotParams`` fields (``robot_from_args``)."""
+    p.add_argument(
+        "--robot",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="a JSON or TOML file of RobotParams fields (default: the default robot"
+        + (f"; {note}" if note else "")
+        + ")",
+    )
+
+
+def robot_from_args(args: argparse.Namespace):
+    """The ``RobotParams`` of ``--robot`` (None without it)."""
+    from crawler_env.model.params import load_robot_file
+
+    return None if args.robot is None else load_robot_file(args.robot)
+
+
 def version_text() -> str:
     """What ``crawler --version`` prints: the package's version, MuJoCo's, Gymnasium's and
     Python's (the versions a bug report needs)."""

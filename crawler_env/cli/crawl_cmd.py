@@ -20,6 +20,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         STAGE_TIME_RANGE_S,
         STAGE_TIME_S,
     )
+    from crawler_env.cli import add_robot_argument
     from crawler_env.cli.switching_cmd import add_switching_arguments
     from crawler_env.common.budget import add_bounded
 
@@ -49,14 +50,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="run the gait of a gait file (crawler optimize-gait writes them; "
         "models/gaits/ holds the shipped ones) instead of --gait",
     )
-    p.add_argument(
-        "--robot",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="a JSON or TOML file of RobotParams fields (default: the default robot; with "
-        "--gait-file: the file's robot, which --robot must equal)",
-    )
+    add_robot_argument(p, "with --gait-file: the file's robot, which --robot must equal")
     p.add_argument("--list", action="store_true", help="name the gaits and exit")
     p.add_argument(
         "--controller",
@@ -125,9 +119,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from controllers.gait.catalogue import GAITS
+    from crawler_env.cli import robot_from_args
     from crawler_env.cli.switching_cmd import switching_params
     from crawler_env.common.io import atomic_open
-    from crawler_env.model.params import load_robot_file
     from crawler_env.runs.crawl import plot_paths, run_gait
     from crawler_env.runs.gait_file import read_gait_file, run_gait_file
     from crawler_env.viz.video import FrameGrabber
@@ -143,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.gait is not None and args.gait_file is not None:
         raise ValueError("give --gait NAME or --gait-file FILE, not both")
-    robot = None if args.robot is None else load_robot_file(args.robot)
+    robot = robot_from_args(args)
     params = switching_params(args, base=robot)  # a bad switching model fails before any work
     gait_file = None
     if args.gait_file is not None:  # every check of the file before any work

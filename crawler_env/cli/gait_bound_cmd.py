@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from crawler_env.cli import add_robot_argument
+
     p = subparsers.add_parser(
         "gait-bound",
         help="upper bound on the straight speed (and an estimate of the turn rate)",
@@ -23,12 +24,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "runs each file 3 cycles and reports gait/bound."
         ),
     )
+    add_robot_argument(p)
     p.add_argument(
-        "--robot",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="a JSON or TOML file of RobotParams fields (default: the default robot)",
+        "--gaits",
+        default="",
+        metavar="A,B",
+        help="gaits by name (crawler crawl --list) to run 3 cycles against the bound",
     )
     p.add_argument(
         "--gait-file",
@@ -36,7 +37,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         nargs="*",
         default=[],
         metavar="FILE",
-        help="gait files to run against the bound (made for this robot)",
+        help="gait files (made for this robot) to run 3 cycles against the bound",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -71,31 +72,46 @@ def bound_report(params) -> dict:
     }
 
 
+def gait_row(name: str, summary: dict, report: dict) -> dict:
+    """One gait's measures (3 cycles from the start) against the bound."""
+    speed = summary["speed_body_lengths_per_s"]
+    rate = abs(summary["heading_change_deg_per_cycle"]) * summary["cycles"] / summary["sim_time_s"]
+    return {
+        "name": name,
+        "body_lengths_per_cycle": summary["body_lengths_per_cycle"],
+        "speed_body_lengths_per_s": speed,
+        "turn_rate_deg_s": rate,
+        "max_slip_fixed_rel": summary["max_slip_fixed_rel"],
+        "friction_use": max((st["friction_use"] for st in summary["stages"]), default=0.0),
+        "cost_of_transport": summary["cost_of_transport"],
+        "speed_over_bound": speed / report["speed_bound_body_lengths_per_s"],
+        "turn_over_estimate": rate / report["turn_rate_estimate_deg_s"],
+        "stopped": summary["stopped"],
+    }
+
+
 def run(args: argparse.Namespace) -> int:
-    from crawler_env.model.params import RobotParams, load_robot_file
+    from controllers.gait.catalogue import GAITS
+    from crawler_env.cli import robot_from_args
+    from crawler_env.model.params import RobotParams
+    from crawler_env.runs.crawl import run_gait
     from crawler_env.runs.gait_file import read_gait_file, run_gait_file
 
-    params = RobotParams() if args.robot is None else load_robot_file(args.robot)
+    params = robot_from_args(args) or RobotParams()
+    names = [g.strip() for g in args.gaits.split(",") if g.strip()]
+    allowed = sorted(n for n, e in GAITS.items() if not e.seeks_goal)
+    for n in names:
+        if n not in allowed:
+            raise ValueError(f"--gaits: unknown gait {n!r}; allowed: {allowed}")
     files = [read_gait_file(f) for f in args.gait_file]  # every file checked before any run
     for f in files:
         f.check_robot(params)
     report = bound_report(params)
-    gaits = []
-    for path, f in zip(args.gait_file, files, strict=True):
-        s = run_gait_file(f, cycles=3).summary()
-        speed = s["speed_body_lengths_per_s"]
-        rate = abs(s["heading_change_deg_per_cycle"]) * 3 / s["sim_time_s"]
-        gaits.append(
-            {
-                "gait_file": str(path),
-                "name": f.name,
-                "speed_body_lengths_per_s": speed,
-                "turn_rate_deg_s": rate,
-                "max_slip_fixed_rel": s["max_slip_fixed_rel"],
-                "speed_over_bound": speed / report["speed_bound_body_lengths_per_s"],
-                "turn_over_estimate": rate / report["turn_rate_estimate_deg_s"],
-            }
-        )
+    gaits = [
+        gait_row(n, run_gait(n, cycles=3, env_kwargs={"robot_params": params}).summary(), report)
+        for n in names
+    ]
+    gaits += [gait_row(f.name, run_gait_file(f, cycles=3).summary(), report) for f in files]
     report["gaits"] = gaits
     if args.json:
         print(json.dumps(report))
@@ -111,12 +127,19 @@ def run(args: argparse.Namespace) -> int:
             f"  {fixed}  ΔY_max {row['first_moment_kgm']:.4f} kg m  A {row['force_n']:.3f} N  "
             f"→ {row['speed_m_s'] / params.body_length_m:.3f} BL/s"
         )
-    for g in gaits:
+    if gaits:
         print(
-            f"  {g['name']}: {g['speed_body_lengths_per_s']:.4f} BL/s = "
-            f"{100 * g['speed_over_bound']:.1f} % of the bound, {g['turn_rate_deg_s']:.2f} deg/s,"
-            f" slip {100 * g['max_slip_fixed_rel']:.3f} %"
+            "\n| gait | BL/cycle | BL/s | deg/s | max slip fixed [% l^0] | friction use | CoT "
+            "| BL/s / bound | deg/s / estimate |\n|---|---|---|---|---|---|---|---|---|"
         )
-    if not math.isfinite(report["speed_bound_m_s"]):
-        return 1
+    for g in gaits:
+        cot = g["cost_of_transport"]
+        print(
+            f"| {g['name']} | {g['body_lengths_per_cycle']:.3f} | "
+            f"{g['speed_body_lengths_per_s']:.3f} | {g['turn_rate_deg_s']:.1f} | "
+            f"{100 * g['max_slip_fixed_rel']:.2f} | {g['friction_use']:.2f} | "
+            f"{'–' if cot is None else f'{cot:.3f}'} | {100 * g['speed_over_bound']:.0f} % | "
+            f"{100 * g['turn_over_estimate']:.0f} % |"
+            + ("" if g["stopped"] is None else f" stopped: {g['stopped']}")
+        )
     return 0

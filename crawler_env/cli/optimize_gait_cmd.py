@@ -13,6 +13,7 @@ EVAL_WALL_S = 0.5
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.gait.templates import TEMPLATES
+    from crawler_env.cli import add_robot_argument
     from crawler_env.common.budget import add_bounded
     from crawler_env.runs.batch import add_backend_arguments
     from crawler_env.sweeps import optimize_gait as opt
@@ -28,8 +29,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "the corners ±30 % of f_max, f_min and the masses, and 0.5 % on the nominal "
             f"plant). Templates: {lines}. Writes DIR/<gait>.json (a gait file for crawler "
             "crawl --gait-file), history.csv and convergence.png. Ctrl-C keeps the best "
-            "gait found so far. Exit code 0 with a feasible gait, 1 without, 2 for bad "
-            "options."
+            "gait found so far (exit code 130). Exit code 0 with a feasible gait, 1 without, 2 "
+            "for bad options."
         ),
     )
     p.add_argument("--gait", choices=sorted(TEMPLATES), required=True, help="the template")
@@ -40,13 +41,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="speed (BL/s, the default of a straight template), turn-rate (deg/s, the "
         "turn's default) or cost-of-transport (minimised)",
     )
-    p.add_argument(
-        "--robot",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="a JSON or TOML file of RobotParams fields (default: the default robot)",
-    )
+    add_robot_argument(p)
     add_bounded(
         p,
         "--budget",
@@ -95,8 +90,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from controllers.gait.templates import TEMPLATES
+    from crawler_env.cli import robot_from_args
     from crawler_env.common.budget import announce, progress
-    from crawler_env.model.params import RobotParams, load_robot_file
+    from crawler_env.model.params import RobotParams
     from crawler_env.runs.batch import backend_from_args
     from crawler_env.sweeps import optimize_gait as opt
 
@@ -109,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         ) from None
     template = TEMPLATES[args.gait]
     objective = args.objective or template.objectives[0]
-    robot = RobotParams() if args.robot is None else load_robot_file(args.robot)
+    robot = robot_from_args(args) or RobotParams()
     start = None
     if args.start is not None:
         from crawler_env.runs.gait_file import read_gait_file
@@ -162,6 +158,10 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary))
     else:
         _print(summary, objective)
+    if result.interrupted:
+        from crawler_env.cli import INTERRUPTED
+
+        return INTERRUPTED
     return 0 if result.best is not None else 1
 
 

@@ -334,10 +334,16 @@ def goal_in_frame(
     return (x + bl * (ch * gx - sh * gy), y + bl * (sh * gx + ch * gy), h + math.atan2(s, c))
 
 
+STRAIGHT_GAIT = "inchworm-fast"
+"""The ``gait`` controller's gait on the forward task: the optimised inchworm
+(``controllers.gait.templates.SHIPPED``), the hand-written one where it is not shipped."""
+FALLBACK_STRAIGHT_GAIT = "inchworm"
+
+
 def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
     """The registry's entry: a gait of ``controllers.gait.catalogue`` by name on the locomotion envs
-    (None: ``goto`` on a goal task, ``inchworm`` on the forward task), run until the episode
-    ends."""
+    (None: ``goto`` on a goal task, ``STRAIGHT_GAIT`` on the forward task), run until the
+    episode ends."""
     from controllers.gait.catalogue import GAITS
     from crawler_env.model.lumped import lumped_chain
 
@@ -347,7 +353,8 @@ def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
     def make(env) -> GaitController:
         u = env.unwrapped
         p = u.params
-        name = gait or ("goto" if getattr(u, "task", "forward") == "goal" else "inchworm")
+        straight = STRAIGHT_GAIT if STRAIGHT_GAIT in GAITS else FALLBACK_STRAIGHT_GAIT
+        name = gait or ("goto" if getattr(u, "task", "forward") == "goal" else straight)
         settings = GaitSettings(
             l_min_m=p.l_min_m,
             l_max_m=p.l_max_m,

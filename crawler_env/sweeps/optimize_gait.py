@@ -250,7 +250,7 @@ def optimize(
     generation = 0
     try:
         first = True
-        while len(result.evaluations) + popsize * per_candidate <= budget:
+        while (len(result.evaluations) + popsize) * per_candidate <= budget:
             xs = es.ask()
             if first:  # the hand-written values are the first candidate
                 xs[0] = np.clip(x0, 0.0, 1.0)
@@ -282,6 +282,31 @@ def optimize(
     return result
 
 
+def read_history(
+    path: str | Path, template: str, objective: str, robot: RobotParams, robust: bool = False
+) -> OptimizationResult:
+    """The evaluations of a ``history.csv`` (``write_history``), to plot them again."""
+    t = TEMPLATES[template]
+    out = OptimizationResult(template, objective, robot, robust)
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            measures: dict[str, Any] = {
+                k: float(row[k]) for k in ("speed", "turn_rate", "slip", "cot", "friction_use")
+            }
+            measures["stopped"] = row["stopped"] or None
+            out.evaluations.append(
+                Evaluation(
+                    int(row["evaluation"]),
+                    int(row["generation"]),
+                    {p.name: float(row[p.name]) for p in t.params},
+                    measures,
+                    float(row["score"]),
+                    row["feasible"] == "True",
+                )
+            )
+    return out
+
+
 def write_history(result: OptimizationResult, path: str | Path) -> Path:
     """A CSV row per evaluation: its generation, values, measures, score."""
     t = TEMPLATES[result.template]
@@ -306,7 +331,8 @@ def write_history(result: OptimizationResult, path: str | Path) -> Path:
 
 def plot_convergence(result: OptimizationResult, path: str | Path, baseline: float | None) -> Path:
     """Every candidate's value (feasible: dots, infeasible: crosses) and the best feasible so
-    far against the evaluations; ``baseline``: the hand-written gait's value."""
+    far against the evaluations; ``baseline``: the first candidate's value (the template's
+    defaults, or ``--start``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -340,7 +366,7 @@ def plot_convergence(result: OptimizationResult, path: str | Path, baseline: flo
         curve.append(np.nan if best is None else best)
     ax.plot(xs, curve, "-", color="k", lw=1.5, label="best feasible")
     if baseline is not None:
-        ax.axhline(baseline, color="0.5", ls="--", lw=1, label="hand-written")
+        ax.axhline(baseline, color="0.5", ls="--", lw=1, label="start (the template's defaults)")
     unit = {
         "speed": "speed [BL/s]",
         "turn-rate": "turn rate [deg/s]",
