@@ -193,8 +193,10 @@ def test_gait_block_forward_episode_measures_what_crawl_measures():
     from crawler_env.runs import locomotion_eval as le
     from crawler_env.runs.crawl import run_gait
 
+    from crawler_env.control.gait_controller import STRAIGHT_GAIT
+
     gait = le.run_job(le.LocomotionJob("gait", LOCOMOTION_ENV_ID, None))
-    crawl = run_gait("inchworm", cycles=6, stage_time_s=1.3, settle_s=0.2).summary()
+    crawl = run_gait(STRAIGHT_GAIT, cycles=12).summary()  # about the env's 20 s
     # one switch cycle of the inchworm's O1 is one gait cycle
     assert gait.bl_per_switch_cycle == pytest.approx(crawl["body_lengths_per_cycle"], rel=0.1)
     assert gait.speed_bl_per_s == pytest.approx(crawl["speed_body_lengths_per_s"], rel=0.05)
@@ -202,12 +204,13 @@ def test_gait_block_forward_episode_measures_what_crawl_measures():
 
 
 @pytest.mark.slow
-def test_shipped_forward_policy_crawls_at_least_as_fast_as_the_gait_block():
+def test_the_optimised_gait_block_crawls_faster_than_the_shipped_policy():
     from crawler_env.runs import locomotion_eval as le
 
     rl = le.run_job(le.LocomotionJob("rl", LOCOMOTION_ENV_ID, None))
     gait = le.run_job(le.LocomotionJob("gait", LOCOMOTION_ENV_ID, None))
-    assert rl.speed_bl_per_s >= gait.speed_bl_per_s > 0.15
+    assert gait.speed_bl_per_s >= 0.25 > rl.speed_bl_per_s > 0.2
+    assert gait.max_slip_fixed_rel <= 0.005
     assert rl.switch_cycles > 5 and rl.max_slip_fixed_rel <= 0.01
 
 

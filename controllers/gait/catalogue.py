@@ -394,6 +394,11 @@ class Stepper(GaitBase):
         return k * math.hypot(self.dx_m, self.dy_m), k * self.dpsi_rad
 
 
+RECENTER_BELOW = 0.5
+"""``Goto`` brings links that are off mid-stroke back to it before a step of which less than
+this share fits."""
+
+
 @dataclass
 class Goto(GaitBase):
     """The goal-seeking gait block: reach the pose ``goal`` (x, y, heading) on an open plane.
@@ -403,10 +408,11 @@ class Goto(GaitBase):
     ``aim_rad`` of the heading, then crawl (inchworm cycles, the last one shortened to land
     on the goal's distance); with ``reverse``, it crawls backward, its tail turned towards
     the goal, where that turns it less in all (``turning_rad``: towards the goal and then to
-    the goal's heading); once near, turn to
-    the goal's heading (the same steps) and step onto the goal pose (steps scaled to fit the
-    links' limits); links at a limit go back to mid-stroke first. Done when within
-    ``tol_bl`` · BL and ``tol_rad``, or after ``max_stages``.
+    the goal's heading); once near, turn to the goal's heading (the same steps) and step onto
+    the goal pose (steps scaled to fit the links' limits). Links at a limit, or off
+    mid-stroke before a step of which less than ``recenter_below`` fits, go back to
+    mid-stroke first. Done when within ``tol_bl`` · BL and ``tol_rad``, or after
+    ``max_stages``.
     """
 
     settings: GaitSettings
@@ -418,6 +424,7 @@ class Goto(GaitBase):
     max_turn_rad: float = math.radians(45.0)
     max_stages: int = 400
     reverse: bool = True
+    recenter_below: float = RECENTER_BELOW
     name: str = "goto"
     seeks_goal: ClassVar[bool] = True
     _pending: Stage | None = field(default=None, repr=False)
@@ -492,7 +499,7 @@ class Goto(GaitBase):
 
     def _step(self, start: ChainState, dx: float, dy: float, dpsi: float, name: str) -> Stage:
         k = largest_step(start, self.settings, dx, dy, dpsi)
-        if k == 0.0 or (k < RECENTER_BELOW and self._off_mid(start)):
+        if k == 0.0 or (k < self.recenter_below and self._off_mid(start)):
             # the links at (or near) a limit leave room for a sliver of the step only: back
             # to mid-stroke first
             return self._recenter(start, forward=dx >= 0.0)
@@ -558,10 +565,6 @@ class Goto(GaitBase):
         self._pending = second
         return first
 
-
-RECENTER_BELOW = 0.5
-"""``Goto`` brings links that are off mid-stroke back to it before a step of which less than
-this share fits."""
 
 TURN_PER_CYCLE_RAD = math.radians(45.0)
 """Heading change of one turn-in-place cycle (links 1 and 3 stretch to 1.2 l^0 for it)."""

@@ -105,6 +105,8 @@ def gait_structs(real: Real, params: type[ctypes.Structure]) -> dict[str, type[c
             ("aim_rad", real),
             ("max_turn_rad", real),
             ("max_stages", ctypes.c_long),
+            ("reverse", ctypes.c_int),
+            ("recenter_below", real),
         ]
 
     class GaitState(ctypes.Structure):
@@ -268,6 +270,8 @@ class GaitLibrary:
                 goto.aim_rad,
                 goto.max_turn_rad,
                 goto.max_stages,
+                int(goto.reverse),
+                goto.recenter_below,
             )
             code = self.lib.ctl_gait_init_goto(ctypes.byref(g), ctypes.byref(s), ctypes.byref(go))
             self.check("ctl_gait_init_goto", code)

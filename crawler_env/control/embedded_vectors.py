@@ -361,10 +361,10 @@ def gait_line(tag: str, gait) -> str:
         head = [2, 1, 1, 1.0, 0.0, 0.0, 0.0]
     else:
         head = [1, 1, gait.cycles, 1.0, gait.dx_m, gait.dy_m, gait.dpsi_rad]
-    go = [0.01, math.radians(1.0), 0.08, math.radians(8.0), math.radians(45.0), 400]
+    go = [0.01, math.radians(1.0), 0.08, math.radians(8.0), math.radians(45.0), 400, 1, 0.5]
     if kind == GAIT_GOTO:
         go = [gait.tol_bl, gait.tol_rad, gait.approach_m, gait.aim_rad, gait.max_turn_rad]
-        go.append(gait.max_stages)
+        go += [gait.max_stages, int(gait.reverse), gait.recenter_below]
     return f"{tag} {_f(head)} {_f(settings)} {_f(go)}"
 
 

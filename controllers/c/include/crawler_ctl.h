@@ -272,6 +272,9 @@ typedef struct ctl_goto_params {
     ctl_real aim_rad;      /* crawl when the goal lies within this of the heading, [0, pi] */
     ctl_real max_turn_rad; /* largest turn of one step, in (0, pi] */
     long max_stages;       /* stage index at which the gait gives up, >= 1 */
+    int reverse;           /* 1: crawl backward (tail towards the goal) where that turns less */
+    ctl_real recenter_below; /* links off mid-stroke go back to it before a step of which less
+                              * than this share fits (0: only when none fits), in [0, 1] */
 } ctl_goto_params;
 
 /* A gait and what it remembers between stages (caller-owned). */
@@ -289,6 +292,8 @@ typedef struct ctl_gait {
     long replans;              /* goto: decisions taken */
 } ctl_gait;
 
+/* Goto: the turning of the way to the goal forward (or backward): |aim| + |dpsi - aim|. */
+ctl_real ctl_goto_turning_rad(ctl_real bearing_rad, ctl_real dpsi_rad, int forward);
 /* Check the settings (CTL_E_NULL, CTL_E_NONFINITE, CTL_E_PARAM, CTL_E_LAW). */
 ctl_status ctl_gait_settings_check(const ctl_gait_settings *s);
 /* Inchworm: reach and pull `cycles` times. */

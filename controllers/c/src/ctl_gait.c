@@ -334,6 +334,8 @@ void ctl_goto_defaults(ctl_goto_params *go) {
     go->aim_rad = CTL_R(0.139626340159546366);       /* 8 degrees */
     go->max_turn_rad = CTL_R(0.785398163397448310);  /* 45 degrees */
     go->max_stages = 400;
+    go->reverse = 1;
+    go->recenter_below = CTL_R(0.5);
 }
 
 ctl_status ctl_gait_init_goto(ctl_gait *g, const ctl_gait_settings *s,
@@ -343,13 +345,14 @@ ctl_status ctl_gait_init_goto(ctl_gait *g, const ctl_gait_settings *s,
     ctl_goto_defaults(&d);
     if (go) d = *go;
     if (!ctl_finite(d.tol_bl) || !ctl_finite(d.tol_rad) || !ctl_finite(d.approach_m) ||
-        !ctl_finite(d.aim_rad) || !ctl_finite(d.max_turn_rad))
+        !ctl_finite(d.aim_rad) || !ctl_finite(d.max_turn_rad) || !ctl_finite(d.recenter_below))
         return g && s ? CTL_E_NONFINITE : CTL_E_NULL;
     st = gait_base(g, s, CTL_GAIT_GOTO);
     if (st != CTL_OK) return st;
     if (!(d.tol_bl > 0) || !(d.tol_bl <= 1) || !(d.tol_rad > 0) || !(d.tol_rad <= CTL_PI) ||
         !(d.approach_m > 0) || !(d.aim_rad >= 0) || !(d.aim_rad <= CTL_PI) ||
-        !(d.max_turn_rad > 0) || !(d.max_turn_rad <= CTL_PI) || d.max_stages < 1)
+        !(d.max_turn_rad > 0) || !(d.max_turn_rad <= CTL_PI) || d.max_stages < 1 ||
+        !(d.recenter_below >= 0) || !(d.recenter_below <= 1))
         return CTL_E_PARAM;
     g->go = d;
     return CTL_OK;
@@ -393,13 +396,26 @@ int ctl_gait_reached(const ctl_gait *g, const ctl_chain *start) {
            CTL_FABS(e[2]) <= g->go.tol_rad;
 }
 
-/* Goto: the step's first stage scaled to fit; links at a limit go back to mid-stroke first. */
+/* Some link is more than half its half-stroke away from mid-stroke. */
+static int off_mid(const ctl_gait_settings *s, const ctl_chain *start) {
+    int i;
+    for (i = 0; i < 3; ++i) {
+        ctl_real mid = CTL_R(0.5) * (s->l_min_m[i] + s->l_max_m[i]);
+        ctl_real half = CTL_R(0.5) * (s->l_max_m[i] - s->l_min_m[i]);
+        if (CTL_FABS(start->l_m[i] - mid) / half > CTL_R(0.5)) return 1;
+    }
+    return 0;
+}
+
+/* Goto: the step's first stage scaled to fit; links at (or near) a limit, which leave room
+ * for a sliver of the step only, go back to mid-stroke first. */
 static void goto_step(ctl_gait *g, const ctl_chain *start, ctl_real dx, ctl_real dy,
                       ctl_real dpsi, int purpose, ctl_gait_stage *out) {
     const ctl_gait_settings *s = &g->s;
     ctl_real k = ctl_gait_largest_step(s, start, dx, dy, dpsi);
-    if (k == 0) { /* back to mid-stroke along the heading, the rear support fixed when the
-                   * goal is ahead (the front one otherwise): room for the steps */
+    if (k == 0 || (k < g->go.recenter_below && off_mid(s, start))) {
+        /* back to mid-stroke along the heading, the rear support fixed when the goal is
+         * ahead (the front one otherwise): room for the steps */
         ctl_real mid[3];
         int i, forward = dx >= 0, grows;
         for (i = 0; i < 3; ++i) mid[i] = CTL_R(0.5) * (s->l_min_m[i] + s->l_max_m[i]);
@@ -412,10 +428,11 @@ static void goto_step(ctl_gait *g, const ctl_chain *start, ctl_real dx, ctl_real
     g->has_pending = 1;
 }
 
-/* Goto: one inchworm cycle that moves the chain by at most distance: reach with the tail
- * fixed, then pull with the head fixed, to the retracted lengths or, in the last cycle, to
- * mid-stroke (room for the steps onto the goal). */
-static void goto_crawl(ctl_gait *g, const ctl_chain *start, ctl_real distance,
+/* Goto: one inchworm cycle that moves the chain by at most distance: reach with the rear
+ * support fixed, then pull with the front one fixed (tail and head, or head and tail when
+ * not forward), to the retracted lengths or, in the last cycle, to mid-stroke (room for the
+ * steps onto the goal). */
+static void goto_crawl(ctl_gait *g, const ctl_chain *start, ctl_real distance, int forward,
                        ctl_gait_stage *out) {
     const ctl_gait_settings *s = &g->s;
     ctl_real lo[3], hi[3], mid[3], hn[3], hm[3], pull[3], reach[3], reach_sum, now_sum;
@@ -435,19 +452,29 @@ static void goto_crawl(ctl_gait *g, const ctl_chain *start, ctl_real distance,
         ctl_real floor_ = start->l_m[i] > pull[i] ? start->l_m[i] : pull[i];
         reach[i] = clamp(start->l_m[i] + (reach_sum - now_sum) / CTL_R(3.0), floor_, hi[i]);
     }
-    for (i = 0; i < 4; ++i) g->pending.fixed[i] = kHead[i];
+    for (i = 0; i < 4; ++i) g->pending.fixed[i] = forward ? kHead[i] : kTail[i];
     for (i = 0; i < 3; ++i) {
         g->pending.phi_target_rad[i] = start->phi_rad[i];
         g->pending.l_target_m[i] = pull[i];
     }
     g->pending.duration_s = s->stage_time_s;
     g->pending.settle_s = s->settle_s;
-    g->pending.kind = CTL_KIND_PULL_AHEAD;
+    g->pending.kind = forward ? CTL_KIND_PULL_AHEAD : CTL_KIND_PULL_BACK;
     g->pending.purpose = CTL_PURPOSE_GAIT;
     g->pending.smaller = 0;
     g->pending.fraction = 1;
     g->has_pending = 1;
-    inchworm_stage(start, s, 1, 1, reach, out);
+    inchworm_stage(start, s, 1, forward, reach, out);
+}
+
+static ctl_real wrap_pi(ctl_real a) { return py_mod(a + CTL_PI, CTL_TWO_PI) - CTL_PI; }
+
+/* Goto: how far the robot turns to reach the goal crawling forward (or backward): to face
+ * the goal with its head (tail), then to the goal's heading; the crawl is as long either
+ * way, so the least-time direction is the one of the least turning. */
+ctl_real ctl_goto_turning_rad(ctl_real bearing_rad, ctl_real dpsi_rad, int forward) {
+    ctl_real aim = forward ? bearing_rad : wrap_pi(bearing_rad + CTL_PI);
+    return CTL_FABS(aim) + CTL_FABS(wrap_pi(dpsi_rad - aim));
 }
 
 static int goto_next(ctl_gait *g, long index, const ctl_chain *start, ctl_gait_stage *out) {
@@ -460,7 +487,7 @@ static int goto_next(ctl_gait *g, long index, const ctl_chain *start, ctl_gait_s
             out->purpose = p.purpose;
             out->smaller = p.smaller;
         } else {
-            inchworm_stage(start, &g->s, 0, 1, p.l_target_m, out);
+            inchworm_stage(start, &g->s, 0, p.kind == CTL_KIND_PULL_AHEAD, p.l_target_m, out);
         }
         return 1;
     }
@@ -470,12 +497,15 @@ static int goto_next(ctl_gait *g, long index, const ctl_chain *start, ctl_gait_s
     distance = CTL_HYPOT(e[0], e[1]);
     if (distance > g->go.approach_m) {
         ctl_real bearing = CTL_ATAN2(e[1], e[0]);
-        if (CTL_FABS(bearing) > g->go.aim_rad) {
-            ctl_real turn = clamp(bearing, -g->go.max_turn_rad, g->go.max_turn_rad);
+        int forward = !g->go.reverse || ctl_goto_turning_rad(bearing, e[2], 1) <=
+                                            ctl_goto_turning_rad(bearing, e[2], 0);
+        ctl_real aim = forward ? bearing : wrap_pi(bearing + CTL_PI);
+        if (CTL_FABS(aim) > g->go.aim_rad) {
+            ctl_real turn = clamp(aim, -g->go.max_turn_rad, g->go.max_turn_rad);
             goto_step(g, start, 0, 0, turn, CTL_PURPOSE_TURN_TOWARDS, out);
             return 1;
         }
-        goto_crawl(g, start, distance - CTL_R(0.5) * g->go.approach_m, out);
+        goto_crawl(g, start, distance - CTL_R(0.5) * g->go.approach_m, forward, out);
         return 1;
     }
     if (CTL_FABS(e[2]) > g->go.max_turn_rad) { /* near: turn to the goal's heading first */

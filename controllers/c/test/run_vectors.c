@@ -70,7 +70,7 @@ static void report(const char *name, const tally *t, double tol) {
            t->fail, t->worst, tol);
 }
 
-/* A gait from its vector head: type forward cycles stroke dx dy dpsi, settings[12], goto[6]. */
+/* A gait from its vector head: type forward cycles stroke dx dy dpsi, settings[12], goto[8]. */
 static int gait_from(const double *v, ctl_gait *g) {
     ctl_gait_settings s;
     ctl_goto_params go;
@@ -91,6 +91,8 @@ static int gait_from(const double *v, ctl_gait *g) {
     go.aim_rad = (ctl_real)v[22];
     go.max_turn_rad = (ctl_real)v[23];
     go.max_stages = (long)v[24];
+    go.reverse = (int)v[25];
+    go.recenter_below = (ctl_real)v[26];
     switch ((int)v[0]) {
     case CTL_GAIT_INCHWORM:
         return ctl_gait_init_inchworm(g, &s, (int)v[1], (long)v[2], (ctl_real)v[3]) == CTL_OK;
@@ -402,7 +404,7 @@ int main(int argc, char **argv) {
             break;
         }
         case 'G':
-            ok = parse(&cur, v, 25) && gait_from(v, &gait);
+            ok = parse(&cur, v, 27) && gait_from(v, &gait);
             have_gait = ok;
             count(&t_gait, ok, "gait", line);
             break;
@@ -463,10 +465,10 @@ int main(int argc, char **argv) {
         }
         case 'W': {
             ctl_gait_params gp;
-            ok = parse(&cur, v, 27) && gait_from(v, &gait);
+            ok = parse(&cur, v, 29) && gait_from(v, &gait);
             ctl_gait_robot_params(&gp);
-            gp.ctl.dt_s = (ctl_real)v[25];
-            gp.ctl.maneuver_time_s = gp.ctl.episode_time_s = (ctl_real)v[26];
+            gp.ctl.dt_s = (ctl_real)v[27];
+            gp.ctl.maneuver_time_s = gp.ctl.episode_time_s = (ctl_real)v[28];
             ok = ok && ctl_gait_controller_init(&gctl, &gp, &gait) == CTL_OK;
             have_gctl = ok;
             count(&t_gstep, ok, "gait controller", line);
