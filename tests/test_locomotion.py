@@ -190,10 +190,9 @@ def test_hybrid_action_passes_check_env_and_refuses_bad_actions():
 
 @pytest.mark.slow
 def test_gait_block_forward_episode_measures_what_crawl_measures():
+    from crawler_env.control.gait_controller import STRAIGHT_GAIT
     from crawler_env.runs import locomotion_eval as le
     from crawler_env.runs.crawl import run_gait
-
-    from crawler_env.control.gait_controller import STRAIGHT_GAIT
 
     gait = le.run_job(le.LocomotionJob("gait", LOCOMOTION_ENV_ID, None))
     crawl = run_gait(STRAIGHT_GAIT, cycles=12).summary()  # about the env's 20 s
