@@ -317,6 +317,27 @@ def test_optimize_smoke_finds_a_feasible_gait_that_meets_the_bound_again():
     assert again["max_slip_fixed_rel"] == pytest.approx(best.measures["slip"], rel=1e-9)
 
 
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--objective", "turn-rate"], "does not fit the inchworm template"),
+        (["--budget", "10", "--robust"], "below two candidates' evaluations (18"),
+        (["--budget", "1"], "--budget=1 is outside"),
+        (["--start", "missing.json"], "cannot read it"),
+    ],
+)
+def test_optimize_gait_bad_options_are_one_line_exit_2_and_write_nothing(
+    argv, words, tmp_path, capsys
+):
+    from crawler_env.cli import main
+
+    out = tmp_path / "opt"
+    assert main(["optimize-gait", "--gait", "inchworm", "--out", str(out), *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not out.exists()
+
+
 def test_optimize_refuses_an_objective_its_template_cannot_serve():
     from crawler_env.sweeps import optimize_gait as opt
 

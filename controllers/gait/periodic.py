@@ -221,7 +221,7 @@ class PeriodicGait(GaitBase):
         _, _, heading = body_pose(pts)
         order = slice(None) if self.forward else slice(None, None, -1)
         if index < offset:  # the chain to the cycle's start lengths, its rear support fixed
-            last = self._phase(n - 1)
+            last = self.phases[n - 1]
             u = self._direction(heading)
             p = pts[order]
             target = p[0] + np.concatenate(([0.0], np.cumsum(self.lengths_m(last))))[:, None] * u
@@ -230,13 +230,9 @@ class PeriodicGait(GaitBase):
             return replace(stage, settle_s=0.0)
         j = (index - offset) % n
         last_stage = index == offset + self.cycles * n - 1
-        nxt = None if last_stage else self._phase((j + 1) % n)
-        return self._phase_stage(start, pts, heading, self._phase(j), nxt, j)
-
-    def _phase(self, j: int) -> Phase:
-        """Phase ``j``, in the frame of the crawl: O1 first when forward, O4 first when
-        backward (the mirrored robot crawls the same phases)."""
-        return self.phases[j]
+        nxt = None if last_stage else self.phases[(j + 1) % n]
+        # backward, the phases are crawled by the mirrored robot: O4 first, along −heading
+        return self._phase_stage(start, pts, heading, self.phases[j], nxt, j)
 
     def _direction(self, heading: float) -> np.ndarray:
         sign = 1.0 if self.forward else -1.0

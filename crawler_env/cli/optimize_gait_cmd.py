@@ -105,6 +105,17 @@ def run(args: argparse.Namespace) -> int:
         ) from None
     template = TEMPLATES[args.gait]
     objective = args.objective or template.objectives[0]
+    plants = len(opt.robust_plants()) if args.robust else 1
+    if args.budget < 2 * plants:  # before any work: nothing written
+        raise ValueError(
+            f"--budget {args.budget} is below two candidates' evaluations ({2 * plants} with "
+            f"{plants} plant{'s' if plants > 1 else ''} each)"
+        )
+    if objective not in template.objectives:
+        raise ValueError(
+            f"--objective {objective} does not fit the {args.gait} template; allowed: "
+            f"{', '.join(template.objectives)}"
+        )
     robot = robot_from_args(args) or RobotParams()
     start = None
     if args.start is not None:
