@@ -324,6 +324,8 @@ def test_optimize_smoke_finds_a_feasible_gait_that_meets_the_bound_again():
         (["--budget", "10", "--robust"], "below two candidates' evaluations (18"),
         (["--budget", "1"], "--budget=1 is outside"),
         (["--start", "missing.json"], "cannot read it"),
+        (["--floor", "0.2"], "--robust-level and --floor go with --robust"),
+        (["--robust", "--robust-level", "1.5"], "--robust-level=1.5 is outside"),
     ],
 )
 def test_optimize_gait_bad_options_are_one_line_exit_2_and_write_nothing(
@@ -336,6 +338,19 @@ def test_optimize_gait_bad_options_are_one_line_exit_2_and_write_nothing(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
     assert not out.exists()
+
+
+def test_the_robust_set_is_the_nominal_plant_and_the_corners_on_an_uneven_floor():
+    from crawler_env.sweeps.optimize_gait import robust_plants
+
+    plants = robust_plants(0.3, 0.2)
+    assert plants[0] is None and len(plants) == 9
+    corners = {(p.f_max_scale[0], p.f_min_scale[0], p.link_mass_scale[0]) for p in plants[1:]}
+    assert corners == {(a, b, c) for a in (0.7, 1.3) for b in (0.7, 1.3) for c in (0.7, 1.3)}
+    assert all(p.floor_friction_rel == 0.2 and p.support_mass_scale[0] == p.link_mass_scale[0]
+               for p in plants[1:])  # fmt: skip
+    with pytest.raises(ValueError, match="robust level"):
+        robust_plants(0.95)
 
 
 def test_optimize_refuses_an_objective_its_template_cannot_serve():

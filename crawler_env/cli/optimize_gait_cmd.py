@@ -67,6 +67,28 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="evaluate every candidate on the nominal plant and 8 perturbed ones",
     )
+    add_bounded(
+        p,
+        "--robust-level",
+        type=float,
+        lo=0.0,
+        hi=opt.MAX_ROBUST_LEVEL,
+        default=None,
+        metavar="L",
+        help="with --robust: the corners ±L of f_max, f_min and the masses, in {range} "
+        f"(default {opt.ROBUST_LEVEL:g})",
+    )
+    add_bounded(
+        p,
+        "--floor",
+        type=float,
+        lo=0.0,
+        hi=opt.MAX_ROBUST_LEVEL,
+        default=None,
+        metavar="REL",
+        help="with --robust: every plant on an uneven floor, its patches' friction "
+        "× U[1 − REL, 1 + REL], in {range} (default 0)",
+    )
     p.add_argument(
         "--out",
         type=Path,
@@ -105,7 +127,11 @@ def run(args: argparse.Namespace) -> int:
         ) from None
     template = TEMPLATES[args.gait]
     objective = args.objective or template.objectives[0]
-    plants = len(opt.robust_plants()) if args.robust else 1
+    if not args.robust and (args.robust_level is not None or args.floor is not None):
+        raise ValueError("--robust-level and --floor go with --robust")
+    level = opt.ROBUST_LEVEL if args.robust_level is None else args.robust_level
+    floor = 0.0 if args.floor is None else args.floor
+    plants = len(opt.robust_plants(level, floor)) if args.robust else 1
     if args.budget < 2 * plants:  # before any work: nothing written
         raise ValueError(
             f"--budget {args.budget} is below two candidates' evaluations ({2 * plants} with "
@@ -141,14 +167,14 @@ def run(args: argparse.Namespace) -> int:
     best: list[float] = []
 
     def tick(e) -> None:
-        bar.update(len(opt.robust_plants()) if args.robust else 1)
+        bar.update(plants)
         if e.feasible:
             v = opt.value_of(e.measures, objective)
             if not best or (v < best[0] if objective == "cost-of-transport" else v > best[0]):
                 best[:] = [v]
             bar.set_postfix(best=f"{best[0]:.4g}")
 
-    result = opt.OptimizationResult(args.gait, objective, robot, args.robust)
+    result = opt.OptimizationResult(args.gait, objective, robot, args.robust, level, floor)
     try:
         with bar:
             opt.optimize(
@@ -158,6 +184,8 @@ def run(args: argparse.Namespace) -> int:
                 budget=args.budget,
                 backend=backend,
                 robust=args.robust,
+                robust_level=level,
+                floor_rel=floor,
                 seed=args.seed,
                 start=start,
                 on_evaluation=tick,
@@ -198,7 +226,7 @@ def _write(args: argparse.Namespace, result, objective: str, name: str) -> dict:
     gait_file = result.gait_file(name)
     if gait_file is not None:
         outputs["gait_file"] = str(write_gait_file(gait_file, args.out / f"{name}.json"))
-    plants = len(opt.robust_plants()) if args.robust else 1
+    plants = result.plants
     summary = {
         "template": args.gait,
         "objective": objective,

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from controllers.gait.templates import TEMPLATES, Template
+from controllers.validation import check_scalar
 from crawler_env.common.io import atomic_path
 from crawler_env.model.mismatch import Perturbation
 from crawler_env.model.params import RobotParams
@@ -39,12 +40,18 @@ MAX_BUDGET = 5000
 """Most gait evaluations of one run (each plant of a robust run counts)."""
 ROBUST_LEVEL = 0.3
 """± share of f_max, f_min and the masses of the robust set's plants."""
+MAX_ROBUST_LEVEL = 0.9
+FLOOR_SEED = 2020
+"""The seed of the uneven floor's patches on the robust set's plants."""
 SIGMA0 = 0.25
 
 
-def robust_plants(level: float = ROBUST_LEVEL) -> list[Perturbation | None]:
+def robust_plants(level: float = ROBUST_LEVEL, floor_rel: float = 0.0) -> list[Perturbation | None]:
     """The nominal plant and the corners ±``level`` of f_max, f_min and every mass
-    (2³ = 8 plants, each group scaled alike)."""
+    (2³ = 8 plants, each group scaled alike), each on an uneven floor of ±``floor_rel``
+    (square patches, ``FLOOR_SEED``) when that is not 0."""
+    check_scalar("robust level", level, 0.0, MAX_ROBUST_LEVEL)
+    check_scalar("floor_rel", floor_rel, 0.0, MAX_ROBUST_LEVEL)
     out: list[Perturbation | None] = [None]
     for fmax, fmin, mass in itertools.product((1 - level, 1 + level), repeat=3):
         out.append(
@@ -53,6 +60,8 @@ def robust_plants(level: float = ROBUST_LEVEL) -> list[Perturbation | None]:
                 support_mass_scale=(mass,) * 4,
                 f_max_scale=(fmax,) * 4,
                 f_min_scale=(fmin,) * 4,
+                floor_friction_rel=floor_rel,
+                floor_seed=FLOOR_SEED,
             )
         )
     return out
@@ -168,9 +177,16 @@ class OptimizationResult:
     objective: str
     robot: RobotParams
     robust: bool
+    robust_level: float = ROBUST_LEVEL
+    floor_rel: float = 0.0
     evaluations: list[Evaluation] = field(default_factory=list)
     interrupted: bool = False
     wall_s: float = 0.0
+
+    @property
+    def plants(self) -> int:
+        """Plants each candidate runs on."""
+        return len(robust_plants(self.robust_level, self.floor_rel)) if self.robust else 1
 
     @property
     def best(self) -> Evaluation | None:
@@ -187,6 +203,11 @@ class OptimizationResult:
             "template": self.template,
             "objective": self.objective,
             "robust": self.robust,
+            **(
+                {"robust_level": self.robust_level, "floor_rel": self.floor_rel}
+                if self.robust
+                else {}
+            ),
             "evaluations": len(self.evaluations),
             "values": best.values,
             "measured": {k: v for k, v in best.measures.items() if k != "stopped"},
@@ -208,13 +229,16 @@ def optimize(
     budget: int = 200,
     backend: Backend = LOCAL,
     robust: bool = False,
+    robust_level: float = ROBUST_LEVEL,
+    floor_rel: float = 0.0,
     seed: int = 0,
     start: dict[str, float] | None = None,
     on_evaluation: Callable[[Evaluation], None] | None = None,
     result: OptimizationResult | None = None,
 ) -> OptimizationResult:
     """CMA-ES over ``template`` for ``objective`` with at most ``budget`` gait evaluations
-    (each plant counts), starting from the hand-written values (or ``start``).
+    (each plant counts), starting from the template's defaults (or ``start``); ``robust``:
+    on ``robust_plants(robust_level, floor_rel)``.
 
     Ctrl-C ends the search after the evaluations in flight: the result holds what was
     measured, ``interrupted`` set. ``result``: the object to fill (what was measured stays
@@ -230,7 +254,7 @@ def optimize(
             f"{list(t.objectives)}"
         )
     robot = robot or RobotParams()
-    plants = robust_plants() if robust else [None]
+    plants = robust_plants(robust_level, floor_rel) if robust else [None]
     bound = slip_bound_for(robust)
     per_candidate = len(plants)
     if budget < 2 * per_candidate:
@@ -245,7 +269,7 @@ def optimize(
         {"bounds": [0.0, 1.0], "popsize": popsize, "seed": seed + 1, "verbose": -9},
     )
     if result is None:
-        result = OptimizationResult(template, objective, robot, robust)
+        result = OptimizationResult(template, objective, robot, robust, robust_level, floor_rel)
     begin = time.perf_counter()
     generation = 0
     try:
