@@ -19,8 +19,9 @@ A2, switching at the share A2 / (A1 + A2) of the time)
 
     T_min = sqrt(2 ΔY (1/A1 + 1/A2)),   A1 = f_max N_S − f_min N_F,   A2 = f_max N_S + f_min N_F.
 
-``min_time_stage`` gives that time at a share ``friction_use`` of the capacities; the
-corrector moves every link by the same law s(τ), so the whole group follows it.
+``min_time_stage`` applies it to each fixed support and the share of the group it holds
+(``support_shares``), at a share ``friction_use`` of the capacities; the corrector moves
+every link by the same law s(τ), so the whole group follows it.
 
 **The straight-speed bound** (``straight_speed_bound``; docs/gaits.md derives it). For a
 straight chain at rest at every pad switch, every stage moves the chain's first moment by
