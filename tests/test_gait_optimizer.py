@@ -154,6 +154,19 @@ def test_a_periodic_inchworm_with_the_quintic_law_is_the_hand_written_one():
     assert mine["sim_time_s"] == pytest.approx(theirs["sim_time_s"])
 
 
+def test_a_cycle_that_starts_holding_a_span_sets_the_lengths_up_first_at_the_minimum_time():
+    t = TEMPLATES["pairs"]
+    gait = gait_from_description(t.describe(t.defaults), _settings(), 1)
+    from controllers.gait.stages import ChainState
+
+    mid = 0.5 * (np.asarray(_settings().l_min_m) + np.asarray(_settings().l_max_m))
+    first = gait.stage(0, ChainState(np.zeros(2), mid, np.zeros(3)))
+    assert first is not None and first.name == "set up"
+    assert first.fixed == (True, False, False, False)
+    assert first.l_target_m == pytest.approx(gait.lengths_m(gait.phases[-1]))
+    assert 0.05 <= first.duration_s < 1.3 and first.settle_s == 0.0
+
+
 def test_a_phase_that_changes_a_held_span_is_refused():
     with pytest.raises(ValueError, match="holds O1 and O3"):
         PeriodicGait(
@@ -282,6 +295,17 @@ def test_crawl_refuses_a_bad_gait_file_with_exit_code_2_and_writes_nothing(tmp_p
     assert main(["crawl", "--gait-file", str(path), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "lengths[2]" in err[0]
+    assert not out.exists()
+
+
+def test_crawl_refuses_stage_times_beside_a_gait_file(tmp_path, capsys):
+    from crawler_env.cli import main
+
+    path = write_gait_file(gait_file_from_dict(_file_dict()), tmp_path / "g.json")
+    out = tmp_path / "out"
+    argv = ["crawl", "--gait-file", str(path), "--settle", "0.1", "--out", str(out)]
+    assert main(argv) == 2
+    assert "do not go with --gait-file" in capsys.readouterr().err
     assert not out.exists()
 
 

@@ -39,6 +39,13 @@ PHASE_LAWS = ("quintic", "linear", "bang-bang", "min-time")
 """The time laws a phase may use."""
 LENGTH_TOL_M = 1e-4
 """A measured span within this of the phase's counts as the phase's."""
+SETUP_USE = 0.7
+"""The share of the friction cone the set-up stage (to the cycle's start lengths) plans with."""
+
+
+def modes_fixed(modes: tuple[SupportMode, ...]) -> tuple[bool, ...]:
+    """True for each fixed support of ``modes``."""
+    return tuple(m is SupportMode.FIXED for m in modes)
 
 
 @dataclass(frozen=True)
@@ -227,7 +234,17 @@ class PeriodicGait(GaitBase):
             target = p[0] + np.concatenate(([0.0], np.cumsum(self.lengths_m(last))))[:, None] * u
             modes = TAIL if self.forward else TAIL[::-1]
             stage = points_stage(start, modes, target[order], self.settings, "set up")
-            return replace(stage, settle_s=0.0)
+            if self.chain is None:
+                return replace(stage, settle_s=0.0)
+            # at the minimum time, with the margin of the template's default friction use
+            moved = np.hypot(*(target[order] - pts).T)
+            duration, share = min_time_stage(self.chain, modes_fixed(modes), moved, SETUP_USE)
+            return replace(
+                stage,
+                settle_s=0.0,
+                duration_s=min(max(duration, STAGE_TIME_RANGE_S[0]), STAGE_TIME_RANGE_S[1]),
+                law=functools.partial(bang_bang, share=share),
+            )
         j = (index - offset) % n
         last_stage = index == offset + self.cycles * n - 1
         nxt = None if last_stage else self.phases[(j + 1) % n]

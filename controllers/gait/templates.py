@@ -153,6 +153,17 @@ def _wave(v: dict[str, float]) -> dict[str, Any]:
     )
 
 
+def _pairs(v: dict[str, float]) -> dict[str, Any]:
+    a, b = _strokes(v)
+    return _forward(
+        [
+            _phase((X, X, F, F), (b, b, b), v, "reach"),  # O1+O2 hold: O3, O4 advance
+            _phase((F, F, X, X), (a, a, b), v, "pull"),  # O3+O4 hold: O1, O2 advance
+            _phase((X, F, F, X), (b, a, a), v, "middle"),  # O1+O4 hold: O2, O3 advance
+        ]
+    )
+
+
 def _turn(law: str) -> Callable[[dict[str, float]], dict[str, Any]]:
     def describe(v: dict[str, float]) -> dict[str, Any]:
         return {
@@ -193,6 +204,17 @@ TEMPLATES: dict[str, Template] = {
         "O1+O3 fixed (O2, O4 advance), then O2+O4 fixed (O1, O3 advance); minimum-time",
         (_STROKE, *_timing("odd", "min-time"), *_timing("even", "min-time")),
         _two_anchor,
+    ),
+    "pairs": Template(
+        "two supports fixed in every phase: O1+O2 (the head reaches), O3+O4 (the tail "
+        "follows), O1+O4 (the middle advances); minimum-time",
+        (
+            _STROKE,
+            *_timing("reach", "min-time"),
+            *_timing("pull", "min-time"),
+            *_timing("middle", "min-time"),
+        ),
+        _pairs,
     ),
     "wave": Template(
         "three supports fixed, one advancing, head to tail; minimum-time",

@@ -118,7 +118,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.gait.catalogue import GAITS
+    from controllers.gait.catalogue import GAITS, SETTLE_S, STAGE_TIME_S
     from crawler_env.cli import robot_from_args
     from crawler_env.cli.switching_cmd import switching_params
     from crawler_env.common.io import atomic_open
@@ -143,6 +143,10 @@ def run(args: argparse.Namespace) -> int:
     if args.gait_file is not None:  # every check of the file before any work
         if args.controller != "gait":
             raise ValueError("--gait-file runs on the Python gait block: --controller gait")
+        if args.stage_time != STAGE_TIME_S or args.settle != SETTLE_S:
+            raise ValueError(
+                "--stage-time and --settle do not go with --gait-file: its phases set them"
+            )
         gait_file = read_gait_file(args.gait_file)
         gait_file.check_robot(params or gait_file.robot)
     label = args.gait if gait_file is None else gait_file.name
