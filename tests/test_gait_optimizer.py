@@ -131,8 +131,6 @@ def test_no_gait_run_beats_the_bound():
 
     bound = bound_report(RobotParams())["speed_bound_body_lengths_per_s"]
     for name in ("inchworm", "inchworm-fast"):
-        if name not in GAITS:
-            continue
         s = run_gait(name, cycles=3).summary()
         assert s["speed_body_lengths_per_s"] < bound
 
@@ -216,10 +214,16 @@ def test_a_coasting_stage_counts_no_slip_of_its_freed_supports():
     d = {"kind": "periodic", "phases": [_phase_dict(p) for p in phases]}
     r = run_gait_file(GaitFile("coast", RobotParams(), d), cycles=2)
     assert r.stopped is None
-    # during the coast every pad is free, and the supports' run counts as no slip
-    coasting = r.fixed.sum(axis=1) == 0
-    assert coasting.any()
-    assert max(s.max_slip_fixed_rel for s in r.stages) < 0.02
+    # during the coast every pad is free and the chain glides: O1, fixed before and after,
+    # moves by more than its stage's slip, which counts only the steps it was fixed
+    coasting = np.flatnonzero(r.fixed.sum(axis=1) == 0)
+    runs = np.split(coasting, np.flatnonzero(np.diff(coasting) > 1) + 1)
+    assert len(runs) == 2  # one coast in each cycle's reach
+    l0 = float(np.mean(RobotParams().l0_m))
+    for run in runs:
+        glide = float(np.hypot(*(r.supports_m[run[-1], 0] - r.supports_m[run[0] - 1, 0]))) / l0
+        stage = r.stages[int(r.stage_of_step[run[0]])]
+        assert glide > 0.002 and stage.max_slip_fixed_rel < 0.5 * glide
 
 
 def _phase_dict(p: Phase) -> dict:
@@ -386,8 +390,7 @@ def test_optimize_refuses_an_objective_its_template_cannot_serve():
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_shipped_optimised_gaits_keep_the_slip_bound_in_physics(name):
-    if name not in GAITS:
-        pytest.skip(f"{name} is not shipped")
+    assert name in GAITS
     s = run_gait(name, cycles=3).summary()
     assert s["stopped"] is None
     assert s["max_slip_fixed_rel"] <= SLIP_BOUND

@@ -29,7 +29,15 @@ from typing import ClassVar, cast
 import numpy as np
 
 from controllers.gait.bound import LumpedChain
-from controllers.gait.stages import ChainState, Gait, GaitBase, Stage, SupportMode, body_pose
+from controllers.gait.stages import (
+    ChainState,
+    Gait,
+    GaitBase,
+    Stage,
+    SupportMode,
+    body_pose,
+    switching_wait_s,
+)
 from controllers.validation import check_int, check_scalar, check_vector
 
 F, X = SupportMode.FREE, SupportMode.FIXED
@@ -89,6 +97,15 @@ class GaitSettings:
     switch_release_s: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     chain: LumpedChain | None = None
 
+    def switch_wait_s(self, before: tuple[bool, ...], after: tuple[bool, ...]) -> float:
+        """How long the pads take to go from the fixed supports ``before`` to ``after``
+        (``stages.switching_wait_s`` with these settings' times)."""
+        return switching_wait_s(before, after, self.switch_engage_s, self.switch_release_s)
+
+    def cycle_switching_s(self, fixed: list[tuple[bool, ...]]) -> float:
+        """The switching waits of a cycle whose stages fix ``fixed``, in turn (cyclic)."""
+        return sum(self.switch_wait_s(fixed[j - 1], fixed[j]) for j in range(len(fixed)))
+
     @property
     def body_length(self) -> float:
         """BL = Σ l_i^0 (the mid-stroke lengths' sum unless given)."""
@@ -113,6 +130,11 @@ class GaitSettings:
                 note="a pad must release within a stage: at most stage_time_s",
             )
         object.__setattr__(self, "switch_release_s", release)
+
+
+def fixed_of(modes: tuple[SupportMode, ...]) -> tuple[bool, ...]:
+    """True for each fixed support of ``modes``."""
+    return tuple(m is SupportMode.FIXED for m in modes)
 
 
 def points_stage(
@@ -246,8 +268,10 @@ class Inchworm(GaitBase):
         return None
 
     def nominal_cycle_s(self) -> float:
-        """Reach and pull, each its stage time and settle."""
-        return 2.0 * (self.settings.stage_time_s + self.settings.settle_s)
+        """Reach and pull, each its stage time and settle, and the pads' switching."""
+        s = self.settings
+        switching = s.cycle_switching_s([fixed_of(TAIL), fixed_of(HEAD)])
+        return 2.0 * (s.stage_time_s + s.settle_s) + switching
 
 
 # --- steps: turn, shift, and the goal-seeking gait's approach ------------------------------------
@@ -371,10 +395,12 @@ class Stepper(GaitBase):
         return self._bring_middle(start)
 
     def nominal_cycle_s(self) -> float:
-        """The swing (at least |Δψ| / the turn rate), the bring and their two settles."""
+        """The swing (at least |Δψ| / the turn rate), the bring, their two settles and the
+        pads' switching."""
         s = self.settings
         swing = max(s.stage_time_s, abs(self.dpsi_rad) / s.turn_rate_rad_per_s)
-        return swing + s.stage_time_s + 2.0 * s.settle_s
+        switching = s.cycle_switching_s([fixed_of(MIDDLE), fixed_of(ENDS)])
+        return swing + s.stage_time_s + 2.0 * s.settle_s + switching
 
     def _fraction(self, start: ChainState) -> float:
         """The fraction of the step that keeps links 1 and 3 within their limits."""
@@ -395,8 +421,16 @@ class Stepper(GaitBase):
 
 
 RECENTER_BELOW = 0.5
-"""``Goto`` brings links that are off mid-stroke back to it before a step of which less than
-this share fits."""
+"""``Goto`` (and the stage learner's step) brings links that are off mid-stroke back to it
+before a step of which less than this share fits."""
+OFF_MID_SHARE = 0.5
+"""``Goto``'s "off mid-stroke": a link farther than this share of its half stroke from it."""
+
+
+def off_mid_stroke(start: ChainState, settings: GaitSettings, share: float) -> bool:
+    """Some link is farther than ``share`` of its half stroke from mid-stroke."""
+    lo, hi = np.asarray(settings.l_min_m), np.asarray(settings.l_max_m)
+    return bool(np.max(np.abs(start.l_m - 0.5 * (lo + hi)) / (0.5 * (hi - lo))) > share)
 
 
 @dataclass
@@ -499,18 +533,15 @@ class Goto(GaitBase):
 
     def _step(self, start: ChainState, dx: float, dy: float, dpsi: float, name: str) -> Stage:
         k = largest_step(start, self.settings, dx, dy, dpsi)
-        if k == 0.0 or (k < self.recenter_below and self._off_mid(start)):
+        if k == 0.0 or (
+            k < self.recenter_below and off_mid_stroke(start, self.settings, OFF_MID_SHARE)
+        ):
             # the links at (or near) a limit leave room for a sliver of the step only: back
             # to mid-stroke first
             return self._recenter(start, forward=dx >= 0.0)
         first, second = step_stages(start, self.settings, k * dx, k * dy, k * dpsi, name)
         self._pending = second
         return first
-
-    def _off_mid(self, start: ChainState) -> bool:
-        """Some link is more than half its half-stroke away from mid-stroke."""
-        lo, hi = np.asarray(self.settings.l_min_m), np.asarray(self.settings.l_max_m)
-        return bool(np.max(np.abs(start.l_m - 0.5 * (lo + hi)) / (0.5 * (hi - lo))) > 0.5)
 
     def _recenter(self, start: ChainState, forward: bool) -> Stage:
         """Bring every link to mid-stroke along the heading, with the rear support fixed when

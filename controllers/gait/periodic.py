@@ -29,6 +29,7 @@ from controllers.gait.catalogue import (
     TAIL,
     GaitSettings,
     fit_lengths,
+    fixed_of,
     points_stage,
 )
 from controllers.gait.stages import ChainState, GaitBase, Stage, SupportMode, body_pose
@@ -41,11 +42,6 @@ LENGTH_TOL_M = 1e-4
 """A measured span within this of the phase's counts as the phase's."""
 SETUP_USE = 0.7
 """The share of the friction cone the set-up stage (to the cycle's start lengths) plans with."""
-
-
-def modes_fixed(modes: tuple[SupportMode, ...]) -> tuple[bool, ...]:
-    """True for each fixed support of ``modes``."""
-    return tuple(m is SupportMode.FIXED for m in modes)
 
 
 @dataclass(frozen=True)
@@ -194,7 +190,7 @@ class PeriodicGait(GaitBase):
 
     def nominal_cycle_s(self) -> float:
         """The cycle's time on the nominal chain (the kinematics' displacements; every
-        phase's motion, coast and settle)."""
+        phase's motion, coast and settle, and the pads' switching)."""
         x = np.concatenate(([0.0], np.cumsum(self.lengths_m(self.phases[-1]))))
         total = 0.0
         for phase in self.phases:
@@ -208,7 +204,7 @@ class PeriodicGait(GaitBase):
                 duration = phase.duration_s
             total += duration + phase.coast_s + phase.settle_s
             x = after
-        return total
+        return total + self.settings.cycle_switching_s([p.fixed for p in self.phases])
 
     def predicted_cycle(self, start_lengths_m: np.ndarray) -> tuple[float, None]:
         return abs(self.cycle_displacement_m()), None
@@ -238,7 +234,7 @@ class PeriodicGait(GaitBase):
                 return replace(stage, settle_s=0.0)
             # at the minimum time, with the margin of the template's default friction use
             moved = np.hypot(*(target[order] - pts).T)
-            duration, share = min_time_stage(self.chain, modes_fixed(modes), moved, SETUP_USE)
+            duration, share = min_time_stage(self.chain, fixed_of(modes), moved, SETUP_USE)
             return replace(
                 stage,
                 settle_s=0.0,

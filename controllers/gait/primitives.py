@@ -29,21 +29,23 @@ import numpy as np
 
 from controllers.gait.catalogue import (
     HEAD,
+    RECENTER_BELOW,
     TAIL,
     GaitSettings,
     Goto,
     bring_middle,
     inchworm_stage,
     largest_step,
+    off_mid_stroke,
     step_stages,
 )
 from controllers.gait.stages import ChainState, GaitBase, Stage
 from controllers.validation import check_scalar
 
-RECENTER_BELOW = 0.5
-"""A step that fits less than this share of itself, with a link farther from mid-stroke than
-``RECENTER_SHARE`` of its half stroke, recentres the links first (a whole step after it)."""
 RECENTER_SHARE = 0.25
+"""A step that fits less than ``catalogue.RECENTER_BELOW`` of itself, with a link farther
+from mid-stroke than this share of its half stroke, recentres the links first (a whole step
+after it)."""
 
 PRIMITIVES = ("crawl", "step", "approach")
 """The kinds of primitive a decision chooses from, in the order of the action's scores."""
@@ -189,14 +191,12 @@ class PrimitiveGait(GaitBase):
 
     def _step(self, start: ChainState, dx: float, dy: float, dpsi: float, name: str) -> Stage:
         k = largest_step(start, self.settings, dx, dy, dpsi)
-        s = self.settings
-        mid = 0.5 * (np.asarray(s.l_min_m) + np.asarray(s.l_max_m))
-        half = 0.5 * (np.asarray(s.l_max_m) - np.asarray(s.l_min_m))
-        off_mid = bool(np.any(np.abs(start.l_m - mid) > RECENTER_SHARE * half))
-        if k == 0.0 or (k < RECENTER_BELOW and off_mid):
+        if k == 0.0 or (
+            k < RECENTER_BELOW and off_mid_stroke(start, self.settings, RECENTER_SHARE)
+        ):
             # the links at (or near) a limit leave the swing little room: back to
-            # mid-stroke first, as goto does at a limit
-            return Goto(s, goal=self.goal)._recenter(start, forward=dx >= 0.0)
+            # mid-stroke first, as goto does
+            return Goto(self.settings, goal=self.goal)._recenter(start, forward=dx >= 0.0)
         first, self._second = step_stages(start, self.settings, k * dx, k * dy, k * dpsi, name)
         return first
 

@@ -314,7 +314,8 @@ class Gait(Protocol):
 
     def nominal_cycle_s(self) -> float | None:
         """The time of one cycle on the nominal robot (motion, coast and settle of its
-        stages, the pads switching at once), or None where it has no fixed cycle."""
+        stages, and the pads' switching waits between them), or None where it has no fixed
+        cycle."""
         ...
 
 

@@ -42,7 +42,7 @@ X, F = True, False
 
 @dataclass(frozen=True)
 class Param:
-    """One number of a template: its name, range and the hand-written gait's value."""
+    """One number of a template: its name, range and default (where the optimiser starts)."""
 
     name: str
     lo: float
@@ -354,22 +354,20 @@ def swing_points(stage: Stage, start_points: np.ndarray) -> np.ndarray:
 # --- the shipped gaits -------------------------------------------------------------------------
 
 SHIPPED_DIR = Path(__file__).with_name("shipped")
-SHIPPED: dict[str, tuple[str, dict[str, Any]]] = {
-    "inchworm-fast": ("inchworm-fast.json", {}),
-    "turn-left-fast": ("turn-left-fast.json", {}),
-    "turn-right-fast": ("turn-left-fast.json", {"mirror": True}),
+SHIPPED: dict[str, tuple[str, bool]] = {
+    "inchworm-fast": ("inchworm-fast.json", False),
+    "turn-left-fast": ("turn-left-fast.json", False),
+    "turn-right-fast": ("turn-left-fast.json", True),
 }
-"""The optimised gaits ``GAITS`` offers by name: the gait file each is read from, and what
-changes (``direction``: the phases crawled backward; ``mirror``: a turn the other way)."""
+"""The optimised gaits ``GAITS`` offers by name: the gait file each is read from, and whether
+it is mirrored (the step the other way: a right turn from a left one)."""
 
 
 def shipped_description(name: str) -> dict[str, Any]:
     """The ``gait`` object of a shipped gait (``SHIPPED[name]``)."""
-    file, change = SHIPPED[name]
+    file, mirror = SHIPPED[name]
     d = dict(json.loads((SHIPPED_DIR / file).read_text())["gait"])
-    if "direction" in change:
-        d["direction"] = change["direction"]
-    if change.get("mirror"):
+    if mirror:
         d["dpsi_deg"] = -d["dpsi_deg"]
         d["dy_bl"] = -d["dy_bl"]
     return d
@@ -382,12 +380,11 @@ def _shipped_factory(name: str) -> GaitFactory:
     return make
 
 
-for _name, (_file, _change) in SHIPPED.items():
-    if (SHIPPED_DIR / _file).exists():
-        _kind = json.loads((SHIPPED_DIR / _file).read_text())["gait"]["kind"]
-        GAITS[_name] = GaitEntry(
-            PeriodicGait if _kind == "periodic" else Stepper, _shipped_factory(_name)
-        )
+for _name, (_file, _mirror) in SHIPPED.items():
+    _kind = json.loads((SHIPPED_DIR / _file).read_text())["gait"]["kind"]
+    GAITS[_name] = GaitEntry(
+        PeriodicGait if _kind == "periodic" else Stepper, _shipped_factory(_name)
+    )
 
 
 __all__ = [

@@ -86,14 +86,16 @@ MAX_EPISODE_S = 3600.0
 def crawl_soak(
     cycles: int = 1000, gait: str = "inchworm", warmup_cycles: int = 50, progress: bool = False
 ) -> dict:
-    """``cycles`` cycles of a straight gait in one episode: failed stages, the pose's drift
-    off the commanded line (the start's heading through the start's pose) over the
-    distance, and resident memory from the end of ``warmup_cycles`` to the end.
+    """``cycles`` cycles of a straight two-stage gait in one episode: failed stages, the
+    pose's drift off the commanded line (the start's heading through the start's pose) over
+    the distance, and resident memory from the end of ``warmup_cycles`` to the end.
 
     The gait controller keeps a log entry per stage; nothing else grows with the run."""
     from controllers.gait.catalogue import GAITS
     from crawler_env import LOCOMOTION_ENV_ID
+    from crawler_env.common.budget import progress as progress_bar
     from crawler_env.control.gait_controller import GaitController
+    from crawler_env.model.params import RobotParams
     from crawler_env.runs.crawl import STAGES_PER_CYCLE, gait_settings
     from crawler_env.runs.rollout import rollout
 
@@ -101,8 +103,6 @@ def crawl_soak(
     check_int("warmup_cycles", warmup_cycles, 0, cycles - 1)
     if gait not in GAITS or GAITS[gait].seeks_goal:
         raise ValueError(f"gait must be a gait without a goal, got {gait!r}")
-    from crawler_env.model.params import RobotParams
-
     settings = gait_settings(RobotParams(), 1.3, 0.2)
     probe = GAITS[gait](settings, None, cycles)
     cycle_s = probe.nominal_cycle_s() or 3.0
@@ -119,12 +119,8 @@ def crawl_soak(
         disable_env_checker=True,
     )
     controller = GaitController.for_env(env, lambda goal: GAITS[gait](settings, goal, cycles))
-    state: dict = {"start": None, "lateral": 0.0, "rss_warm": None, "bar": None}
-    stages_per_cycle = STAGES_PER_CYCLE
-    if progress:
-        from tqdm import tqdm
-
-        state["bar"] = tqdm(total=cycles, desc="crawl soak", unit="cycle")
+    state: dict = {"start": None, "lateral": 0.0, "rss_warm": None}
+    bar = progress_bar(total=cycles, desc="crawl soak", unit="cycle", enabled=progress)
 
     def hook(env_, obs, action, info) -> None:
         x, y, h = info.get("x_m", 0.0), info.get("y_m", 0.0), info.get("heading_deg", 0.0)
@@ -135,19 +131,19 @@ def crawl_soak(
         lateral = -np.sin(h0) * (x - x0) + np.cos(h0) * (y - y0)
         state["lateral"] = max(state["lateral"], abs(float(lateral)))
         state["along"] = float(np.cos(h0) * (x - x0) + np.sin(h0) * (y - y0))
-        done_cycles = max(controller.stage_index - 1, 0) // stages_per_cycle
+        done_cycles = max(controller.stage_index - 1, 0) // STAGES_PER_CYCLE
         if state["rss_warm"] is None and done_cycles >= warmup_cycles:
             gc.collect()
             state["rss_warm"] = rss_bytes()
-        bar = state["bar"]
-        if bar is not None and done_cycles > bar.n:
+        if done_cycles > bar.n:
             bar.update(done_cycles - bar.n)
 
     begin = time.perf_counter()
-    episode = rollout(env, controller, history=False, on_step=hook, stop=lambda: controller.done)
+    with bar:
+        episode = rollout(
+            env, controller, history=False, on_step=hook, stop=lambda: controller.done
+        )
     wall = time.perf_counter() - begin
-    if state["bar"] is not None:
-        state["bar"].close()
     gc.collect()
     end_rss = rss_bytes()
     env.close()

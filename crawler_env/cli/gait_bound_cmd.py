@@ -20,8 +20,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "sqrt(ΔY_max(S) A(S)) / (2 M) over every pattern S of fixed supports. It bounds "
             "every straight gait whose chain is at rest when its pads switch; for a gait "
             "that coasts or bends its chain it is an estimate. The turn rate is an estimate "
-            "of the step pattern at its minimum-time stages, not a bound. With --gait-file, "
-            "runs each file 3 cycles and reports gait/bound."
+            "of the step pattern at its minimum-time stages, not a bound. With --gaits or "
+            "--gait-file, runs each gait 3 cycles and prints a table of it against them."
         ),
     )
     add_robot_argument(p)

@@ -131,17 +131,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--robust-level and --floor go with --robust")
     level = opt.ROBUST_LEVEL if args.robust_level is None else args.robust_level
     floor = 0.0 if args.floor is None else args.floor
-    plants = len(opt.robust_plants(level, floor)) if args.robust else 1
-    if args.budget < 2 * plants:  # before any work: nothing written
-        raise ValueError(
-            f"--budget {args.budget} is below two candidates' evaluations ({2 * plants} with "
-            f"{plants} plant{'s' if plants > 1 else ''} each)"
-        )
-    if objective not in template.objectives:
-        raise ValueError(
-            f"--objective {objective} does not fit the {args.gait} template; allowed: "
-            f"{', '.join(template.objectives)}"
-        )
+    # before any work: nothing written
+    plants = len(opt.check_search(args.gait, objective, args.budget, args.robust, level, floor))
     robot = robot_from_args(args) or RobotParams()
     start = None
     if args.start is not None:

@@ -336,8 +336,7 @@ def goal_in_frame(
 
 STRAIGHT_GAIT = "inchworm-fast"
 """The ``gait`` controller's gait on the forward task: the optimised inchworm
-(``controllers.gait.templates.SHIPPED``), the hand-written one where it is not shipped."""
-FALLBACK_STRAIGHT_GAIT = "inchworm"
+(``controllers.gait.templates.SHIPPED``)."""
 
 
 def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
@@ -353,8 +352,7 @@ def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
     def make(env) -> GaitController:
         u = env.unwrapped
         p = u.params
-        straight = STRAIGHT_GAIT if STRAIGHT_GAIT in GAITS else FALLBACK_STRAIGHT_GAIT
-        name = gait or ("goto" if getattr(u, "task", "forward") == "goal" else straight)
+        name = gait or ("goto" if getattr(u, "task", "forward") == "goal" else STRAIGHT_GAIT)
         settings = GaitSettings(
             l_min_m=p.l_min_m,
             l_max_m=p.l_max_m,

@@ -37,7 +37,7 @@ from controllers.gait.primitives import (
 from controllers.gait.stages import body_pose
 from controllers.validation import check_choice, check_scalar
 from crawler_env.control.gait_controller import GaitController, measured_chain
-from crawler_env.control.registry import ControllerSpec
+from crawler_env.control.registry import STAGES, STAGES_RESIDUAL, ControllerSpec
 from crawler_env.envs.goal import TOLERANCES
 from crawler_env.envs.locomotion import CrawlerLocomotionEnv
 
@@ -436,7 +436,8 @@ class StagePolicy:
 
 
 class ScriptedChooser:
-    """Goto's rules as a chooser of primitives, with backward crawling: a demonstrator for
+    """Goto's rules as a chooser of primitives, crawling backward to a goal behind the robot
+    (bearing beyond 90°; ``Goto`` itself weighs the turning both ways): a demonstrator for
     the stage learner and a baseline beside it (SB3 ``predict`` on the stage observation).
 
     Far from the goal (more than ``near_bl``), turn by steps of at most 45° until the goal
@@ -479,15 +480,11 @@ class ScriptedChooser:
         return encode(self.choose(obs), self.body_length_m, self.scales).astype(np.float32), None
 
 
-STAGES_ENV_ID = "CrawlerStages-v0"
-RESIDUAL_ENV_ID = "CrawlerStagesResidual-v0"
-
-
 def scripted_spec(env: str = "CrawlerGoal-v0") -> ControllerSpec:
     """The registry's entry ``stages-scripted``: ``ScriptedChooser`` choosing primitives on
     ``CrawlerGoal-v0``, or acting on ``CrawlerStages-v0`` itself."""
     chooser = ScriptedChooser()
-    if env == STAGES_ENV_ID:
+    if env == STAGES:
         return ControllerSpec(make=lambda env: chooser, env_kwargs={})
     return ControllerSpec(
         make=lambda env: StagePolicy(chooser, env), env_kwargs={"action_mode": "absolute"}
@@ -500,10 +497,10 @@ def spec(model: str | Path | None = None, env: str = "CrawlerGoal-v0") -> Contro
     ``CrawlerStages-v0`` itself."""
     from crawler_env.control.rl_policy import load_policy
 
-    policy = load_policy(model, STAGES_ENV_ID)
-    residual = policy.env_id == RESIDUAL_ENV_ID or bool(policy.env_kwargs.get("residual"))
-    if env in (STAGES_ENV_ID, RESIDUAL_ENV_ID):
-        if (env == RESIDUAL_ENV_ID) != residual:
+    policy = load_policy(model, STAGES)
+    residual = policy.env_id == STAGES_RESIDUAL or bool(policy.env_kwargs.get("residual"))
+    if env in (STAGES, STAGES_RESIDUAL):
+        if (env == STAGES_RESIDUAL) != residual:
             raise ValueError(
                 f"the stage policy {str(model)!r} was trained on {policy.env_id}, not on {env}"
             )

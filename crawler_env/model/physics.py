@@ -59,11 +59,7 @@ class Indices:
     f_max: float
     f_min: float
     l0_m: np.ndarray
-
-    @property
-    def geom_to_support(self) -> dict[int, int]:
-        """Support k (0-3) of each support geom's id."""
-        return {int(g): k for k, g in enumerate(self.support_geoms)}
+    support_of_geom: dict[int, int]  # support k (0-3) of each support geom's id
 
     @classmethod
     def of(cls, model: mujoco.MjModel) -> Indices:
@@ -82,6 +78,7 @@ class Indices:
                 raise ValueError(f"model has no element named {missing}")
             return out
 
+        support_geoms = ids(mujoco.mjtObj.mjOBJ_GEOM, consts.SUPPORT_GEOMS)
         idx = cls(
             root_qpos=joints(consts.ROOT_JOINTS, "qposadr"),
             root_dof=joints(consts.ROOT_JOINTS, "dofadr"),
@@ -93,7 +90,8 @@ class Indices:
             driven_dof=joints(consts.DRIVEN_JOINTS, "dofadr"),
             chain_qpos=joints(("root_yaw", *consts.HINGE_JOINTS, *consts.SLIDE_JOINTS), "qposadr"),
             chain_dof=joints(("root_yaw", *consts.HINGE_JOINTS, *consts.SLIDE_JOINTS), "dofadr"),
-            support_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, consts.SUPPORT_GEOMS),
+            support_geoms=support_geoms,
+            support_of_geom={int(g): k for k, g in enumerate(support_geoms)},
             support_visual_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, consts.SUPPORT_VISUAL_GEOMS),
             support_sites=ids(mujoco.mjtObj.mjOBJ_SITE, consts.SUPPORT_SITES),
             actuators=ids(mujoco.mjtObj.mjOBJ_ACTUATOR, consts.ACTUATORS),
@@ -212,18 +210,12 @@ def support_positions(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return data.site_xpos[Indices.of(model).support_sites, :2].copy()
 
 
-_GEOM_TO_SUPPORT: dict[int, tuple[mujoco.MjModel, dict[int, int]]] = {}
-
-
 def _support_contacts(
     model: mujoco.MjModel, data: mujoco.MjData
 ) -> Iterator[tuple[int, Any, np.ndarray]]:
     """(support k, contact, its force in the contact frame: normal, then tangential) for each
     contact of a support's pad."""
-    geom_to_support = _GEOM_TO_SUPPORT.get(id(model))
-    if geom_to_support is None or geom_to_support[0] is not model:
-        geom_to_support = _GEOM_TO_SUPPORT[id(model)] = (model, Indices.of(model).geom_to_support)
-    lookup = geom_to_support[1]
+    lookup = Indices.of(model).support_of_geom
     geoms = data.contact.geom[: data.ncon]
     for i in range(data.ncon):
         g1, g2 = int(geoms[i, 0]), int(geoms[i, 1])
@@ -255,9 +247,8 @@ def friction_use(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 
 def supports_in_contact(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """(4,) True for each support whose pad touches anything (the floor, in our scenes)."""
-    idx = Indices.of(model)
     touching = set(data.contact.geom[: data.ncon].ravel().tolist())
-    return np.array([int(g) in touching for g in idx.support_geoms], dtype=bool)
+    return np.array([g in touching for g in Indices.of(model).support_of_geom], dtype=bool)
 
 
 # --- friction switching, eq. (2)-(3) -----------------------------------------------------------

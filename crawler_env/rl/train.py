@@ -566,10 +566,9 @@ def env_kwargs_of(args: TrainArgs) -> dict:
 
 def robot_params_of(env_kwargs: dict) -> dict:
     """The plant's ``RobotParams`` a run trains on, as a JSON object (its config.json)."""
-    from crawler_env.model.params import RobotParams
+    from crawler_env.model.params import RobotParams, params_to_dict
 
-    params = env_kwargs.get("robot_params") or RobotParams()
-    return json.loads(json.dumps(dataclasses.asdict(params)))
+    return params_to_dict(env_kwargs.get("robot_params") or RobotParams())
 
 
 class TrainingInterrupted(KeyboardInterrupt):

@@ -134,9 +134,8 @@ def run_gait_file(
     cycle_s = probe.nominal_cycle_s()
     if cycle_s is None:
         raise ValueError(f"the gait file's {gait_file.name} gait has no fixed cycle")
-    switch_s = max(*params.switch_engage_s, *params.switch_release_s)
-    stages = len(getattr(probe, "phases", (None, None)))
-    max_time_s = cycles * (cycle_s + stages * switch_s) * 1.5 + 2 * STAGE_TIME_S + 1.0
+    # room for the slowest cycles and a set-up stage; the run ends when the gait is done
+    max_time_s = 1.5 * cycles * cycle_s + 2 * STAGE_TIME_S + 1.0
     return run_gait(
         gait_file.name,
         cycles=cycles,

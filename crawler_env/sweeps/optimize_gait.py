@@ -1,7 +1,7 @@
 """``crawler optimize-gait``: CMA-ES over a gait template in closed-loop physics.
 
 Every candidate is one point of a template's unit box (``controllers.gait.templates``): its
-gait runs ``EVAL_CYCLES`` cycles in MuJoCo (``crawl.run_gait_file``, on every plant of the
+gait runs ``EVAL_CYCLES`` cycles in MuJoCo (``gait_file.run_gait_file``, on every plant of the
 robust set when asked) through the batch runner (in this process, a process pool or Ray).
 A candidate is feasible when no stage stopped and every fixed support of every plant stayed
 within the slip bound; its value is the objective on the worst plant (speed [BL/s], turn
@@ -102,9 +102,10 @@ def measure(candidate: Candidate) -> dict[str, Any]:
         }
     s = result.summary()
     t = s["sim_time_s"]
+    # the env starts the chain along +x: a gait that crawls backward has a negative speed
     signed = s["displacement_m"] * (1.0 if result.pose[-1, 0] >= result.pose[0, 0] else -1.0)
     return {
-        "speed": signed / s["sim_time_s"] / result.body_length_m,
+        "speed": signed / t / result.body_length_m,
         "turn_rate": s["heading_change_deg_per_cycle"] * result.cycles / t,
         "slip": s["max_slip_fixed_rel"],
         "cot": s["cost_of_transport"] if s["cost_of_transport"] is not None else math.inf,
@@ -114,7 +115,7 @@ def measure(candidate: Candidate) -> dict[str, Any]:
     }
 
 
-def combine(measures: list[dict[str, Any]], objective: str) -> dict[str, Any]:
+def combine(measures: list[dict[str, Any]]) -> dict[str, Any]:
     """One candidate's measures over its plants: the worst of each."""
     return {
         "speed": min(m["speed"] for m in measures),
@@ -221,6 +222,34 @@ def slip_bound_for(robust: bool) -> float:
     return 2 * SLIP_BOUND_REL if robust else SLIP_BOUND_REL
 
 
+def check_search(
+    template: str,
+    objective: str,
+    budget: int,
+    robust: bool = False,
+    robust_level: float = ROBUST_LEVEL,
+    floor_rel: float = 0.0,
+) -> list[Perturbation | None]:
+    """The plants each candidate runs on, once the template, objective and budget are
+    checked (one line naming the value and what is allowed; before any work)."""
+    if template not in TEMPLATES:
+        raise ValueError(f"unknown gait template {template!r}; allowed: {sorted(TEMPLATES)}")
+    objectives = TEMPLATES[template].objectives
+    if objective not in objectives:
+        raise ValueError(
+            f"--objective {objective} does not fit the {template} template; allowed: "
+            f"{', '.join(objectives)}"
+        )
+    plants: list[Perturbation | None] = robust_plants(robust_level, floor_rel) if robust else [None]
+    n = len(plants)
+    if budget < 2 * n:
+        raise ValueError(
+            f"--budget {budget} is below two candidates' evaluations ({2 * n} with {n} "
+            f"plant{'s' if n > 1 else ''} each)"
+        )
+    return plants
+
+
 def optimize(
     template: str,
     objective: str,
@@ -245,22 +274,11 @@ def optimize(
     with the caller if the search fails)."""
     import cma
 
-    if template not in TEMPLATES:
-        raise ValueError(f"unknown gait template {template!r}; allowed: {sorted(TEMPLATES)}")
+    plants = check_search(template, objective, budget, robust, robust_level, floor_rel)
     t: Template = TEMPLATES[template]
-    if objective not in t.objectives:
-        raise ValueError(
-            f"--objective {objective!r} does not fit the {template} template; allowed: "
-            f"{list(t.objectives)}"
-        )
     robot = robot or RobotParams()
-    plants = robust_plants(robust_level, floor_rel) if robust else [None]
     bound = slip_bound_for(robust)
     per_candidate = len(plants)
-    if budget < 2 * per_candidate:
-        raise ValueError(
-            f"--budget {budget} is below two candidates' evaluations ({2 * per_candidate})"
-        )
     x0 = t.unit(start or t.defaults)
     popsize = max(2, min(4 + int(3 * math.log(len(t.params))), budget // per_candidate))
     es = cma.CMAEvolutionStrategy(
@@ -288,7 +306,7 @@ def optimize(
             measured = run_batch(measure, items, backend=backend)
             scores = []
             for i, v in enumerate(values):
-                m = combine(measured[i * per_candidate : (i + 1) * per_candidate], objective)
+                m = combine(measured[i * per_candidate : (i + 1) * per_candidate])
                 s = score(m, objective, bound)
                 e = Evaluation(
                     len(result.evaluations), generation, v, m, s, feasible(m, bound, objective)
