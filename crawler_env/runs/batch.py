@@ -338,7 +338,13 @@ def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
             if p.is_alive():
                 p.kill()
                 p.join(1.0)
+    # The pool's manager thread notices the dead workers and, as it ends, frees the pool's
+    # queues, whose semaphores unregister from the resource tracker then: a process that
+    # exits before that leaves the tracker warning of a leaked semaphore after it is gone.
+    manager = getattr(pool, "_executor_manager_thread", None)
     pool.shutdown(wait=False, cancel_futures=True)
+    if manager is not None:
+        manager.join(_STOP_GRACE_S)
 
 
 def _run_pool(fn, items, backend, tick, retries) -> list:
