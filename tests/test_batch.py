@@ -388,6 +388,20 @@ def test_a_killed_pool_worker_costs_no_item(tmp_path):
     assert got == [10 * x for x in range(6)]
 
 
+def test_stopping_a_pool_ends_its_manager_thread_so_its_semaphores_are_released():
+    """After ``_stop_pool`` (Ctrl-C) the pool's manager thread has ended: it frees the
+    queues, whose semaphores unregister from the resource tracker; a process that exits
+    while it runs leaves the tracker warning of a leaked semaphore after it is gone."""
+    pool = batch.worker_pool(2)
+    futures = [pool.submit(time.sleep, 30.0) for _ in range(4)]
+    time.sleep(0.5)  # the workers started, on the first two tasks
+    manager = pool._executor_manager_thread
+    assert manager is not None and manager.is_alive()
+    batch._stop_pool(pool)
+    assert not manager.is_alive()
+    assert all(f.done() for f in futures)
+
+
 def test_a_worker_that_keeps_dying_stops_the_batch_after_its_retries():
     with pytest.raises(WorkerLostError, match=r"died 2 times .*retries=1"):
         run_batch(_always_dies, range(4), backend=Backend("process", 2), retries=1)
