@@ -21,14 +21,15 @@ declares impossible is replaced by a step of a quarter of the remaining error (t
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 from typing import ClassVar, cast
 
 import numpy as np
 
-from controllers.gait.bound import LumpedChain
+from controllers.gait.bound import LumpedChain, min_time_stage
 from controllers.gait.stages import (
     ChainState,
     Gait,
@@ -38,6 +39,7 @@ from controllers.gait.stages import (
     body_pose,
     switching_wait_s,
 )
+from controllers.paper.angle_laws import bang_bang, quintic
 from controllers.validation import check_int, check_scalar, check_vector
 
 F, X = SupportMode.FREE, SupportMode.FIXED
@@ -179,6 +181,67 @@ def pose_points(pose: tuple[float, float, float], lengths: np.ndarray) -> np.nda
         - 0.5 * float(np.sum(lengths)) * u
         + np.concatenate(([0.0], np.cumsum(lengths)))[:, None] * u,
     )
+
+
+# --- the minimum-time law -----------------------------------------------------------------------
+
+
+def smoothed_bang_bang(tau: np.ndarray, share: float, smooth: float) -> np.ndarray:
+    """(1 − smooth) · bang-bang(share) + smooth · quintic: a time law from s(0) = 0 to
+    s(1) = 1 at rest at both ends."""
+    return cast(np.ndarray, (1.0 - smooth) * bang_bang(tau, share) + smooth * quintic(tau))
+
+
+def min_time_law(
+    chain: LumpedChain,
+    fixed: tuple[bool, ...],
+    moved_m: Sequence[float] | np.ndarray,
+    friction_use: float,
+    smooth: float,
+) -> tuple[float, Callable[[np.ndarray], np.ndarray]]:
+    """(T [s], s(τ)) of a stage at its minimum time (``bound.min_time_stage``: each fixed
+    support at ``friction_use`` of its cone, the supports moving by ``moved_m``, (4,) O1..O4),
+    T within ``STAGE_TIME_RANGE_S``, the bang-bang profile blended with ``smooth`` of the
+    quintic."""
+    duration, share = min_time_stage(chain, fixed, np.asarray(moved_m).tolist(), friction_use)
+    duration = min(max(duration, STAGE_TIME_RANGE_S[0]), STAGE_TIME_RANGE_S[1])
+    return duration, functools.partial(smoothed_bang_bang, share=share, smooth=smooth)
+
+
+@dataclass(frozen=True)
+class MinTime:
+    """A stage timed by the minimum-time law (``min_time_law``).
+
+    Attributes:
+        friction_use: The share of the fixed supports' friction cones it plans with.
+        smooth: The share of the quintic blended into the bang-bang profile.
+        settle_s: The hold at the stage's end before the next stage switches the pads.
+    """
+
+    friction_use: float = 0.8
+    smooth: float = 0.0
+    settle_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_scalar("friction_use", self.friction_use, 0.05, 1.0)
+        check_scalar("smooth", self.smooth, 0.0, 1.0)
+        check_scalar("settle_s", self.settle_s, *SETTLE_RANGE_S)
+
+
+def at_min_time(stage: Stage, start: ChainState, settings: GaitSettings, timing: MinTime) -> Stage:
+    """``stage`` (built from ``start``) timed by ``timing``: its supports' paths measured from
+    the start to its targets.
+
+    Raises:
+        ValueError: ``settings`` has no ``chain`` (the law needs the robot's masses).
+    """
+    if settings.chain is None:
+        raise ValueError("the minimum-time law needs the robot's masses (GaitSettings.chain)")
+    moved = np.hypot(*(stage.end_points(start) - start.points()).T)
+    duration, law = min_time_law(
+        settings.chain, stage.fixed, moved, timing.friction_use, timing.smooth
+    )
+    return replace(stage, duration_s=duration, law=law, settle_s=timing.settle_s)
 
 
 # --- inchworm ------------------------------------------------------------------------------------

@@ -30,10 +30,12 @@ from controllers.gait.catalogue import (
     GaitSettings,
     fit_lengths,
     fixed_of,
+    min_time_law,
     points_stage,
+    smoothed_bang_bang,
 )
 from controllers.gait.stages import ChainState, GaitBase, Stage, SupportMode, body_pose
-from controllers.paper.angle_laws import bang_bang, quintic
+from controllers.paper.angle_laws import bang_bang
 from controllers.validation import check_choice, check_int, check_scalar
 
 PHASE_LAWS = ("quintic", "linear", "bang-bang", "min-time")
@@ -98,12 +100,6 @@ class Phase:
         check_scalar("coast_s", self.coast_s, *SETTLE_RANGE_S)
         check_scalar("lead_s", self.lead_s, 0.0, 10.0)
         check_scalar("smooth", self.smooth, 0.0, 1.0)
-
-
-def smoothed_bang_bang(tau: np.ndarray, share: float, smooth: float) -> np.ndarray:
-    """(1 − smooth) · bang-bang(share) + smooth · quintic: a time law from s(0) = 0 to
-    s(1) = 1 at rest at both ends."""
-    return cast(np.ndarray, (1.0 - smooth) * bang_bang(tau, share) + smooth * quintic(tau))
 
 
 def _spans(fixed: tuple[bool, ...]) -> list[tuple[int, int]]:
@@ -280,15 +276,17 @@ class PeriodicGait(GaitBase):
         moved = np.hypot(*(target - p).T)
         duration = phase.duration_s
         law: object = phase.law
-        if phase.law in ("min-time", "bang-bang"):
-            share = phase.accel_share
-            if phase.law == "min-time":
-                assert self.chain is not None  # __post_init__ checks it
-                # the chain's masses and loads are O1..O4's: back from the crawl's frame
-                held = fixed if self.forward else fixed[::-1]
-                duration, share = min_time_stage(self.chain, held, moved[order], phase.friction_use)
-                duration = min(max(duration, STAGE_TIME_RANGE_S[0]), STAGE_TIME_RANGE_S[1])
-            law = functools.partial(smoothed_bang_bang, share=share, smooth=phase.smooth)
+        if phase.law == "bang-bang":
+            law = functools.partial(
+                smoothed_bang_bang, share=phase.accel_share, smooth=phase.smooth
+            )
+        elif phase.law == "min-time":
+            assert self.chain is not None  # __post_init__ checks it
+            # the chain's masses and loads are O1..O4's: back from the crawl's frame
+            held = fixed if self.forward else fixed[::-1]
+            duration, law = min_time_law(
+                self.chain, held, moved[order], phase.friction_use, phase.smooth
+            )
         assert duration is not None  # Phase.__post_init__ checks it
         stage = points_stage(
             start,

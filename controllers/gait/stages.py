@@ -23,7 +23,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import ClassVar, Protocol
+from typing import ClassVar, Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -233,6 +233,14 @@ class Stage:
             at = self.total_s - self.lead_s
             out = [(t, f) for t, f in out if t < at] + [(at, self.next_fixed)]
         return out
+
+    def end_points(self, start: ChainState) -> np.ndarray:
+        """(4, 2) O1..O4 at the stage's targets, its first fixed support where ``start`` has
+        it (the start's lengths where the stage sets none)."""
+        lengths = start.l_m if self.l_target_m is None else np.asarray(self.l_target_m)
+        pts = chain_points(np.zeros(2), lengths, np.asarray(self.phi_target_rad))
+        k = self.fixed.index(True)
+        return cast(np.ndarray, pts + (start.points()[k] - pts[k]))
 
     @property
     def anchors(self) -> tuple[int, int]:

@@ -16,7 +16,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -33,8 +33,7 @@ from controllers.gait.catalogue import (
     step_stages,
 )
 from controllers.gait.periodic import PHASE_LAWS, PeriodicGait, Phase
-from controllers.gait.stages import ChainState, Gait, Stage
-from controllers.paper.kinematics import chain_points
+from controllers.gait.stages import ChainState, Gait
 from controllers.validation import check_choice, check_scalar
 
 X, F = True, False
@@ -324,7 +323,7 @@ def turn_rate_estimate(chain: LumpedChain, settings: GaitSettings) -> dict[str, 
         swing, bring = step_stages(start, settings, 0.0, 0.0, float(dpsi), "estimate")
         p0 = start.points()
         mid_state = ChainState(
-            np.asarray(swing_points(swing, p0))[0],
+            swing.end_points(start)[0],
             np.asarray(swing.l_target_m),
             np.asarray(swing.phi_target_rad),
         )
@@ -343,12 +342,6 @@ def turn_rate_estimate(chain: LumpedChain, settings: GaitSettings) -> dict[str, 
                 "bring_s": t2,
             }
     return best
-
-
-def swing_points(stage: Stage, start_points: np.ndarray) -> np.ndarray:
-    """O1..O4 at the end of a step's swing (O2, O3 held where ``start_points`` has them)."""
-    pts = chain_points(np.zeros(2), np.asarray(stage.l_target_m), np.asarray(stage.phi_target_rad))
-    return cast(np.ndarray, pts + (start_points[1] - pts[1]))
 
 
 # --- the shipped gaits -------------------------------------------------------------------------
