@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import crawler_env
+from crawler_env.control.registry import STAGES
 from crawler_env.control.stage_env import ScriptedChooser, StagePolicy
 from crawler_env.rl.train import TrainArgs, latest_checkpoint, train
 
@@ -141,7 +142,7 @@ def test_compare_goals_refuses_an_unknown_controller_and_writes_nothing(tmp_path
 
 
 def _stage_return(policy, episodes: int = 2) -> float:
-    env = crawler_env.make("CrawlerStages-v0", goal=(1.5, 0.0, 0.0), episode_time_s=15.0)
+    env = crawler_env.make(STAGES, goal=(1.5, 0.0, 0.0), episode_time_s=15.0)
     total = 0.0
     for k in range(episodes):
         obs, _ = env.reset(seed=100 + k)
@@ -159,7 +160,7 @@ def test_sac_on_the_stage_env_learns_to_crawl_to_a_goal_ahead():
     policy's on the same goal (1.5 BL ahead, 15 s)."""
     from stable_baselines3 import SAC
 
-    env = crawler_env.make("CrawlerStages-v0", goal=(1.5, 0.0, 0.0), episode_time_s=15.0)
+    env = crawler_env.make(STAGES, goal=(1.5, 0.0, 0.0), episode_time_s=15.0)
     rng = np.random.default_rng(0)
     random_return = _stage_return(lambda obs: rng.uniform(-1, 1, 6).astype(np.float32))
     model = SAC("MlpPolicy", env, seed=0, learning_starts=100, gradient_steps=2, batch_size=128)
@@ -177,7 +178,7 @@ def test_demonstrations_fill_the_replay_buffer_and_are_refused_elsewhere(tmp_pat
     from crawler_env.rl.train import make_env_fn, store_demonstrations
 
     args = TrainArgs(
-        algo="sac", env="CrawlerStages-v0", action_mode="absolute", n_envs=2,
+        algo="sac", env=STAGES, action_mode="absolute", n_envs=2,
         n_processes=1, demonstrations=2, eval_freq=0, checkpoint_freq=0,
     )  # fmt: skip
     venv = VecNormalize(

@@ -12,10 +12,13 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import crawler_env
-from controllers.gait.catalogue import GaitSettings
+from controllers.gait.bound import min_time_stage
+from controllers.gait.catalogue import GaitSettings, MinTime, at_min_time
 from controllers.gait.primitives import (
     ACTION_SIZE,
+    CRAWL_FRICTION_USE,
     PRIMITIVES,
+    STAGE_LAWS,
     Primitive,
     PrimitiveGait,
     PrimitiveScales,
@@ -23,16 +26,22 @@ from controllers.gait.primitives import (
     encode,
 )
 from controllers.gait.stages import ChainState, body_pose
+from crawler_env.control.registry import STAGES, STAGES_RESIDUAL
 from crawler_env.control.stage_env import HEADING_BL_PER_RAD, CrawlerStagesEnv, StageRewards
+from crawler_env.model.lumped import lumped_chain
 from crawler_env.model.params import RobotParams
 
 BL = float(sum(RobotParams().l0_m))
-STAGES = "CrawlerStages-v0"
 
 
-def _settings() -> GaitSettings:
+def _settings(chain: bool = False) -> GaitSettings:
     p = RobotParams()
-    return GaitSettings(l_min_m=p.l_min_m, l_max_m=p.l_max_m, body_length_m=BL)
+    return GaitSettings(
+        l_min_m=p.l_min_m,
+        l_max_m=p.l_max_m,
+        body_length_m=BL,
+        chain=lumped_chain(p) if chain else None,
+    )
 
 
 def _straight() -> ChainState:
@@ -113,6 +122,49 @@ def _after(start: ChainState, stage) -> ChainState:
     return ChainState(o1, np.asarray(stage.l_target_m), np.asarray(stage.phi_target_rad))
 
 
+def test_a_stage_s_end_points_are_the_targets_it_was_built_from():
+    gait = PrimitiveGait(_settings(), Primitive("step", dx_m=0.02, dy_m=0.03, dpsi_rad=0.4))
+    start = _straight()
+    swing = gait.stage(0, start)
+    assert swing is not None
+    end = swing.end_points(start)
+    assert np.allclose(end[1:3], start.points()[1:3], atol=1e-12)  # O2, O3 held
+    assert np.allclose(np.hypot(*np.diff(end, axis=0).T), swing.l_target_m, atol=1e-12)
+
+
+def test_the_min_time_crawl_rides_the_cone_and_the_step_keeps_the_quintic():
+    """``STAGE_LAWS["min-time"]``: each crawl stage lasts ``bound.min_time_stage``'s T for
+    the supports' paths at ``CRAWL_FRICTION_USE`` of the cone (shorter than the gait
+    block's 1.3 s); a step's swing keeps the gait block's law and time."""
+    settings = _settings(chain=True)
+    assert settings.chain is not None
+    timing = STAGE_LAWS["min-time"]
+    start = _straight()
+    crawl = PrimitiveGait(settings, Primitive("crawl", distance_m=0.3 * BL), timing=timing)
+    reach = crawl.stage(0, start)
+    assert reach is not None
+    moved = np.hypot(*(reach.end_points(start) - start.points()).T)
+    t, _ = min_time_stage(settings.chain, reach.fixed, moved, CRAWL_FRICTION_USE)
+    assert reach.duration_s == pytest.approx(t) and 0.3 < t < settings.stage_time_s
+    assert callable(reach.law) and reach.law(np.array([1.0]))[0] == pytest.approx(1.0)
+    pull = crawl.stage(1, _after(start, reach))
+    assert pull is not None and pull.duration_s < settings.stage_time_s
+    step = PrimitiveGait(settings, Primitive("step", dpsi_rad=0.3), timing=timing)
+    swing = step.stage(0, start)
+    assert swing is not None and swing.law == settings.law
+    assert swing.duration_s == pytest.approx(settings.stage_time_s)
+
+
+def test_the_min_time_law_needs_the_robot_s_masses():
+    start = _straight()
+    stage = PrimitiveGait(_settings(), Primitive("crawl", distance_m=0.1)).stage(0, start)
+    assert stage is not None
+    with pytest.raises(ValueError, match=r"masses \(GaitSettings.chain\)"):
+        at_min_time(stage, start, _settings(), MinTime())
+    with pytest.raises(ValueError, match="friction_use"):
+        MinTime(friction_use=1.5)
+
+
 def test_primitive_scales_are_validated():
     with pytest.raises(ValueError, match="turn_max_deg"):
         PrimitiveScales(turn_max_deg=120.0)
@@ -139,7 +191,8 @@ def test_one_step_is_one_crawl_cycle_in_physics_with_the_supports_held(env):
     obs, reward, terminated, truncated, info = env.step(_act(Primitive("crawl", distance_m=d)))
     assert info["primitive"] == "crawl"
     assert info["stages"] == ["reach ahead", "pull ahead"]
-    assert info["elapsed_s"] == pytest.approx(2 * (1.3 + 0.2), abs=0.05)
+    # the stages at their minimum time, well under the quintic's 2 · (1.3 + 0.2) s
+    assert 2 * 0.3 < info["elapsed_s"] < 0.75 * 2 * (1.3 + 0.2)
     assert info["x_m"] - info0["x_m"] == pytest.approx(d, rel=0.05)
     assert info["max_slip_fixed_rel"] < 0.01
     assert not (terminated or truncated)
@@ -158,6 +211,19 @@ def test_one_step_is_one_crawl_cycle_in_physics_with_the_supports_held(env):
     assert reward == pytest.approx(want)
     # the observation: the goal in the robot's frame, nearer by the crawl
     assert obs[0] == pytest.approx((1.5 - info["x_m"]) / BL, abs=0.01)
+
+
+def test_v0_keeps_every_stage_at_the_quintic():
+    """``CrawlerStages-v0`` (the version the first stage policies were trained on): one crawl
+    is two stages of 1.3 s and 0.2 s of settle, the supports held."""
+    e = crawler_env.make("CrawlerStages-v0")
+    assert e.unwrapped.stage_law == "quintic"
+    _, info0 = e.reset(seed=3, options={"goal": (1.5, 0.0, 0.0)})
+    *_, info = e.step(_act(Primitive("crawl", distance_m=0.3 * BL)))
+    assert info["elapsed_s"] == pytest.approx(2 * (1.3 + 0.2), abs=0.05)
+    assert info["x_m"] - info0["x_m"] == pytest.approx(0.3 * BL, rel=0.05)
+    assert info["max_slip_fixed_rel"] < 0.01
+    e.close()
 
 
 def test_a_backward_crawl_moves_the_robot_backward(env):
@@ -231,6 +297,8 @@ def test_bad_arguments_are_refused_naming_the_value():
         CrawlerStagesEnv(tolerance="lax")
     with pytest.raises(ValueError, match="w_time"):
         CrawlerStagesEnv(w_time=-1.0)
+    with pytest.raises(ValueError, match="stage_law"):
+        CrawlerStagesEnv(stage_law="fast")
     e = CrawlerStagesEnv()
     e.reset(seed=0)
     with pytest.raises(ValueError, match=r"outside the allowed range \[-1, 1\]"):
@@ -240,11 +308,11 @@ def test_bad_arguments_are_refused_naming_the_value():
 
 
 def test_the_residual_env_at_zero_is_the_scripted_chooser():
-    """``CrawlerStagesResidual-v0``: a zero action repeats the scripted chooser's choice,
+    """``CrawlerStagesResidual-v1``: a zero action repeats the scripted chooser's choice,
     bitwise; a residual of +2 on another score picks that primitive instead."""
     from crawler_env.control.stage_env import RESIDUAL_SCALE, ScriptedChooser, residual_action
 
-    residual, plain = crawler_env.make("CrawlerStagesResidual-v0"), crawler_env.make(STAGES)
+    residual, plain = crawler_env.make(STAGES_RESIDUAL), crawler_env.make(STAGES)
     chooser = ScriptedChooser()
     a, _ = residual.reset(seed=4)
     b, _ = plain.reset(seed=4)
@@ -267,13 +335,13 @@ def test_a_residual_policy_starts_at_no_correction_and_pays_for_one():
 
     from crawler_env.rl.train import TrainArgs, _model_and_normalized_env, make_env_fn
 
-    args = TrainArgs(algo="sac", env="CrawlerStagesResidual-v0", action_mode="absolute", n_envs=1)
+    args = TrainArgs(algo="sac", env=STAGES_RESIDUAL, action_mode="absolute", n_envs=1)
     venv = DummyVecEnv([make_env_fn(0, 0, {"action_mode": "absolute"}, args.env)])
     model, venv = _model_and_normalized_env(args, venv)
     action, _ = model.predict(venv.reset(), deterministic=True)
     assert np.array_equal(action, np.zeros((1, ACTION_SIZE), np.float32))
-    a = crawler_env.make("CrawlerStagesResidual-v0", w_residual=0.0)
-    b = crawler_env.make("CrawlerStagesResidual-v0", w_residual=2.0)
+    a = crawler_env.make(STAGES_RESIDUAL, w_residual=0.0)
+    b = crawler_env.make(STAGES_RESIDUAL, w_residual=2.0)
     nudge = np.full(ACTION_SIZE, 0.1, np.float32)
     ra = [e.reset(seed=2) and e.step(nudge)[1] for e in (a, b)]
     assert ra[0] - ra[1] == pytest.approx(2.0 * 0.01, rel=1e-6)

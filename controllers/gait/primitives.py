@@ -33,6 +33,8 @@ from controllers.gait.catalogue import (
     TAIL,
     GaitSettings,
     Goto,
+    MinTime,
+    at_min_time,
     bring_middle,
     inchworm_stage,
     largest_step,
@@ -138,6 +140,54 @@ def encode(
     return out
 
 
+@dataclass(frozen=True)
+class PrimitiveTiming:
+    """How a primitive's stages are timed: None keeps the gait block's rest-to-rest law over
+    ``GaitSettings.stage_time_s`` with its settle; a ``MinTime`` rides the fixed supports'
+    friction cone (``catalogue.at_min_time``, which needs ``GaitSettings.chain``).
+
+    Attributes:
+        reach, pull: The crawl's two stages (tail fixed, then head; head, then tail backward).
+        bring: A step's second stage (O1 and O4 fixed, O2 and O3 onto their line). The
+            swing keeps its law: two fixed supports hold the swinging ends' reaction as a
+            couple, which the lumped chain of the minimum-time law does not model.
+    """
+
+    reach: MinTime | None = None
+    pull: MinTime | None = None
+    bring: MinTime | None = None
+
+
+CRAWL_FRICTION_USE = 0.7
+"""The share of the fixed support's friction cone the crawl's minimum-time stages plan with
+(``STAGE_LAWS["min-time"]``). The scripted chooser on the 40 held-out goals: at 0.8 the fine
+approach after a crawl slips 1.03 % of l^0, at 0.7 0.99 %; at 0.6 the crawl is 40 % slower
+(the drag of three free supports takes most of one fixed support's cone)."""
+
+
+def _crawl_timing() -> PrimitiveTiming:
+    """The crawl's stages with the shipped ``inchworm-fast``'s laws (its smoothing and settle
+    per stage) at ``CRAWL_FRICTION_USE`` of the cone; the step's as the gait block's."""
+    from controllers.gait.templates import shipped_description
+
+    reach, pull = shipped_description("inchworm-fast")["phases"]
+    return PrimitiveTiming(
+        reach=MinTime(CRAWL_FRICTION_USE, reach["smooth"], reach["settle_s"]),
+        pull=MinTime(CRAWL_FRICTION_USE, pull["smooth"], pull["settle_s"]),
+    )
+
+
+STAGE_LAWS: dict[str, PrimitiveTiming] = {
+    "quintic": PrimitiveTiming(),
+    "min-time": _crawl_timing(),
+}
+"""The primitives' timings by name: every stage at the gait block's quintic, or the crawl at
+its minimum time (a step's swing and bring keep the quintic: their pairs of fixed supports
+slipped 1.6-3.5 % of l^0 at the minimum-time law in the bring)."""
+DEFAULT_STAGE_LAW = "min-time"
+"""The timing of ``CrawlerStages-v1`` and of every chooser of primitives unless told."""
+
+
 @dataclass
 class PrimitiveGait(GaitBase):
     """One primitive as a gait of two stages (then none): the second stage rebuilt from the
@@ -148,12 +198,14 @@ class PrimitiveGait(GaitBase):
         primitive: What to do.
         goal: The goal pose in the stage's frame (``approach`` needs it; the gait controller
             sets it at every stage, as for any goal-seeking gait).
+        timing: How its stages are timed.
     """
 
     settings: GaitSettings
     primitive: Primitive
     goal: tuple[float, float, float] = (0.0, 0.0, 0.0)
     name: str = "primitive"
+    timing: PrimitiveTiming = PrimitiveTiming()
     seeks_goal: ClassVar[bool] = True
     _second: Stage | None = field(default=None, repr=False)
 
@@ -167,15 +219,20 @@ class PrimitiveGait(GaitBase):
         if index == 1 and self._second is not None:
             second, self._second = self._second, None
             if second.modes in (HEAD, TAIL):  # the crawl's pull, from where the reach ended
-                return inchworm_stage(
+                pull = inchworm_stage(
                     start,
                     self.settings,
                     reach=False,
                     forward=self.primitive.distance_m >= 0.0,
                     lengths=np.asarray(second.l_target_m),
                 )
-            return bring_middle(start, np.asarray(second.l_target_m), self.settings, second.name)
+                return self._timed(pull, start, self.timing.pull)
+            bring = bring_middle(start, np.asarray(second.l_target_m), self.settings, second.name)
+            return self._timed(bring, start, self.timing.bring)
         return None
+
+    def _timed(self, stage: Stage, start: ChainState, timing: MinTime | None) -> Stage:
+        return stage if timing is None else at_min_time(stage, start, self.settings, timing)
 
     def _first(self, start: ChainState) -> Stage:
         p = self.primitive
@@ -217,6 +274,7 @@ class PrimitiveGait(GaitBase):
         reach_sum = (2.0 * d + now.sum() + pull.sum()) / 2.0
         reach = np.clip(now + (reach_sum - now.sum()) / 3.0, np.maximum(now, pull), hi)
         first = inchworm_stage(start, s, reach=True, forward=forward, lengths=reach)
+        first = self._timed(first, start, self.timing.reach)
         self._second = Stage(
             modes=HEAD if forward else TAIL,
             phi_target_rad=tuple(start.phi_rad.tolist()),

@@ -103,7 +103,7 @@ def _training_row(cfg: BenchConfig, key: str, env: str) -> list[Row]:
 
 
 def bench_stage_env(cfg: BenchConfig) -> list[Row]:
-    """Row 8c: decisions per second of ``CrawlerStages-v0`` (each a primitive of two stages
+    """Row 8c: decisions per second of ``CrawlerStages-v1`` (each a primitive of two stages
     in closed-loop physics), drawn at random with a fixed seed."""
     import time
 
@@ -112,7 +112,7 @@ def bench_stage_env(cfg: BenchConfig) -> list[Row]:
     import crawler_env
 
     decisions = max(4, cfg.steps // 25)
-    env = crawler_env.make("CrawlerStages-v0")
+    env = crawler_env.make("CrawlerStages-v1")
     try:
         rng = np.random.default_rng(0)
         env.reset(seed=0)
@@ -129,7 +129,7 @@ def bench_stage_env(cfg: BenchConfig) -> list[Row]:
     return [
         Row(
             "8c",
-            "CrawlerStages-v0 step: one primitive (two stages) in closed-loop physics",
+            "CrawlerStages-v1 step: one primitive (two stages) in closed-loop physics",
             decisions / wall,
             "decisions/s",
             sim_s / wall,

@@ -46,8 +46,8 @@ class ControllerSpec:
 RECONFIGURE = "CrawlerReconfigure-v1"
 LOCOMOTION = ("CrawlerLocomotion-v0", "CrawlerGoal-v0")
 GOAL_DICT = ("CrawlerGoalDictLoose-v0", "CrawlerGoalDictMedium-v0", "CrawlerGoalDict-v0")
-STAGES = "CrawlerStages-v0"
-STAGES_RESIDUAL = "CrawlerStagesResidual-v0"
+STAGES = "CrawlerStages-v1"
+STAGES_RESIDUAL = "CrawlerStagesResidual-v1"
 
 
 @dataclass(frozen=True)
@@ -153,7 +153,7 @@ CONTROLLERS: dict[str, Entry] = {
     ),
     "stages": Entry(
         "crawler_env.control.stage_env:spec",
-        "the learner over the gait block's stages: a SAC policy of CrawlerStages-v0 choosing "
+        "the learner over the gait block's stages: a SAC policy of CrawlerStages-v1 choosing "
         "each primitive (crawl, step, approach) that the gait block runs",
         options=("model", "env"),
         episode_s=2.0,
@@ -167,6 +167,15 @@ CONTROLLERS: dict[str, Entry] = {
         "learner's demonstrator)",
         options=("env",),
         episode_s=1.0,
+        memory_bytes=0.15e9,
+        envs=("CrawlerGoal-v0", STAGES),
+    ),
+    "stages-planned": Entry(
+        "crawler_env.control.stage_env:planned_spec",
+        "least-time goal seeking: at every decision the first primitive of an A* plan over "
+        "the primitives on a pose lattice, each costing the time the gait block plans for it",
+        options=("env",),
+        episode_s=8.0,
         memory_bytes=0.15e9,
         envs=("CrawlerGoal-v0", STAGES),
     ),

@@ -35,7 +35,7 @@ SHIPPED_POLICIES = {
     "CrawlerGoalDictLoose-v0": "sac_her_loose",
     "CrawlerGoalDictMedium-v0": "sac_her_medium",
     "CrawlerGoalDict-v0": "sac_her_tight",
-    "CrawlerStages-v0": "sac_stages",
+    "CrawlerStages-v1": "sac_stages",
 }
 
 

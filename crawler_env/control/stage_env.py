@@ -1,6 +1,6 @@
 """A learner over the gait block's stages: one decision is one primitive run in physics.
 
-``CrawlerStagesEnv`` (``CrawlerStages-v0``) is the goal task at a higher level: its action
+``CrawlerStagesEnv`` (``CrawlerStages-v1``) is the goal task at a higher level: its action
 chooses the next primitive of the gait library and its parameters
 (``controllers.gait.primitives``: crawl forward or backward by a distance, step by (Δx, Δy,
 Δψ), or goto's fine approach), and its step runs that primitive's two stages on
@@ -25,12 +25,16 @@ import numpy as np
 from gymnasium import spaces
 
 from controllers.gait.catalogue import SETTLE_S, STAGE_TIME_S, GaitSettings
+from controllers.gait.lattice import LatticeSettings, PrimitiveCosts, plan
 from controllers.gait.primitives import (
     ACTION_SIZE,
+    DEFAULT_STAGE_LAW,
     PRIMITIVES,
+    STAGE_LAWS,
     Primitive,
     PrimitiveGait,
     PrimitiveScales,
+    PrimitiveTiming,
     decode,
     encode,
 )
@@ -40,6 +44,7 @@ from crawler_env.control.gait_controller import GaitController, measured_chain
 from crawler_env.control.registry import STAGES, STAGES_RESIDUAL, ControllerSpec
 from crawler_env.envs.goal import TOLERANCES
 from crawler_env.envs.locomotion import CrawlerLocomotionEnv
+from crawler_env.model.lumped import lumped_chain
 
 HEADING_BL_PER_RAD = 0.3
 """Weight of the heading error in the progress term: 1 rad of heading counts as 0.3 BL."""
@@ -60,7 +65,7 @@ class StageRewards:
     residual env only)."""
 
     w_progress: float = 10.0
-    w_time: float = 0.1
+    w_time: float = 1.0
     w_slip: float = 100.0
     w_refused: float = 1.0
     w_success: float = 10.0
@@ -96,6 +101,7 @@ class PrimitiveRunner:
         env: The locomotion env (``action_mode="absolute"``, task "goal").
         scales: What the action's parameters mean.
         stage_time_s, settle_s: The gait block's stage time and settle.
+        timing: How the primitives' stages are timed (None: ``STAGE_LAWS[DEFAULT_STAGE_LAW]``).
     """
 
     def __init__(
@@ -104,6 +110,7 @@ class PrimitiveRunner:
         scales: PrimitiveScales | None = None,
         stage_time_s: float = STAGE_TIME_S,
         settle_s: float = SETTLE_S,
+        timing: PrimitiveTiming | None = None,
     ) -> None:
         u = cast("CrawlerLocomotionEnv", env.unwrapped)
         p = u.params
@@ -120,7 +127,9 @@ class PrimitiveRunner:
             body_length_m=self.body_length_m,
             switch_engage_s=p.switch_engage_s,
             switch_release_s=p.switch_release_s,
+            chain=lumped_chain(p),
         )
+        self.timing = timing if timing is not None else STAGE_LAWS[DEFAULT_STAGE_LAW]
         self.controller: GaitController | None = None
         self.primitive: Primitive | None = None
 
@@ -131,7 +140,7 @@ class PrimitiveRunner:
     def start(self, action: np.ndarray) -> Primitive:
         """Begin the primitive that ``action`` chooses (``primitives.decode``)."""
         primitive = decode(action, self.body_length_m, self.scales)
-        gait = PrimitiveGait(self.settings, primitive, name=primitive.kind)
+        gait = PrimitiveGait(self.settings, primitive, name=primitive.kind, timing=self.timing)
         if self.controller is None:
             self.controller = GaitController.for_env(self.env, lambda goal: gait)
         else:
@@ -164,7 +173,7 @@ class PrimitiveRunner:
 class CrawlerStagesEnv(gym.Env):
     r"""Reach a goal pose by choosing the gait block's primitives, one per step.
 
-    Registered as ``CrawlerStages-v0`` (the tightest level of the goal ladder, 3 % of BL and
+    Registered as ``CrawlerStages-v1`` (the tightest level of the goal ladder, 3 % of BL and
     3°, 60 s of simulated time, at most 80 decisions).
 
     ## Action space
@@ -202,6 +211,7 @@ class CrawlerStagesEnv(gym.Env):
     | tolerance | "tight" | a level of ``crawler_env.envs.goal.TOLERANCES`` |
     | episode_time_s | 60 | simulated seconds of one episode |
     | stage_time_s, settle_s | 1.3, 0.2 | the gait block's stage time and settle |
+    | stage_law | "min-time" | ``STAGE_LAWS``: the crawl at its minimum time, or "quintic" |
     | rewards | ``StageRewards()`` | the weights above; or w_progress=..., ... |
     | scales | ``PrimitiveScales()`` | what the action's ±1 mean |
     | residual | False | the action corrects the scripted choice (``residual_action``) |
@@ -213,7 +223,9 @@ class CrawlerStagesEnv(gym.Env):
     ``heading_error_deg``, ``decisions``.
 
     ## Version history
-    - v0: initial release.
+    - v1: the crawl's stages at their minimum time (``stage_law="min-time"``): 0.27 BL/s
+      instead of 0.15.
+    - v0: initial release (every stage at the quintic: ``stage_law="quintic"``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012
@@ -230,9 +242,12 @@ class CrawlerStagesEnv(gym.Env):
         scales: PrimitiveScales | None = None,
         action_mode: str = "absolute",
         residual: bool = False,
+        stage_law: str = DEFAULT_STAGE_LAW,
         **kwargs: Any,
     ) -> None:
         check_choice("tolerance", tolerance, list(TOLERANCES))
+        check_choice("stage_law", stage_law, list(STAGE_LAWS))
+        self.stage_law = stage_law
         self.residual = bool(residual)
         check_choice("action_mode", action_mode, ["absolute"])  # the gait block's, always
         weights = {k: kwargs.pop(k) for k in list(kwargs) if k.startswith("w_")}
@@ -251,7 +266,9 @@ class CrawlerStagesEnv(gym.Env):
         self.render_mode = self.inner.render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.inner.dt)}
         self.episode_time_s = float(episode_time_s)
-        self.runner = PrimitiveRunner(self.inner, self.scales, stage_time_s, settle_s)
+        self.runner = PrimitiveRunner(
+            self.inner, self.scales, stage_time_s, settle_s, STAGE_LAWS[stage_law]
+        )
         self.scripted = ScriptedChooser(self.scales, body_length_m=self.runner.body_length_m)
         self.params = self.inner.params
         self.l0_m = self.inner.l0_m
@@ -393,7 +410,7 @@ def residual_action(chooser: ScriptedChooser, obs: np.ndarray, action: np.ndarra
 
 
 class StagePolicy:
-    """A policy of ``CrawlerStages-v0`` as a controller of ``CrawlerGoal-v0``: at every
+    """A policy of ``CrawlerStages-v1`` as a controller of ``CrawlerGoal-v0``: at every
     primitive's end it chooses the next from the locomotion observation and runs it.
 
     Args:
@@ -480,9 +497,41 @@ class ScriptedChooser:
         return encode(self.choose(obs), self.body_length_m, self.scales).astype(np.float32), None
 
 
+class PlannedChooser:
+    """The lattice planner as a chooser of primitives: at every decision, the first primitive
+    of the least-time plan from the measured pose (``controllers.gait.lattice.plan``); the
+    approach once the goal is within ``LatticeSettings.near_bl`` and the heading within its
+    turn (SB3 ``predict`` on the stage observation).
+
+    Args:
+        costs: The primitives' durations (the gait block's plan for each).
+        lattice: The search's lattice and primitives.
+    """
+
+    def __init__(self, costs: PrimitiveCosts, lattice: LatticeSettings | None = None) -> None:
+        self.costs = costs
+        self.lattice = lattice or LatticeSettings()
+        self.body_length_m = costs.settings.body_length
+        self.scales = costs.scales
+
+    def choose(self, obs: np.ndarray) -> Primitive:
+        """The primitive for one stage observation."""
+        bl = self.body_length_m
+        error = (float(obs[0]) * bl, float(obs[1]) * bl, math.atan2(float(obs[3]), float(obs[2])))
+        return plan(error, self.costs, self.lattice).primitives[0]
+
+    def predict(
+        self, obs: np.ndarray, state=None, episode_start=None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
+        obs = np.asarray(obs, dtype=float)
+        if obs.ndim == 2:
+            return np.stack([self.predict(o)[0] for o in obs]), None
+        return encode(self.choose(obs), self.body_length_m, self.scales).astype(np.float32), None
+
+
 def scripted_spec(env: str = "CrawlerGoal-v0") -> ControllerSpec:
     """The registry's entry ``stages-scripted``: ``ScriptedChooser`` choosing primitives on
-    ``CrawlerGoal-v0``, or acting on ``CrawlerStages-v0`` itself."""
+    ``CrawlerGoal-v0``, or acting on ``CrawlerStages-v1`` itself."""
     chooser = ScriptedChooser()
     if env == STAGES:
         return ControllerSpec(make=lambda env: chooser, env_kwargs={})
@@ -491,23 +540,43 @@ def scripted_spec(env: str = "CrawlerGoal-v0") -> ControllerSpec:
     )
 
 
+def planned_spec(env: str = "CrawlerGoal-v0") -> ControllerSpec:
+    """The registry's entry ``stages-planned``: ``PlannedChooser`` (the lattice planner over
+    the primitives, with the durations the gait block plans for the robot of the env)
+    choosing primitives on ``CrawlerGoal-v0``, or acting on ``CrawlerStages-v1`` itself."""
+    if env == STAGES:
+        return ControllerSpec(
+            make=lambda env: PlannedChooser(PrimitiveCosts(env.unwrapped.runner.settings)),
+            env_kwargs={},
+        )
+
+    def make(env) -> StagePolicy:
+        controller = StagePolicy(None, env)
+        controller.policy = PlannedChooser(PrimitiveCosts(controller.runner.settings))
+        return controller
+
+    return ControllerSpec(make=make, env_kwargs={"action_mode": "absolute"})
+
+
 def spec(model: str | Path | None = None, env: str = "CrawlerGoal-v0") -> ControllerSpec:
     """The registry's entry ``stages``: the trained stage policy (the shipped one when
     ``model`` is None) choosing primitives on ``CrawlerGoal-v0``, or acting on
-    ``CrawlerStages-v0`` itself."""
+    ``CrawlerStages-v1`` itself."""
     from crawler_env.control.rl_policy import load_policy
 
     policy = load_policy(model, STAGES)
-    residual = policy.env_id == STAGES_RESIDUAL or bool(policy.env_kwargs.get("residual"))
+    trained = {**gym.spec(policy.env_id).kwargs, **policy.env_kwargs}
+    residual = bool(trained.get("residual", False))
+    law = str(trained.get("stage_law", DEFAULT_STAGE_LAW))
     if env in (STAGES, STAGES_RESIDUAL):
-        if (env == STAGES_RESIDUAL) != residual:
+        if (env == STAGES_RESIDUAL) != residual or law != DEFAULT_STAGE_LAW:
             raise ValueError(
                 f"the stage policy {str(model)!r} was trained on {policy.env_id}, not on {env}"
             )
         return ControllerSpec(make=lambda env: policy, env_kwargs={})
 
     def make(env) -> StagePolicy:
-        return StagePolicy(policy, env, residual=residual)
+        return StagePolicy(policy, env, residual=residual, timing=STAGE_LAWS[law])
 
     return ControllerSpec(make=make, env_kwargs={"action_mode": "absolute"})
 
@@ -517,10 +586,12 @@ __all__ = [
     "OBSERVATION_STRUCTURE",
     "PRIMITIVES",
     "CrawlerStagesEnv",
+    "PlannedChooser",
     "PrimitiveRunner",
     "ScriptedChooser",
     "StagePolicy",
     "StageRewards",
+    "planned_spec",
     "scripted_spec",
     "spec",
 ]

@@ -9,12 +9,13 @@
 | ``CrawlerGoalDict-v0`` | ``goal`` | the goal task as a goal-conditioned ``Dict`` env (HER) |
 | ``CrawlerGoalDictMedium-v0`` | ``goal`` | the same, 10 % of BL and 10° |
 | ``CrawlerGoalDictLoose-v0`` | ``goal`` | the same, 30 % of BL and 30° |
-| ``CrawlerStages-v0`` | ``control.stage_env`` | the goal task, a gait-block primitive per step |
-| ``CrawlerStagesResidual-v0`` | ``control.stage_env`` | the same, correcting a scripted choice |
+| ``CrawlerStages-v1`` | ``control.stage_env`` | the goal task, a gait-block primitive per step |
+| ``CrawlerStagesResidual-v1`` | ``control.stage_env`` | the same, correcting a scripted choice |
 
 ``CrawlerReconfigure-v0`` stays registered with that version's defaults (absolute actions,
-no near term, a success bonus of 10). A new task is one module here with a ``CrawlerEnv``
-subclass, plus one line in ``ENVS``.
+no near term, a success bonus of 10), ``CrawlerStages-v0`` and ``CrawlerStagesResidual-v0``
+with theirs (every primitive's stage at the gait block's quintic). A new task is one module
+here with a ``CrawlerEnv`` subclass, plus one line in ``ENVS``.
 """
 
 from __future__ import annotations
@@ -36,8 +37,8 @@ ENVS: dict[str, tuple[str, int]] = {
     "CrawlerGoalDict-v0": ("crawler_env.envs.goal:CrawlerGoalDictEnv", 3000),
     "CrawlerGoalDictMedium-v0": ("crawler_env.envs.goal:CrawlerGoalDictEnv", 3000),
     "CrawlerGoalDictLoose-v0": ("crawler_env.envs.goal:CrawlerGoalDictEnv", 3000),
-    "CrawlerStages-v0": ("crawler_env.control.stage_env:CrawlerStagesEnv", 80),
-    "CrawlerStagesResidual-v0": ("crawler_env.control.stage_env:CrawlerStagesEnv", 80),
+    "CrawlerStages-v1": ("crawler_env.control.stage_env:CrawlerStagesEnv", 80),
+    "CrawlerStagesResidual-v1": ("crawler_env.control.stage_env:CrawlerStagesEnv", 80),
 }
 SPEC_KWARGS: dict[str, dict[str, Any]] = {
     # id: the arguments it is registered with (a task of a shared module)
@@ -45,13 +46,18 @@ SPEC_KWARGS: dict[str, dict[str, Any]] = {
     "CrawlerGoalDict-v0": {"tolerance": "tight", "episode_time_s": 60.0},
     "CrawlerGoalDictMedium-v0": {"tolerance": "medium", "episode_time_s": 60.0},
     "CrawlerGoalDictLoose-v0": {"tolerance": "loose", "episode_time_s": 60.0},
-    "CrawlerStagesResidual-v0": {"residual": True},
+    "CrawlerStagesResidual-v1": {"residual": True},
 }
 LEGACY: dict[str, tuple[str, dict[str, Any]]] = {
     # id: (the id it is a version of, the defaults it keeps)
     "CrawlerReconfigure-v0": (
         "CrawlerReconfigure-v1",
         {"action_mode": "absolute", "w_near": 0.0, "near_scale": 0.1, "w_success": 10.0},
+    ),
+    "CrawlerStages-v0": ("CrawlerStages-v1", {"stage_law": "quintic", "w_time": 0.1}),
+    "CrawlerStagesResidual-v0": (
+        "CrawlerStagesResidual-v1",
+        {"stage_law": "quintic", "w_time": 0.1, "residual": True},
     ),
 }
 

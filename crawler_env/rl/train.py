@@ -40,6 +40,8 @@ PPO_STEPS_PER_SECOND = 2500.0  # the TrainArgs defaults (`crawler bench` row 6a)
 SAC_GRADIENT_STEP_S = 0.02  # one SAC gradient step, batch 256 (with HER's relabelling)
 DEFAULT_ENV_STEP_S = 1 / 1200  # one step of a MuJoCo env of ours in one process
 ENV_STEP_S = {
+    "CrawlerStages-v1": 1 / 16,
+    "CrawlerStagesResidual-v1": 1 / 16,
     "CrawlerStages-v0": 1 / 13,
     "CrawlerStagesResidual-v0": 1 / 13,
 }  # one decision: a primitive of two stages
@@ -235,7 +237,7 @@ class TrainArgs:
     )
     demonstrations: int = _arg(
         0,
-        "SAC: episodes of the env's demonstrator (CrawlerStages-v0: goto's rules with "
+        "SAC: episodes of the env's demonstrator (CrawlerStages-v1: goto's rules with "
         "backward crawling, stage_env.ScriptedChooser) stored in the replay buffer before "
         "training; 0 = none",
         lo=0,
@@ -873,7 +875,7 @@ def store_demonstrations(model, venv, args: TrainArgs) -> int:
     if demonstrator is None or args.algo != "sac":
         raise ValueError(
             f"--demonstrations applies to SAC on an env with a demonstrator "
-            f"(CrawlerStages-v0), not to {args.algo} on {args.env}"
+            f"(CrawlerStages-v1), not to {args.algo} on {args.env}"
         )
     chooser = demonstrator(**env_kwargs_of(args))
     venv.reset()

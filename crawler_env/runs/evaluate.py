@@ -7,7 +7,7 @@ for a controller, the function that runs one, and the summary. Every summary has
 
 * ``CrawlerReconfigure-v1``: the held-out tasks of ``evaluation.held_out_tasks``, the same
   number from each corrector region 2, 1, 3, 4; the summary adds ``by_region``;
-* ``CrawlerGoal-v0``, the goal-conditioned ``CrawlerGoalDict*`` ladder and ``CrawlerStages-v0``:
+* ``CrawlerGoal-v0``, the goal-conditioned ``CrawlerGoalDict*`` ladder and ``CrawlerStages-v1``:
   the held-out goals of ``locomotion_eval.held_out_goals``, each at its env's tolerance;
 * ``CrawlerLocomotion-v0``: the forward task, one episode per seed of
   ``locomotion_eval.FORWARD_SEEDS`` (it starts from the same state every time: no success,
