@@ -65,7 +65,7 @@ class StageRewards:
     residual env only)."""
 
     w_progress: float = 10.0
-    w_time: float = 1.0
+    w_time: float = 0.1
     w_slip: float = 100.0
     w_refused: float = 1.0
     w_success: float = 10.0

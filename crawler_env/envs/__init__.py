@@ -54,10 +54,10 @@ LEGACY: dict[str, tuple[str, dict[str, Any]]] = {
         "CrawlerReconfigure-v1",
         {"action_mode": "absolute", "w_near": 0.0, "near_scale": 0.1, "w_success": 10.0},
     ),
-    "CrawlerStages-v0": ("CrawlerStages-v1", {"stage_law": "quintic", "w_time": 0.1}),
+    "CrawlerStages-v0": ("CrawlerStages-v1", {"stage_law": "quintic"}),
     "CrawlerStagesResidual-v0": (
         "CrawlerStagesResidual-v1",
-        {"stage_law": "quintic", "w_time": 0.1, "residual": True},
+        {"stage_law": "quintic", "residual": True},
     ),
 }
 
