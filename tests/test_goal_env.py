@@ -49,6 +49,26 @@ def test_compute_reward_is_vectorised_and_equals_the_steps_reward(reward_type):
     assert not env.unwrapped.compute_truncated(achieved, desired, None).any()
 
 
+def test_the_step_s_success_is_compute_terminated_on_goals_near_the_tolerance():
+    """The step decides success on Python floats; on 2,000 pairs of goals drawn around the
+    tolerance's edge (distance and heading) it agrees with the vectorised
+    ``compute_terminated`` on every one."""
+    env = crawler_env.make(LOOSE).unwrapped
+    rng = np.random.default_rng(3)
+    n = 2000
+    desired = np.c_[rng.uniform(-2, 2, (n, 2)), np.zeros((n, 2))]
+    g = rng.uniform(-np.pi, np.pi, n)
+    desired[:, 2], desired[:, 3] = np.cos(g), np.sin(g)
+    r = env.goal_tol_bl * rng.uniform(0.9, 1.1, n)
+    a = rng.uniform(-np.pi, np.pi, n)
+    h = g + env.goal_tol_heading_rad * rng.uniform(-1.1, 1.1, n)
+    achieved = np.c_[desired[:, 0] + r * np.cos(a), desired[:, 1] + r * np.sin(a),
+                     np.cos(h), np.sin(h)]  # fmt: skip
+    batch = env.compute_terminated(achieved, desired, None)
+    assert 0.2 < batch.mean() < 0.8  # both sides of the edge
+    assert [env._reached(x, y) for x, y in zip(achieved, desired, strict=True)] == batch.tolist()
+
+
 def test_the_goal_in_the_world_frame_is_the_pose_of_the_info():
     env = crawler_env.make(LOOSE)
     obs, info = env.reset(seed=2)

@@ -228,11 +228,25 @@ class CrawlerGoalDictEnv(CrawlerLocomotionEnv):
             self._last_goal_obs = self._goal_observation(obs)
         goal_obs = _copy(self._last_goal_obs)
         achieved, desired = goal_obs["achieved_goal"], goal_obs["desired_goal"]
-        reward = float(self.compute_reward(achieved, desired, info))
-        success = bool(self.compute_terminated(achieved, desired, info)) and not unstable
+        reached = self._reached(achieved, desired)
+        if self.reward_type == "dense":
+            reward = float(self.compute_reward(achieved, desired, info))
+        else:
+            reward = float(reached) - 1.0
+        success = reached and not unstable
         info = {k: v for k, v in info.items() if not k.startswith("reward_")}
         info.update(reward_goal=reward, is_success=success)
         return goal_obs, reward, success or unstable, truncated, info
+
+    def _reached(self, achieved: np.ndarray, desired: np.ndarray) -> bool:
+        """``compute_terminated`` of one pair of goals on Python floats (the same arithmetic
+        as ``goal_errors``' without numpy's per-call cost, a fifth of a step's)."""
+        a0, a1, a2, a3 = achieved.tolist()
+        d0, d1, d2, d3 = desired.tolist()
+        dx, dy = a0 - d0, a1 - d1
+        distance = math.sqrt(dx * dx + dy * dy)
+        heading = abs(math.atan2(a2 * d3 - a3 * d2, a2 * d2 + a3 * d3))
+        return distance <= self.goal_tol_bl and heading <= self.goal_tol_heading_rad
 
     def _goal_observation(self, obs: np.ndarray) -> dict[str, np.ndarray]:
         assert self.goal is not None  # task "goal" always has one
