@@ -452,7 +452,27 @@ class StagePolicy:
         return action, None
 
 
-class ScriptedChooser:
+class Chooser:
+    """A chooser of primitives from the stage observation, with SB3's ``predict``: a
+    subclass sets ``scales`` and ``body_length_m`` and implements ``choose``."""
+
+    scales: PrimitiveScales
+    body_length_m: float
+
+    def choose(self, obs: np.ndarray) -> Primitive:
+        """The primitive for one stage observation."""
+        raise NotImplementedError
+
+    def predict(
+        self, obs: np.ndarray, state=None, episode_start=None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
+        obs = np.asarray(obs, dtype=float)
+        if obs.ndim == 2:
+            return np.stack([self.predict(o)[0] for o in obs]), None
+        return encode(self.choose(obs), self.body_length_m, self.scales).astype(np.float32), None
+
+
+class ScriptedChooser(Chooser):
     """Goto's rules as a chooser of primitives, crawling backward to a goal behind the robot
     (bearing beyond 90°; ``Goto`` itself weighs the turning both ways): a demonstrator for
     the stage learner and a baseline beside it (SB3 ``predict`` on the stage observation).
@@ -488,16 +508,8 @@ class ScriptedChooser:
         along = (distance - 0.5 * self.near_bl) * self.body_length_m
         return Primitive("crawl", distance_m=-along if back else along)
 
-    def predict(
-        self, obs: np.ndarray, state=None, episode_start=None, deterministic: bool = True
-    ) -> tuple[np.ndarray, None]:
-        obs = np.asarray(obs, dtype=float)
-        if obs.ndim == 2:
-            return np.stack([self.predict(o)[0] for o in obs]), None
-        return encode(self.choose(obs), self.body_length_m, self.scales).astype(np.float32), None
 
-
-class PlannedChooser:
+class PlannedChooser(Chooser):
     """The lattice planner as a chooser of primitives: at every decision, the first primitive
     of the least-time plan from the measured pose (``controllers.gait.lattice.plan``); the
     approach once the goal is within ``LatticeSettings.near_bl`` and the heading within its
@@ -519,14 +531,6 @@ class PlannedChooser:
         bl = self.body_length_m
         error = (float(obs[0]) * bl, float(obs[1]) * bl, math.atan2(float(obs[3]), float(obs[2])))
         return plan(error, self.costs, self.lattice).primitives[0]
-
-    def predict(
-        self, obs: np.ndarray, state=None, episode_start=None, deterministic: bool = True
-    ) -> tuple[np.ndarray, None]:
-        obs = np.asarray(obs, dtype=float)
-        if obs.ndim == 2:
-            return np.stack([self.predict(o)[0] for o in obs]), None
-        return encode(self.choose(obs), self.body_length_m, self.scales).astype(np.float32), None
 
 
 def scripted_spec(env: str = "CrawlerGoal-v0") -> ControllerSpec:
