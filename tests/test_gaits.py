@@ -244,6 +244,33 @@ def test_crawl_json_has_every_key_and_writes_plot_and_recording(crawler, tmp_pat
     assert (tmp_path / "shift-right.rrd").stat().st_size > 0
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["crawl", "--gait", "inchworm", "--cycles", "1", "--gif"],
+        ["goto", "--x", "0.3", "--y", "0", "--gif"],
+        ["goto", "--scene", "corridor", "--gif"],
+    ],
+    ids=["crawl", "goto", "goto --scene"],
+)
+def test_a_gif_where_nothing_can_render_is_refused_before_the_run(
+    argv, cli_with, tmp_path, capsys, monkeypatch
+):
+    """No OpenGL context (no display, MUJOCO_GL unset): one line naming the fix, exit code
+    2, and nothing written, before any physics runs."""
+    import mujoco
+
+    def no_context(*args, **kwargs):
+        raise mujoco.FatalError("an OpenGL platform library has not been loaded")
+
+    monkeypatch.setattr(mujoco, "Renderer", no_context)
+    out = tmp_path / "out"
+    assert cli_with("crawl_cmd", "goto_cmd")([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot render the GIFs here" in err[0] and "MUJOCO_GL=egl" in err[0]
+    assert not out.exists()
+
+
 @pytest.mark.slow
 def test_crawl_gif_holds_a_frame_every_sixth_of_a_simulated_second(crawler, tmp_path, capsys):
     from PIL import Image

@@ -138,6 +138,22 @@ def test_compare_goals_refuses_an_unknown_controller_and_writes_nothing(tmp_path
     assert not out.exists()
 
 
+def test_compare_goals_gifs_where_nothing_can_render_is_refused_before_the_run(
+    tmp_path, cli_with, capsys, monkeypatch
+):
+    import mujoco
+
+    def no_context(*args, **kwargs):
+        raise mujoco.FatalError("an OpenGL platform library has not been loaded")
+
+    monkeypatch.setattr(mujoco, "Renderer", no_context)
+    out = tmp_path / "cg"
+    argv = ["compare-goals", "--controllers", "gait", "--goals", "1", "--gifs", "--out", str(out)]
+    assert cli_with("compare_goals_cmd")(argv) == 2
+    assert "cannot render the GIFs here" in capsys.readouterr().err
+    assert not out.exists()
+
+
 # --- the stage learner ---------------------------------------------------------------------------
 
 

@@ -50,7 +50,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         action=argparse.BooleanOptionalAction,
         default=False,
         help=f"write <name>_behind.gif: each controller reaching the goal {BEHIND_GOAL} "
-        "(x_m, y_m, heading_deg), behind the robot",
+        "(x_m, y_m, heading_deg), behind the robot (needs MUJOCO_GL=egl or osmesa without a "
+        "display)",
     )
     p.add_argument(
         "--out",
@@ -90,6 +91,10 @@ def run(args: argparse.Namespace) -> int:
     rows = [(name, env_id) for name in names for env_id in runs_on(name)]
     for name, env_id in rows:  # a missing policy fails before any work
         load_controller(name, env=env_id)
+    if args.gifs:  # and so does a machine that cannot render them
+        from crawler_env.viz.video import check_rendering
+
+        check_rendering()
     goals, grid = le.held_out_goals(args.goals), le.map_goals(step_bl=args.map_step)
     jobs = [
         le.LocomotionJob(name, env_id, goal, 0, None)

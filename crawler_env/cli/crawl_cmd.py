@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     from crawler_env.common.io import atomic_open
     from crawler_env.runs.crawl import plot_paths, run_gait
     from crawler_env.runs.gait_file import read_gait_file, run_gait_file
-    from crawler_env.viz.video import FrameGrabber
+    from crawler_env.viz.video import FrameGrabber, check_rendering
 
     if args.list:
         for name, entry in GAITS.items():
@@ -151,6 +151,8 @@ def run(args: argparse.Namespace) -> int:
         gait_file.check_robot(params or gait_file.robot)
     label = args.gait if gait_file is None else gait_file.name
     env_kwargs = None if params is None else {"robot_params": params}
+    if args.gif:
+        check_rendering()
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / f"{label}.rrd")
     with FrameGrabber() if args.gif else contextlib.nullcontext() as grab:

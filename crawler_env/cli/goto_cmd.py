@@ -164,11 +164,13 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--x and --y are required without --scene")
     from crawler_env.cli.crawl_cmd import _record_path
     from crawler_env.runs.crawl import goto_summary, plot_paths, run_gait
-    from crawler_env.viz.video import FrameGrabber
+    from crawler_env.viz.video import FrameGrabber, check_rendering
 
     max_time = 180.0 if args.max_time is None else args.max_time
     goal = (args.x, args.y, args.heading)
     check_goal_in_time(goal, max_time, args.stage_time)
+    if args.gif:
+        check_rendering()
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / "goto.rrd")
     with FrameGrabber(speedup=4.0) if args.gif else contextlib.nullcontext() as grab:
@@ -192,7 +194,7 @@ def _run_scene(args: argparse.Namespace) -> int:
     from crawler_env.cli.crawl_cmd import _record_path
     from crawler_env.runs import passages
     from crawler_env.runs.crawl import plot_paths
-    from crawler_env.viz.video import FrameGrabber
+    from crawler_env.viz.video import FrameGrabber, check_rendering
 
     given = (args.x, args.y)
     if (given[0] is None) != (given[1] is None):
@@ -202,6 +204,8 @@ def _run_scene(args: argparse.Namespace) -> int:
         args.scene, width_m=args.width, seed=args.seed, goal=goal, clearance_m=args.clearance
     )
     max_time = passages.DEFAULT_MAX_TIME_S if args.max_time is None else args.max_time
+    if args.gif:
+        check_rendering()
     args.out.mkdir(parents=True, exist_ok=True)
     moving = not task.refusal
     record = _record_path(args.out / "goto.rrd") if moving and not args.no_record else None

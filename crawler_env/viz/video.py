@@ -17,6 +17,23 @@ from crawler_env.common.io import atomic_path
 from crawler_env.model import physics
 
 
+def check_rendering() -> None:
+    """Render one tiny frame offscreen, so that a command asked for GIFs fails before its run
+    rather than after it.
+
+    Raises:
+        OSError: MuJoCo cannot make an OpenGL context here (one line, naming the fix).
+    """
+    try:
+        renderer = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8)
+    except Exception as exc:  # mujoco.FatalError, or the GL library's own error
+        raise OSError(
+            f"cannot render the GIFs here ({str(exc).splitlines()[0]}): set MUJOCO_GL=egl "
+            "(or osmesa) on a machine without a display"
+        ) from None
+    renderer.close()
+
+
 def chase_camera(model: mujoco.MjModel) -> mujoco.MjvCamera:
     """The camera of ``render()``: tracking the centre of mass of the chain
     (``physics.tracking_camera_config``)."""
