@@ -14,10 +14,11 @@ stage.
 Search. A node is the goal in the robot's frame (Δx, Δy, Δψ), keyed on a lattice of
 ``position_step_m`` and ``heading_step_rad``; an edge is one primitive (its displacement in
 the robot's frame, the quasi-static kinematics) costing its duration. A node within
-``near_m`` of the goal with the heading within ``approach_turn_rad`` ends the plan with the
-approach, at its cost. The heuristic, max(distance beyond ``near_m`` / the fastest crawl,
-heading error beyond the approach's turn / the fastest turn), never overestimates the time
-left, so the plan is the least-time one on the lattice. Pure numpy.
+``near_bl`` of the goal ends the plan with goto's fine approach, costing its turns of
+``approach_turn_deg`` until the heading is within that, then two steps. The heuristic,
+max(distance beyond the approach's reach / the fastest crawl, heading error beyond
+``approach_turn_deg`` / the fastest turn), never overestimates the time left, so the plan is
+the least-time one on the lattice (``weight`` > 1: at most that many times it). Pure numpy.
 """
 
 from __future__ import annotations
@@ -54,7 +55,8 @@ class LatticeSettings:
         turns_deg: The turns in place it tries, each both ways (at most the step's limit).
         shifts_bl: The sideways shifts it tries, each both ways [BL].
         near_bl: Within this of the goal [BL] the approach ends the plan.
-        approach_turn_deg: ... if the heading is within this of the goal's.
+        approach_turn_deg: The approach's largest turn before its step onto the goal (goto's
+            ``max_turn_rad``).
         max_expansions: The search stops after this many nodes (then the best plan found
             so far towards the goal, by time plus heuristic).
         weight: The heuristic's weight (weighted A*): a plan found costs at most this times

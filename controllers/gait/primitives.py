@@ -16,7 +16,8 @@ The action is ``Box(-1, 1, (len(PRIMITIVES) + 3,))``: one score per kind (the hi
 it), then p0, p1, p2. A decision is one primitive of two stages because every primitive
 returns the chain to a state any other can start from (both ends of a crawl cycle on the
 line, a step's middle brought back onto it); half a cycle would leave the next decision to
-finish it. Pure numpy.
+finish it. How the stages are timed is a ``PrimitiveTiming`` (``STAGE_LAWS``: the gait
+block's quintic, or the crawl at its minimum time). Pure numpy.
 """
 
 from __future__ import annotations

@@ -223,8 +223,8 @@ class CrawlerStagesEnv(gym.Env):
     ``heading_error_deg``, ``decisions``.
 
     ## Version history
-    - v1: the crawl's stages at their minimum time (``stage_law="min-time"``): 0.27 BL/s
-      instead of 0.15.
+    - v1: the crawl's stages at their minimum time (``stage_law="min-time"``): a crawl of
+      0.4 BL in 1.9 s instead of 3.0 s.
     - v0: initial release (every stage at the quintic: ``stage_law="quintic"``).
     """
 
@@ -512,8 +512,8 @@ class ScriptedChooser(Chooser):
 class PlannedChooser(Chooser):
     """The lattice planner as a chooser of primitives: at every decision, the first primitive
     of the least-time plan from the measured pose (``controllers.gait.lattice.plan``); the
-    approach once the goal is within ``LatticeSettings.near_bl`` and the heading within its
-    turn (SB3 ``predict`` on the stage observation).
+    approach once the goal is within ``LatticeSettings.near_bl`` (SB3 ``predict`` on the
+    stage observation).
 
     Args:
         costs: The primitives' durations (the gait block's plan for each).
