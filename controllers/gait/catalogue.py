@@ -247,6 +247,26 @@ def at_min_time(stage: Stage, start: ChainState, settings: GaitSettings, timing:
 # --- inchworm ------------------------------------------------------------------------------------
 
 
+def crawl_lengths(
+    now_m: np.ndarray, settings: GaitSettings, distance_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(reach, pull) lengths of one inchworm cycle from the lengths ``now_m`` that moves the
+    pose by at most ``distance_m``: the pull to the retracted lengths or, when the cycle
+    covers the distance, to mid-stroke (room for the steps onto a goal); the reach to what
+    lands the pose on the distance, within the strokes."""
+    lo = np.asarray(settings.l_min_m) + settings.margin_m
+    hi = np.asarray(settings.l_max_m) - settings.margin_m
+    mid = 0.5 * (np.asarray(settings.l_min_m) + np.asarray(settings.l_max_m))
+    now = np.asarray(now_m, dtype=float)
+    # the midpoint's displacement: half the head's move in the reach, half the tail's in the
+    # pull: ½ Σ(reach − now) + ½ Σ(reach − pull)
+    last = 0.5 * (hi - now).sum() + 0.5 * (hi - mid).sum() >= distance_m
+    pull = mid if last else lo
+    reach_sum = (2.0 * distance_m + now.sum() + pull.sum()) / 2.0
+    reach = np.clip(now + (reach_sum - now.sum()) / 3.0, np.maximum(now, pull), hi)
+    return reach, pull
+
+
 def inchworm_stage(
     start: ChainState, settings: GaitSettings, *, reach: bool, forward: bool, lengths: np.ndarray
 ) -> Stage:
@@ -620,16 +640,7 @@ class Goto(GaitBase):
         rear support fixed, then pull with the front one fixed (tail and head, or head and
         tail for ``forward=False``), to the retracted lengths or, in the last cycle, to
         mid-stroke (room for the steps onto the goal)."""
-        lo = np.asarray(self.settings.l_min_m) + self.settings.margin_m
-        hi = np.asarray(self.settings.l_max_m) - self.settings.margin_m
-        mid = 0.5 * (np.asarray(self.settings.l_min_m) + np.asarray(self.settings.l_max_m))
-        now = start.l_m
-        # midpoint displacement: half the head's move in the reach, half the tail's in the
-        # pull: ½ Σ(reach − now) + ½ Σ(reach − pull)
-        last = 0.5 * (hi - now).sum() + 0.5 * (hi - mid).sum() >= distance_m
-        pull = mid if last else lo
-        reach_sum = (2.0 * distance_m + now.sum() + pull.sum()) / 2.0
-        reach = np.clip(now + (reach_sum - now.sum()) / 3.0, np.maximum(now, pull), hi)
+        reach, pull = crawl_lengths(start.l_m, self.settings, distance_m)
         self._pending = Stage(
             modes=HEAD if forward else TAIL,
             phi_target_rad=tuple(start.phi_rad.tolist()),

@@ -37,6 +37,7 @@ from controllers.gait.catalogue import (
     MinTime,
     at_min_time,
     bring_middle,
+    crawl_lengths,
     inchworm_stage,
     largest_step,
     off_mid_stroke,
@@ -263,17 +264,8 @@ class PrimitiveGait(GaitBase):
         (backward when negative): reach with the rear support fixed, then pull with the front
         one, to the retracted lengths or, when the distance is short, to mid-stroke."""
         s = self.settings
-        lo = np.asarray(s.l_min_m) + s.margin_m
-        hi = np.asarray(s.l_max_m) - s.margin_m
-        mid = 0.5 * (np.asarray(s.l_min_m) + np.asarray(s.l_max_m))
-        now = start.l_m
-        d = abs(distance_m)
         forward = distance_m >= 0.0
-        # the pose moves by ½ Σ(reach − now) in the reach and ½ Σ(reach − pull) in the pull
-        short = 0.5 * (hi - now).sum() + 0.5 * (hi - mid).sum() >= d
-        pull = mid if short else lo
-        reach_sum = (2.0 * d + now.sum() + pull.sum()) / 2.0
-        reach = np.clip(now + (reach_sum - now.sum()) / 3.0, np.maximum(now, pull), hi)
+        reach, pull = crawl_lengths(start.l_m, s, abs(distance_m))
         first = inchworm_stage(start, s, reach=True, forward=forward, lengths=reach)
         first = self._timed(first, start, self.timing.reach)
         self._second = Stage(
