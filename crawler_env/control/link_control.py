@@ -61,6 +61,7 @@ class LinkControlBlock:
         self.data = mujoco.MjData(self.model)
         self.idx = Indices.of(self.model)
         self.l0 = self.idx.l0_m.copy()
+        self._l0_f = self.l0.tolist()
         p = params
         self.kp = np.array([p.slide_kp_n_per_m] * 3 + [p.hinge_kp_nm_per_rad] * 2)
         self.kv = np.array([p.slide_kv_ns_per_m] * 3 + [p.hinge_kv_nms_per_rad] * 2)
@@ -87,7 +88,9 @@ class LinkControlBlock:
         self._limit = [p.slide_force_limit_n] * 3 + [p.hinge_torque_limit_nm] * 2
         self._rne_meas = np.zeros(self.model.nv)
         self._qacc_meas = np.zeros(self.model.nv)
-        self.f_ext_hat = np.zeros(5)  # the observer's estimate (driven joints' units)
+        self._f_hat = [0.0] * 5  # the observer's estimate f̂_ext (driven joints' units)
+        self._driven = self.idx.driven_dof.tolist()
+        self._armature_f, self._damping_f = self.armature.tolist(), self.damping.tolist()
         self._previous: tuple[list[float], list[float]] | None = None
         self.rows = 0
 
@@ -131,8 +134,13 @@ class LinkControlBlock:
         self._span_f = [h - lo for lo, h in zip(self._ctrl_lo_f, self._ctrl_hi_f, strict=True)]
         self._moving = bool(moving)
         self.rows = n
-        self.f_ext_hat = np.zeros(5)
+        self._f_hat = [0.0] * 5
         self._previous = None
+
+    @property
+    def f_ext_hat(self) -> np.ndarray:
+        """The observer's estimate of f_ext, (5,) in the driven joints' units."""
+        return np.array(self._f_hat)
 
     def action(self, state: list[float], j: int) -> np.ndarray:
         """Normalised setpoints for the measured ``state`` (l_rel, φ, dl_rel, dφ: 12 floats)
@@ -163,39 +171,53 @@ class LinkControlBlock:
     def _observe(self, state: list[float]) -> list[float]:
         """Update f̂_ext from the motion since the last step (see the class docstring)."""
         if self._previous is None or not self._moving:
-            return self.f_ext_hat.tolist()
+            return list(self._f_hat)
         before, u = self._previous
-        (e1, e2, e3, phi1, phi2, phi3, v1, v2, v3, w1, w2, w3), (l01, l02, l03) = (state, self.l0)
+        (e1, e2, e3, phi1, phi2, phi3, v1, v2, v3, w1, w2, w3), (l01, l02, l03) = (
+            state,
+            self._l0_f,
+        )
         rates = [v1 * l01, v2 * l02, v3 * l03, w2 - w1, w3 - w2]
         b = before
         rates_before = [b[6] * l01, b[7] * l02, b[8] * l03, b[10] - b[9], b[11] - b[10]]
         q = [e1 * l01, e2 * l02, e3 * l03, phi2 - phi1, phi3 - phi2]
         acc = self._qacc_meas
-        acc[self.idx.driven_dof] = [
-            (r - r0) / self.dt for r, r0 in zip(rates, rates_before, strict=True)
-        ]
+        acc_driven = [(r - r0) / self.dt for r, r0 in zip(rates, rates_before, strict=True)]
+        acc[self.idx.driven_dof] = acc_driven
         acc[self.idx.root_dof[3]] = (w1 - b[9]) / self.dt
         self._views[2][:] = acc  # the kinematics of this state are _load's
         mujoco.mj_rne(self.model, self.data, 1, self._rne_meas)
-        model = (
-            self._rne_meas[self.idx.driven_dof]
-            + self.armature * acc[self.idx.driven_dof]
-            + self.damping * np.asarray(rates)
-        )
-        servo = [
-            min(max(k * (uu - qq) - c * r, -lim), lim)
-            for k, c, uu, qq, r, lim in zip(
-                self._kp_f, self._kv_f, u, q, rates, self._limit, strict=True
+        # On Python floats, in numpy's order of operations (the same values to the bit).
+        rne = self._rne_meas.tolist()
+        f_hat = self._f_hat
+        alpha = self._alpha
+        for i, (d, arm, mu, k, c, uu, qq, r, lim) in enumerate(
+            zip(
+                self._driven,
+                self._armature_f,
+                self._damping_f,
+                self._kp_f,
+                self._kv_f,
+                u,
+                q,
+                rates,
+                self._limit,
+                strict=True,
             )
-        ]
-        self.f_ext_hat += self._alpha * (model - np.asarray(servo) - self.f_ext_hat)
-        return self.f_ext_hat.tolist()
+        ):
+            model = rne[d] + arm * acc_driven[i] + mu * r
+            servo = min(max(k * (uu - qq) - c * r, -lim), lim)
+            f_hat[i] = f_hat[i] + alpha * (model - servo - f_hat[i])
+        return list(f_hat)
 
     def _load(self, state: list[float]) -> None:
         """Put the measured state into the controller's model and compute its kinematics."""
         m, d = self.model, self.data
         qpos, qvel, _ = self._views
-        (e1, e2, e3, phi1, phi2, phi3, v1, v2, v3, w1, w2, w3), (l01, l02, l03) = (state, self.l0)
+        (e1, e2, e3, phi1, phi2, phi3, v1, v2, v3, w1, w2, w3), (l01, l02, l03) = (
+            state,
+            self._l0_f,
+        )
         y, s1, s2, s3, h2, h3 = self._q_adr  # yaw, slides, hinges (relative angles)
         qpos[y], qpos[s1], qpos[s2], qpos[s3] = phi1, e1 * l01, e2 * l02, e3 * l03
         qpos[h2], qpos[h3] = phi2 - phi1, phi3 - phi2

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces, utils
 
-from controllers.gait.stages import SupportMode, body_pose
+from controllers.gait.stages import SupportMode
 from controllers.validation import check_choice, check_scalar, check_vector
 from crawler_env.envs.base import CrawlerEnv, Measured, ResetSpec
 from crawler_env.model import physics, scenes
@@ -292,7 +292,9 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
             self.set_support_modes(wanted)
 
     def _pose_of(self, supports) -> tuple[float, float, float]:
-        return body_pose(np.array([[s[0], s[1]] for s in supports]))
+        """``body_pose`` of the supports' rows (x, y, ...) on Python floats (the same values)."""
+        (x1, y1, *_), _, _, (x4, y4, *_) = supports
+        return 0.5 * (x1 + x4), 0.5 * (y1 + y4), float(np.arctan2(y4 - y1, x4 - x1))
 
     def _errors(self, pose: tuple[float, float, float]) -> tuple[float, float]:
         """(distance to the goal [BL], |heading error| [rad]); zeros for the forward task."""
@@ -384,7 +386,8 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
             )
         vx, vy, w = velocity
         slip = [m.slip[k] / self._l0_mean if self._fixed_obs[k] else 0.0 for k in range(4)]
-        contact = physics.supports_in_contact(self.model, self.data).astype(float).tolist()
+        touching = set(self.data.contact.geom[: self.data.ncon].ravel().tolist())
+        contact = [1.0 if g in touching else 0.0 for g in self.idx.support_of_geom]
         return np.array(
             [
                 (m.l[0] - l01) / l01,

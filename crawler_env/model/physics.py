@@ -237,12 +237,30 @@ def support_normal_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndar
 def friction_use(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """(4,) |tangential force| / (μ · normal force) of each support's contact: 1 where the
     friction cone is saturated (the support slides or is about to), 0 without contact."""
-    out = np.zeros(4)
-    for k, con, wrench in _support_contacts(model, data):
-        mu = con.friction[0]
-        if wrench[0] > 1e-9 and mu > 0:
-            out[k] = max(out[k], float(np.hypot(wrench[1], wrench[2]) / (mu * wrench[0])))
-    return out
+    out = [0.0] * 4
+    ncon = data.ncon
+    if ncon == 0:
+        return np.zeros(4)
+    # The contact arrays read once, as Python lists (per-contact struct views cost more
+    # than the arithmetic: this runs at every step of a logged crawl).
+    lookup = Indices.of(model).support_of_geom
+    contact = data.contact
+    geoms = contact.geom[:ncon].tolist()
+    mus = contact.friction[:ncon, 0].tolist()
+    wrench = np.zeros(6)
+    for i in range(ncon):
+        g1, g2 = geoms[i]
+        k = lookup.get(g1, lookup.get(g2))
+        mu = mus[i]
+        if k is None or mu <= 0:
+            continue
+        mujoco.mj_contactForce(model, data, i, wrench)
+        normal, t1, t2 = wrench[:3].tolist()
+        if normal > 1e-9:
+            use = float(np.hypot(t1, t2) / (mu * normal))
+            if use > out[k]:
+                out[k] = use
+    return np.array(out)
 
 
 def supports_in_contact(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
