@@ -71,6 +71,33 @@ def test_crawler_train_runs_sac_with_her_on_the_dict_env_and_resumes(tmp_path):
     assert resumed["num_timesteps"] == 3200
 
 
+def test_stage_rewards_reach_the_env_and_the_run_config_and_bad_ones_are_refused():
+    from crawler_env.rl.train import env_kwargs_of
+
+    args = TrainArgs(
+        algo="sac",
+        env=STAGES,
+        action_mode="absolute",
+        stage_rewards="w_time=0.3, slip_free_rel=0.006",
+    )
+    kwargs = env_kwargs_of(args)
+    assert kwargs == {"action_mode": "absolute", "w_time": 0.3, "slip_free_rel": 0.006}
+    env = crawler_env.make(STAGES, **kwargs)
+    assert env.unwrapped.rewards.w_time == 0.3
+    assert env.unwrapped.rewards.slip_free_rel == 0.006
+    env.close()
+    for text, message in (
+        ("w_tim=1", r"'w_tim=1' is not KEY=VALUE with KEY one of \['w_progress'"),
+        ("w_time", r"'w_time' is not KEY=VALUE"),
+        ("w_time=fast", r"w_time='fast' is not a number"),
+        ("w_slip=-1", r"w_slip=-1.0 is outside the allowed range \[0, 1e\+?0?6\]"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            TrainArgs(algo="sac", env=STAGES, action_mode="absolute", stage_rewards=text)
+    with pytest.raises(ValueError, match="applies to the CrawlerStages envs, not to CrawlerGoal"):
+        TrainArgs(env="CrawlerGoal-v0", stage_rewards="w_time=1")
+
+
 def test_a_policy_for_another_env_is_refused_naming_both(tmp_path):
     """A Box policy (the shipped goal PPO) loaded for the Dict env, or the other way round."""
     import shutil

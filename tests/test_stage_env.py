@@ -213,6 +213,31 @@ def test_one_step_is_one_crawl_cycle_in_physics_with_the_supports_held(env):
     assert obs[0] == pytest.approx((1.5 - info["x_m"]) / BL, abs=0.01)
 
 
+def test_slip_within_slip_free_rel_costs_nothing_and_beyond_it_only_the_excess():
+    """The reward's slip term is a hinge at ``slip_free_rel``: the same crawl, the same
+    physics, rewards that differ by exactly the slip charged."""
+    rewards = {}
+    for free in (0.0, 0.1, None):
+        e = crawler_env.make(
+            "CrawlerStages-v1",
+            **({} if free is None else {"slip_free_rel": free}),
+        )
+        e.reset(seed=3, options={"goal": (1.5, 0.0, 0.0)})
+        _, rewards[free], *_, info = e.step(_act(Primitive("crawl", distance_m=0.3 * BL)))
+        e.close()
+    slip = info["max_slip_fixed_rel"]
+    assert 0.0 < slip < 0.01
+    assert rewards[None] == rewards[0.0]  # the default charges every slip
+    assert rewards[0.1] - rewards[0.0] == pytest.approx(StageRewards().w_slip * slip)
+    e = crawler_env.make("CrawlerStages-v1", slip_free_rel=slip / 2)
+    e.reset(seed=3, options={"goal": (1.5, 0.0, 0.0)})
+    _, half, *_ = e.step(_act(Primitive("crawl", distance_m=0.3 * BL)))
+    e.close()
+    assert half - rewards[0.0] == pytest.approx(StageRewards().w_slip * slip / 2)
+    with pytest.raises(ValueError, match=r"slip_free_rel=0.5 is outside the allowed range"):
+        StageRewards(slip_free_rel=0.5)
+
+
 def test_v0_keeps_every_stage_at_the_quintic():
     """``CrawlerStages-v0`` (the version the first stage policies were trained on): one crawl
     is two stages of 1.3 s and 0.2 s of settle, the supports held."""

@@ -62,7 +62,8 @@ OBSERVATION_STRUCTURE = {
 @dataclass(frozen=True)
 class StageRewards:
     """The stage env's reward weights (each in [0, 1e6]; ``w_residual`` counts in the
-    residual env only)."""
+    residual env only) and ``slip_free_rel``, the slip [l^0] a primitive may have before
+    ``w_slip`` charges it (in [0, 0.1]; 0 charges every slip)."""
 
     w_progress: float = 10.0
     w_time: float = 0.1
@@ -70,10 +71,16 @@ class StageRewards:
     w_refused: float = 1.0
     w_success: float = 10.0
     w_residual: float = 1.0
+    slip_free_rel: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("w_progress", "w_time", "w_slip", "w_refused", "w_success", "w_residual"):
             check_scalar(name, getattr(self, name), 0.0, 1e6)
+        check_scalar("slip_free_rel", self.slip_free_rel, 0.0, 0.1)
+
+
+STAGE_REWARD_FIELDS = tuple(StageRewards.__dataclass_fields__)
+"""The ``StageRewards`` fields the stage env takes as keyword arguments."""
 
 
 def decision_observation(
@@ -192,10 +199,11 @@ class CrawlerStagesEnv(gym.Env):
     | 10 | time | t / episode_time_s | – |
 
     ## Rewards
-    ``w_progress · (D_before − D_after) − w_time · Δt − w_slip · s − w_refused · refused +
-    w_success · success − w_residual · mean(a²)``, where D = distance [BL] + 0.3 · |heading
-    error| [rad], Δt the primitive's simulated seconds, s the largest slip of a fixed support
-    over the primitive [l^0], refused 1 when the message module refused its first stage
+    ``w_progress · (D_before − D_after) − w_time · Δt − w_slip · max(0, s − slip_free_rel) −
+    w_refused · refused + w_success · success − w_residual · mean(a²)``, where D = distance
+    [BL] + 0.3 · |heading error| [rad], Δt the primitive's simulated seconds, s the largest
+    slip of a fixed support over the primitive [l^0] (``slip_free_rel`` 0 by default: every
+    slip costs), refused 1 when the message module refused its first stage
     (nothing moved), and the last term only in the residual env (``residual=True``): the
     correction's size, so that the policy departs from the scripted choice where that pays.
 
@@ -212,7 +220,7 @@ class CrawlerStagesEnv(gym.Env):
     | episode_time_s | 60 | simulated seconds of one episode |
     | stage_time_s, settle_s | 1.3, 0.2 | the gait block's stage time and settle |
     | stage_law | "min-time" | ``STAGE_LAWS``: the crawl at its minimum time, or "quintic" |
-    | rewards | ``StageRewards()`` | the weights above; or w_progress=..., ... |
+    | rewards | ``StageRewards()`` | the weights above; or w_progress=..., slip_free_rel=... |
     | scales | ``PrimitiveScales()`` | what the action's ±1 mean |
     | residual | False | the action corrects the scripted choice (``residual_action``) |
     | render_mode, robot_params, goal, ... | | ``CrawlerLocomotionEnv``'s |
@@ -250,7 +258,7 @@ class CrawlerStagesEnv(gym.Env):
         self.stage_law = stage_law
         self.residual = bool(residual)
         check_choice("action_mode", action_mode, ["absolute"])  # the gait block's, always
-        weights = {k: kwargs.pop(k) for k in list(kwargs) if k.startswith("w_")}
+        weights = {k: kwargs.pop(k) for k in list(kwargs) if k in STAGE_REWARD_FIELDS}
         self.rewards = rewards if rewards is not None else StageRewards(**weights)
         self.scales = scales or PrimitiveScales()
         tol_bl, tol_deg = TOLERANCES[tolerance]
@@ -344,7 +352,7 @@ class CrawlerStagesEnv(gym.Env):
         reward = (
             r.w_progress * (before - self._distance(self._info))
             - r.w_time * elapsed
-            - r.w_slip * slip_rel
+            - r.w_slip * max(0.0, slip_rel - r.slip_free_rel)
             - r.w_refused * float(refused)
             + r.w_success * float(success)
             - r.w_residual * correction
@@ -589,6 +597,7 @@ __all__ = [
     "MAX_DECISIONS",
     "OBSERVATION_STRUCTURE",
     "PRIMITIVES",
+    "STAGE_REWARD_FIELDS",
     "CrawlerStagesEnv",
     "PlannedChooser",
     "PrimitiveRunner",

@@ -243,6 +243,12 @@ class TrainArgs:
         lo=0,
         hi=10_000,
     )
+    stage_rewards: str = _arg(
+        "",
+        "CrawlerStages: the reward's weights as KEY=VALUE,... (fields of "
+        "crawler_env.control.stage_env.StageRewards, e.g. w_time=0.3,slip_free_rel=0.006); "
+        "empty: the env's defaults",
+    )
     switch_from: str = _arg(
         "",
         "CrawlerReconfigure: the modes the pads rest in before each episode, comma-separated "
@@ -298,6 +304,8 @@ class TrainArgs:
             )
         check_choice("action_mode", self.action_mode, ("delta", "absolute"))
         check_choice("randomize", self.randomize, list(RANDOMIZATIONS))
+        if self.stage_rewards:
+            stage_rewards_of(self.stage_rewards, self.env)
         if self.switch_from:
             from controllers.gait.stages import parse_modes
 
@@ -557,6 +565,8 @@ def env_kwargs_of(args: TrainArgs) -> dict:
         if name in takes:
             kwargs[name] = getattr(args, name)
     config = getattr(env_class(args.env), "CONFIG", None)
+    if args.stage_rewards:
+        kwargs.update(stage_rewards_of(args.stage_rewards, args.env))
     if args.switch_from:
         if config is None or "switch_from_modes" not in {
             f.name for f in dataclasses.fields(config)
@@ -564,6 +574,30 @@ def env_kwargs_of(args: TrainArgs) -> dict:
             raise ValueError(f"--switch-from applies to CrawlerReconfigure, not to {args.env}")
         kwargs["switch_from_modes"] = tuple(m.strip() for m in args.switch_from.split(","))
     return kwargs
+
+
+def stage_rewards_of(text: str, env: str) -> dict[str, float]:
+    """``--stage-rewards`` (KEY=VALUE,...) as the stage env's keyword arguments, checked: a
+    stage env, known keys, numbers within ``StageRewards``' ranges."""
+    from crawler_env.control.stage_env import STAGE_REWARD_FIELDS, CrawlerStagesEnv, StageRewards
+    from crawler_env.envs import env_class
+
+    if not issubclass(env_class(env), CrawlerStagesEnv):
+        raise ValueError(f"--stage-rewards applies to the CrawlerStages envs, not to {env}")
+    out: dict[str, float] = {}
+    for item in text.split(","):
+        key, sep, value = (part.strip() for part in item.partition("="))
+        if not sep or key not in STAGE_REWARD_FIELDS:
+            raise ValueError(
+                f"--stage-rewards: {item.strip()!r} is not KEY=VALUE with KEY one of "
+                f"{list(STAGE_REWARD_FIELDS)}"
+            )
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise ValueError(f"--stage-rewards: {key}={value!r} is not a number") from None
+    StageRewards(**out)  # the ranges
+    return out
 
 
 def robot_params_of(env_kwargs: dict) -> dict:
