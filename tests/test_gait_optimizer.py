@@ -18,6 +18,7 @@ from controllers.gait.bound import (
 )
 from controllers.gait.catalogue import GAITS
 from controllers.gait.periodic import PeriodicGait, Phase
+from controllers.gait.stages import ChainState
 from controllers.gait.templates import SHIPPED, TEMPLATES, gait_from_description
 from controllers.paper.angle_laws import bang_bang
 from crawler_env.model.params import RobotParams, load_robot_file
@@ -416,6 +417,68 @@ def test_goto_crawls_backward_to_a_goal_behind_and_in_less_time():
     heading = np.degrees(np.unwrap(back.pose[:, 2]))
     assert np.max(np.abs(heading - heading[0])) < 45.0
     assert max(s.max_slip_fixed_rel for s in back.stages) <= 0.01
+
+
+def test_goto_planned_crawls_backward_to_a_goal_behind_faster_than_the_rules():
+    """The least-time planner as goto: the goal 1.6 BL behind is reached tail first, without
+    a half turn, in less time than goto's rules take, every fixed support within 1 %."""
+    from controllers.gait.lattice import plan
+    from controllers.gait.planned_goto import PlannedGoto
+
+    goal = (-0.9, 0.3, 0.0)
+    made = {}
+
+    def factory(settings, goal_in_frame):
+        made["gait"] = PlannedGoto(settings, goal=goal_in_frame)
+        return made["gait"]
+
+    planned = run_gait("goto-planned", goal=goal, max_time_s=60.0, gait_factory=factory)
+    rules = run_gait("goto", goal=goal, max_time_s=60.0)
+    assert planned.reached and rules.reached
+    names = [s.name for s in planned.stages]
+    assert "pull back" in names and "pull ahead" not in names
+    crawls = [p for p in made["gait"].primitives if p.kind == "crawl"]
+    assert crawls and all(p.distance_m < 0 for p in crawls)  # tail first, every one
+    assert made["gait"].primitives[-1].kind == "approach"
+    heading = np.degrees(np.unwrap(planned.pose[:, 2]))
+    assert np.max(np.abs(heading - heading[0])) < 45.0
+    assert planned.t_s[-1] < rules.t_s[-1]
+    assert max(s.max_slip_fixed_rel for s in planned.stages) <= 0.01
+    # its first primitive is the plan's from the start
+    gait = made["gait"]
+    start = ChainState(np.zeros(2), np.asarray(RobotParams().l0_m), np.zeros(3))
+    fresh = PlannedGoto(gait.settings, goal=(goal[0] + 0.3, goal[1], 0.0))
+    first = fresh._next_primitive(start)
+    assert first == plan(fresh._rules().error(start), fresh._costs, fresh.lattice).primitives[0]
+
+
+def test_goto_planned_offers_a_smaller_step_for_a_refused_swing_and_gives_up_on_a_crawl():
+    from controllers.gait.planned_goto import PlannedGoto
+    from controllers.gait.primitives import Primitive
+
+    settings = gait_settings(RobotParams(), 1.3, 0.2)
+    start = ChainState(np.zeros(2), np.asarray(RobotParams().l0_m), np.zeros(3))
+    gait = PlannedGoto(settings, goal=(0.3, 0.2, math.radians(40.0)))
+    first = gait._start(Primitive("step", dpsi_rad=0.5), start)
+    smaller = gait.instead_of(first, start, "motion impossible")
+    assert smaller is not None and smaller.name.startswith("step")
+    dx, dy, dpsi = gait._rules().error(start)
+    assert gait.primitives[-1] == Primitive(
+        "step", dx_m=0.25 * dx, dy_m=0.25 * dy, dpsi_rad=0.25 * dpsi
+    )
+    assert gait.instead_of(smaller, start, "motion impossible") is None  # refused twice
+    crawl = gait._start(Primitive("crawl", distance_m=0.1), start)
+    assert gait.instead_of(crawl, start, "motion impossible") is None
+
+
+def test_goto_planned_least_time_is_below_every_run():
+    from controllers.gait.planned_goto import PlannedGoto
+
+    settings = gait_settings(RobotParams(), 1.3, 0.2)
+    goal = (-0.9, 0.3, 0.0)
+    least = PlannedGoto.least_time_s(settings, math.hypot(goal[0], goal[1]), 0.0)
+    run = run_gait("goto-planned", goal=goal, max_time_s=60.0)
+    assert 0.0 < least < run.t_s[-1]
 
 
 def test_goto_chooses_the_direction_of_least_turning():

@@ -174,10 +174,13 @@ def test_the_papers_stage_is_the_papers_corrector_exactly(phi_star, dl1m, p):
 
 
 @pytest.mark.slow
-def test_goto_reaches_20_seeded_goals_within_1_percent_of_bl_and_1_degree():
-    missed = []
+@pytest.mark.parametrize("gait", ["goto-planned", "goto"])
+def test_goto_reaches_20_seeded_goals_within_1_percent_of_bl_and_1_degree(gait):
+    missed, times = [], []
     for goal in random_goals(20, seed=2020):
-        s = goto_item(goal)
+        s = goto_item(goal, gait=gait)
+        times.append(s["sim_time_s"])
+        assert s["max_slip_fixed_rel"] <= 0.01, (goal, s["max_slip_fixed_rel"])
         ok = (
             s["reached"]
             and s["position_error_m"] <= GOTO_TOL_BL * BL_M
@@ -187,6 +190,7 @@ def test_goto_reaches_20_seeded_goals_within_1_percent_of_bl_and_1_degree():
         if not ok:
             missed.append((goal, s["position_error_m"], s["heading_error_deg"]))
     assert not missed
+    assert np.mean(times) <= 0.7 * 46.3  # the rules' first version took 46.3 s on these
 
 
 # --- CLI -----------------------------------------------------------------------------------------
@@ -561,6 +565,7 @@ def test_goto_random_json_summarises_the_goals(cli_with, tmp_path, capsys):
     assert main(["goto-random", "--goals", "2", "--json", "--out", str(tmp_path)]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["goals"] == summary["reached"] == 2 and summary["success_rate"] == 1.0
+    assert summary["gait"] == "goto-planned"
     assert 0 < summary["mean_sim_time_s"] < 180 and summary["max_slip_fixed_rel"] < 0.01
     saved = json.loads((tmp_path / "goto_random.json").read_text())
     assert [r["reached"] for r in saved["results"]] == [True, True]

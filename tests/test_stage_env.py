@@ -26,7 +26,7 @@ from controllers.gait.primitives import (
     encode,
 )
 from controllers.gait.stages import ChainState, body_pose
-from crawler_env.control.registry import STAGES, STAGES_RESIDUAL
+from crawler_env.control.registry import STAGES, STAGES_RESIDUAL, STAGES_RESIDUAL_PLANNED
 from crawler_env.control.stage_env import HEADING_BL_PER_RAD, CrawlerStagesEnv, StageRewards
 from crawler_env.model.lumped import lumped_chain
 from crawler_env.model.params import RobotParams
@@ -351,6 +351,31 @@ def test_the_residual_env_at_zero_is_the_scripted_chooser():
     push[0], push[1] = -1.0, 1.0  # away from crawl, towards step
     assert RESIDUAL_SCALE[0] == 2.0
     assert decode(residual_action(chooser, obs, push), BL).kind == "step"
+
+
+def test_the_planned_residual_env_at_zero_is_the_planner():
+    """``CrawlerStagesResidualPlanned-v1``: a zero action runs the lattice planner's choice,
+    bitwise as ``CrawlerStages-v1`` driven by ``PlannedChooser``; an unknown base is refused
+    naming the allowed ones."""
+    from controllers.gait.lattice import PrimitiveCosts
+    from crawler_env.control.stage_env import PlannedChooser, base_chooser
+
+    residual = crawler_env.make(STAGES_RESIDUAL_PLANNED)
+    plain = crawler_env.make(STAGES)
+    assert isinstance(residual.unwrapped.base, PlannedChooser)
+    chooser = PlannedChooser(PrimitiveCosts(plain.unwrapped.runner.settings))
+    a, _ = residual.reset(seed=4)
+    b, _ = plain.reset(seed=4)
+    for _ in range(2):
+        a, ra, *_, ia = residual.step(np.zeros(ACTION_SIZE, np.float32))
+        b, rb, *_, ib = plain.step(chooser.predict(b)[0])
+        assert np.array_equal(a, b) and ra == rb and ia["primitive"] == ib["primitive"]
+    with pytest.raises(
+        ValueError, match=r"residual_base must be one of \['scripted', 'planned'\], got 'nearest'"
+    ):
+        base_chooser("nearest", residual.unwrapped.runner)
+    with pytest.raises(ValueError, match="residual_base"):
+        crawler_env.make(STAGES_RESIDUAL_PLANNED, residual_base="nearest")
 
 
 def test_a_residual_policy_starts_at_no_correction_and_pays_for_one():

@@ -13,6 +13,7 @@
 The vocabulary is importable from here, as ``controllers.gait`` had it.
 """
 
+from controllers.gait import planned_goto as _planned_goto  # noqa: F401  (goto-planned)
 from controllers.gait import templates as _templates  # noqa: F401  (the shipped gaits)
 from controllers.gait.stages import (
     PAPER_MODES,

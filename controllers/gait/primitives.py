@@ -167,21 +167,29 @@ approach after a crawl slips 1.03 % of l^0, at 0.7 0.99 %; at 0.6 the crawl is 4
 (the drag of three free supports takes most of one fixed support's cone)."""
 
 
-def _crawl_timing() -> PrimitiveTiming:
-    """The crawl's stages with the shipped ``inchworm-fast``'s laws (its smoothing and settle
-    per stage) at ``CRAWL_FRICTION_USE`` of the cone; the step's as the gait block's."""
+def crawl_timing(
+    friction_use: float = CRAWL_FRICTION_USE, settle_s: float | None = None
+) -> PrimitiveTiming:
+    """The crawl's stages with the shipped ``inchworm-fast``'s laws (its smoothing per
+    stage, and its settle unless ``settle_s``) at ``friction_use`` of the cone; the step's
+    as the gait block's."""
     from controllers.gait.templates import shipped_description
 
+    check_scalar("friction_use", friction_use, 0.0, 1.0, lo_open=True)
     reach, pull = shipped_description("inchworm-fast")["phases"]
+
+    def settle(phase: dict[str, float]) -> float:
+        return float(phase["settle_s"]) if settle_s is None else settle_s
+
     return PrimitiveTiming(
-        reach=MinTime(CRAWL_FRICTION_USE, reach["smooth"], reach["settle_s"]),
-        pull=MinTime(CRAWL_FRICTION_USE, pull["smooth"], pull["settle_s"]),
+        reach=MinTime(friction_use, reach["smooth"], settle(reach)),
+        pull=MinTime(friction_use, pull["smooth"], settle(pull)),
     )
 
 
 STAGE_LAWS: dict[str, PrimitiveTiming] = {
     "quintic": PrimitiveTiming(),
-    "min-time": _crawl_timing(),
+    "min-time": crawl_timing(),
 }
 """The primitives' timings by name: every stage at the gait block's quintic, or the crawl at
 its minimum time (a step's swing and bring keep the quintic: their pairs of fixed supports

@@ -13,17 +13,23 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.gait.catalogue import STAGE_TIME_RANGE_S, STAGE_TIME_S
     from crawler_env.common.budget import add_bounded
     from crawler_env.model.scenes import MAX_SEED, SCENES
+    from crawler_env.runs.crawl import GOTO_GAITS
     from crawler_env.runs.passages import CLEARANCE_RANGE_M, DEFAULT_CLEARANCE_M
 
     p = subparsers.add_parser(
         "goto",
         help="crawl to a goal pose (x, y, heading), on the plane or through a scene",
         description=(
-            "Plan stages from the start (the straight chain along +x, its midpoint at the "
-            "origin) to the goal pose and run them in closed-loop physics on CrawlerGoal-v0, "
-            "re-deciding from the measured pose after every stage: turn towards the goal, "
-            "crawl (inchworm), turn to the goal's heading, step onto it. A stage the corrector "
-            "declares impossible goes back to the gait block, which offers a smaller one. The "
+            "Plan from the start (the straight chain along +x, its midpoint at the origin) to "
+            "the goal pose and run the stages in closed-loop physics on CrawlerGoal-v0, "
+            "re-deciding from the measured pose after every primitive. The default gait, "
+            "goto-planned, runs the first primitive of the least-time plan: an A* search over "
+            "crawls forward and backward, turns and sideways shifts on a pose lattice, each "
+            "costing the time the gait block plans for it, ended by the fine approach. --gait "
+            "goto keeps the rules (turn towards the goal or away from it, crawl head or tail "
+            "first, turn to the goal's heading, step onto it), the ones the C library's gait "
+            "block runs. A stage the corrector declares impossible goes back to the gait "
+            "block, which offers a smaller one. The "
             "pose is the midpoint of O1 and O4 and the direction from O1 to O4. Reached: "
             "within 1 %% of BL and 1°. With --scene the gait block reads the scene's walls "
             "and plans every stage clear of them (the passage planner: inchworm on straight "
@@ -33,6 +39,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "this robot could pass is refused before motion. Exit code 0 when reached, 1 when "
             f"not (or refused, with the reason). Scenes: {', '.join(SCENES)} (crawler scenes)."
         ),
+    )
+    p.add_argument(
+        "--gait",
+        choices=GOTO_GAITS,
+        default=GOTO_GAITS[0],
+        help="the goal-seeking gait on the open plane: goto-planned (the least-time "
+        "planner), goto (the rules) or goto-forward (the rules, never crawling backward); "
+        f"default {GOTO_GAITS[0]}",
     )
     p.add_argument(
         "--scene",
@@ -168,14 +182,14 @@ def run(args: argparse.Namespace) -> int:
 
     max_time = 180.0 if args.max_time is None else args.max_time
     goal = (args.x, args.y, args.heading)
-    check_goal_in_time(goal, max_time, args.stage_time)
+    check_goal_in_time(goal, max_time, args.stage_time, args.gait)
     if args.gif:
         check_rendering()
     args.out.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else _record_path(args.out / "goto.rrd")
     with FrameGrabber(speedup=4.0) if args.gif else contextlib.nullcontext() as grab:
         result = run_gait(
-            "goto",
+            args.gait,
             stage_time_s=args.stage_time,
             goal=goal,
             max_time_s=max_time,
@@ -288,13 +302,18 @@ def _print(summary: dict) -> None:
 
 
 def check_goal_in_time(
-    goal: tuple[float, float, float], max_time_s: float, stage_time_s: float
+    goal: tuple[float, float, float],
+    max_time_s: float,
+    stage_time_s: float,
+    gait: str = "goto",
 ) -> None:
     """ValueError when even whole strokes and the fastest turns need more than
-    ``max_time_s`` to reach ``goal`` from the start pose (the origin, heading 0)."""
+    ``max_time_s`` to reach ``goal`` from the start pose (the origin, heading 0), by the
+    ``least_time_s`` of ``gait``."""
     import math
+    from typing import Any
 
-    from controllers.gait.catalogue import Goto
+    from controllers.gait.catalogue import GAITS, Goto
     from crawler_env.envs.locomotion import check_goal
     from crawler_env.model.params import RobotParams
     from crawler_env.runs.crawl import gait_settings
@@ -309,7 +328,8 @@ def check_goal_in_time(
     distance, heading = math.hypot(x, y), math.radians(heading_deg)
     bearing = math.atan2(y, x) if distance > Goto.approach_m else heading
     turn = abs(wrap(bearing)) + abs(wrap(heading - bearing))
-    least = Goto.least_time_s(settings, distance, turn)
+    gait_class: Any = GAITS[gait].gait_class  # a goal-seeking gait: it has least_time_s
+    least = gait_class.least_time_s(settings, distance, turn)
     if least > max_time_s:
         raise ValueError(
             f"goal ({x:g}, {y:g}, {heading_deg:g}°) needs at least {least:.0f} s "

@@ -11,13 +11,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from controllers.gait.catalogue import SETTLE_S, STAGE_TIME_S
     from crawler_env.common.budget import add_bounded
     from crawler_env.runs.batch import add_backend_arguments
+    from crawler_env.runs.crawl import GOTO_GAITS
 
     p = subparsers.add_parser(
         "goto-random",
         help="crawler goto on N seeded random goals: success rate and time",
         description=(
-            f"Run crawler goto (defaults: stage time {STAGE_TIME_S:g} s, settle {SETTLE_S:g} s, "
-            "180 s allowed) to N "
+            f"Run crawler goto (--gait, default goto-planned; stage time {STAGE_TIME_S:g} s, "
+            f"settle {SETTLE_S:g} s, 180 s allowed) to N "
             "goals drawn with --seed: distance uniform in [0.25, 2.95] BL, bearing and "
             "heading uniform. Reached: within 1 % of BL and 1°. Prints the success rate, "
             "the mean simulated time and the largest slip of a fixed support; writes "
@@ -57,11 +58,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="print the summary as one JSON object (success rate, times, slip, "
         "the files written) instead of text",
     )
+    p.add_argument(
+        "--gait",
+        choices=GOTO_GAITS,
+        default=GOTO_GAITS[0],
+        help=f"the goal-seeking gait, as crawler goto's --gait (default {GOTO_GAITS[0]})",
+    )
     add_backend_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    import functools
+
     import numpy as np
 
     from crawler_env.common.io import atomic_open
@@ -71,15 +80,20 @@ def run(args: argparse.Namespace) -> int:
     backend = backend_from_args(args)
     goals = random_goals(args.goals, args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
-    results = run_batch(goto_item, goals, backend=backend, progress="goals")
+    results = run_batch(
+        functools.partial(goto_item, gait=args.gait), goals, backend=backend, progress="goals"
+    )
     with atomic_open(args.out / "goto_random.json") as fh:
-        json.dump({"seed": args.seed, "goals": goals, "results": results}, fh, indent=1)
+        json.dump(
+            {"seed": args.seed, "gait": args.gait, "goals": goals, "results": results}, fh, indent=1
+        )
     _plot(goals, results, args.out / "goto_random.png")
     reached = [r for r in results if r["reached"]]
     if args.json:
         print(
             json.dumps(
                 {
+                    "gait": args.gait,
                     "goals": len(goals),
                     "reached": len(reached),
                     "success_rate": len(reached) / len(goals),
@@ -97,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         )
         return 0 if len(reached) == len(goals) else 1
     print(
-        f"crawler goto-random: {len(reached)} of {len(goals)} goals reached "
+        f"crawler goto-random ({args.gait}): {len(reached)} of {len(goals)} goals reached "
         f"({100 * len(reached) / len(goals):.0f} %) to {100 * GOTO_TOL_BL:g} % of BL and "
         f"{GOTO_TOL_DEG:g}°"
     )

@@ -367,3 +367,8 @@ def spec(gait: str | None = None, **options: Any) -> ControllerSpec:
         return GaitController.for_env(env, lambda goal: GAITS[name](settings, goal, cycles))
 
     return ControllerSpec(make=make, env_kwargs={"action_mode": "absolute"})
+
+
+def planned_goto_spec(**options: Any) -> ControllerSpec:
+    """The registry's entry ``goto-planned``: the gait ``goto-planned`` on the goal task."""
+    return spec("goto-planned", **options)

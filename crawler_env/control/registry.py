@@ -48,6 +48,9 @@ LOCOMOTION = ("CrawlerLocomotion-v0", "CrawlerGoal-v0")
 GOAL_DICT = ("CrawlerGoalDictLoose-v0", "CrawlerGoalDictMedium-v0", "CrawlerGoalDict-v0")
 STAGES = "CrawlerStages-v1"
 STAGES_RESIDUAL = "CrawlerStagesResidual-v1"
+STAGES_RESIDUAL_PLANNED = "CrawlerStagesResidualPlanned-v1"
+STAGE_ENVS = (STAGES, STAGES_RESIDUAL, STAGES_RESIDUAL_PLANNED)
+"""The stage envs: a primitive per step; correcting goto's rules; correcting the planner."""
 
 
 @dataclass(frozen=True)
@@ -109,6 +112,16 @@ CONTROLLERS: dict[str, Entry] = {
         memory_bytes=0.1e9,
         envs=LOCOMOTION,
     ),
+    "goto-planned": Entry(
+        "crawler_env.control.gait_controller:planned_goto_spec",
+        "the gait block's goal seeking with the least-time planner: at every primitive's end "
+        "the first primitive of an A* plan over crawls, turns and shifts, run by the gait "
+        "block (the gait goto-planned)",
+        options=("stage_time_s", "settle_s"),
+        episode_s=1.0,
+        memory_bytes=0.1e9,
+        envs=("CrawlerGoal-v0",),
+    ),
     "c": Entry(
         "crawler_env.control.embedded:spec",
         "the C library of the control system (controllers/c) in the loop through ctypes: the "
@@ -158,7 +171,7 @@ CONTROLLERS: dict[str, Entry] = {
         options=("model", "env"),
         episode_s=2.0,
         memory_bytes=0.4e9,
-        envs=("CrawlerGoal-v0", STAGES, STAGES_RESIDUAL),
+        envs=("CrawlerGoal-v0", *STAGE_ENVS),
         policy_env=STAGES,
     ),
     "stages-scripted": Entry(

@@ -41,7 +41,7 @@ from controllers.gait.primitives import (
 from controllers.gait.stages import body_pose
 from controllers.validation import check_choice, check_scalar
 from crawler_env.control.gait_controller import GaitController, measured_chain
-from crawler_env.control.registry import STAGES, STAGES_RESIDUAL, ControllerSpec
+from crawler_env.control.registry import STAGE_ENVS, STAGES, ControllerSpec
 from crawler_env.envs.goal import TOLERANCES
 from crawler_env.envs.locomotion import CrawlerLocomotionEnv
 from crawler_env.model.lumped import lumped_chain
@@ -222,7 +222,8 @@ class CrawlerStagesEnv(gym.Env):
     | stage_law | "min-time" | ``STAGE_LAWS``: the crawl at its minimum time, or "quintic" |
     | rewards | ``StageRewards()`` | the weights above; or w_progress=..., slip_free_rel=... |
     | scales | ``PrimitiveScales()`` | what the action's ±1 mean |
-    | residual | False | the action corrects the scripted choice (``residual_action``) |
+    | residual | False | the action corrects a chooser's choice (``residual_action``) |
+    | residual_base | "scripted" | that chooser: ``RESIDUAL_BASES`` (goto's rules or the planner) |
     | render_mode, robot_params, goal, ... | | ``CrawlerLocomotionEnv``'s |
 
     ## Info
@@ -251,12 +252,15 @@ class CrawlerStagesEnv(gym.Env):
         action_mode: str = "absolute",
         residual: bool = False,
         stage_law: str = DEFAULT_STAGE_LAW,
+        residual_base: str = "scripted",
         **kwargs: Any,
     ) -> None:
         check_choice("tolerance", tolerance, list(TOLERANCES))
         check_choice("stage_law", stage_law, list(STAGE_LAWS))
+        check_choice("residual_base", residual_base, list(RESIDUAL_BASES))
         self.stage_law = stage_law
         self.residual = bool(residual)
+        self.residual_base = residual_base
         check_choice("action_mode", action_mode, ["absolute"])  # the gait block's, always
         weights = {k: kwargs.pop(k) for k in list(kwargs) if k in STAGE_REWARD_FIELDS}
         self.rewards = rewards if rewards is not None else StageRewards(**weights)
@@ -277,7 +281,7 @@ class CrawlerStagesEnv(gym.Env):
         self.runner = PrimitiveRunner(
             self.inner, self.scales, stage_time_s, settle_s, STAGE_LAWS[stage_law]
         )
-        self.scripted = ScriptedChooser(self.scales, body_length_m=self.runner.body_length_m)
+        self.base = base_chooser(residual_base, self.runner)
         self.params = self.inner.params
         self.l0_m = self.inner.l0_m
         self.body_length_m = self.runner.body_length_m
@@ -325,7 +329,7 @@ class CrawlerStagesEnv(gym.Env):
         if self.residual:
             decode(action, self.body_length_m, self.scales)  # its bounds
             correction = float(np.mean(np.square(action)))
-            action = residual_action(self.scripted, self.runner.observation(self._obs), action)
+            action = residual_action(self.base, self.runner.observation(self._obs), action)
         primitive = self.runner.start(action)
         self._decisions += 1
         terminated = truncated = False
@@ -409,8 +413,8 @@ RESIDUAL_SCALE = np.array([2.0] * len(PRIMITIVES) + [1.0] * (ACTION_SIZE - len(P
 scripted one), ±1 on the parameters."""
 
 
-def residual_action(chooser: ScriptedChooser, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
-    """The primitive action of a residual policy: the scripted chooser's for ``obs``, plus
+def residual_action(chooser: Chooser, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
+    """The primitive action of a residual policy: ``chooser``'s for ``obs``, plus
     ``action`` scaled by ``RESIDUAL_SCALE``, clipped to [-1, 1]."""
     base, _ = chooser.predict(obs)
     out: np.ndarray = np.clip(base + RESIDUAL_SCALE * np.asarray(action), -1.0, 1.0)
@@ -429,12 +433,17 @@ class StagePolicy:
     MAX_REFUSALS = 8  # refused decisions in a row before the controller holds
 
     def __init__(
-        self, policy: Any, env: gym.Env, residual: bool = False, **runner_kwargs: Any
+        self,
+        policy: Any,
+        env: gym.Env,
+        residual: bool = False,
+        residual_base: str = "scripted",
+        **runner_kwargs: Any,
     ) -> None:
         self.policy = policy
-        self.residual = residual  # the policy corrects the scripted chooser's choice
+        self.residual = residual  # the policy corrects the base chooser's choice
         self.runner = PrimitiveRunner(env, **runner_kwargs)
-        self.scripted = ScriptedChooser(self.runner.scales, body_length_m=self.runner.body_length_m)
+        self.base = base_chooser(residual_base, self.runner)
         self.primitives: list[str] = []  # the kinds chosen this episode
 
     def predict(
@@ -452,7 +461,7 @@ class StagePolicy:
             choice, _ = self.policy.predict(decision_obs, deterministic=True)
             choice = np.clip(choice, -1.0, 1.0)
             if self.residual:
-                choice = residual_action(self.scripted, decision_obs, choice)
+                choice = residual_action(self.base, decision_obs, choice)
             self.primitives.append(self.runner.start(choice).kind)
         # every choice refused: hold the chain where it is
         assert self.runner.controller is not None
@@ -541,6 +550,19 @@ class PlannedChooser(Chooser):
         return plan(error, self.costs, self.lattice).primitives[0]
 
 
+RESIDUAL_BASES = ("scripted", "planned")
+"""The choosers a residual policy corrects: ``ScriptedChooser`` (goto's rules with backward
+crawling) or ``PlannedChooser`` (the least-time lattice planner)."""
+
+
+def base_chooser(name: str, runner: PrimitiveRunner) -> Chooser:
+    """The chooser ``name`` of ``RESIDUAL_BASES`` for the primitives ``runner`` runs."""
+    check_choice("residual_base", name, list(RESIDUAL_BASES))
+    if name == "planned":
+        return PlannedChooser(PrimitiveCosts(runner.settings, runner.scales, runner.timing))
+    return ScriptedChooser(runner.scales, body_length_m=runner.body_length_m)
+
+
 def scripted_spec(env: str = "CrawlerGoal-v0") -> ControllerSpec:
     """The registry's entry ``stages-scripted``: ``ScriptedChooser`` choosing primitives on
     ``CrawlerGoal-v0``, or acting on ``CrawlerStages-v1`` itself."""
@@ -579,16 +601,24 @@ def spec(model: str | Path | None = None, env: str = "CrawlerGoal-v0") -> Contro
     policy = load_policy(model, STAGES)
     trained = {**gym.spec(policy.env_id).kwargs, **policy.env_kwargs}
     residual = bool(trained.get("residual", False))
+    base = str(trained.get("residual_base", "scripted"))
     law = str(trained.get("stage_law", DEFAULT_STAGE_LAW))
-    if env in (STAGES, STAGES_RESIDUAL):
-        if (env == STAGES_RESIDUAL) != residual or law != DEFAULT_STAGE_LAW:
+    if env in STAGE_ENVS:
+        wanted = gym.spec(env).kwargs
+        if (
+            bool(wanted.get("residual", False)) != residual
+            or (residual and wanted.get("residual_base", "scripted") != base)
+            or law != DEFAULT_STAGE_LAW
+        ):
             raise ValueError(
                 f"the stage policy {str(model)!r} was trained on {policy.env_id}, not on {env}"
             )
         return ControllerSpec(make=lambda env: policy, env_kwargs={})
 
     def make(env) -> StagePolicy:
-        return StagePolicy(policy, env, residual=residual, timing=STAGE_LAWS[law])
+        return StagePolicy(
+            policy, env, residual=residual, residual_base=base, timing=STAGE_LAWS[law]
+        )
 
     return ControllerSpec(make=make, env_kwargs={"action_mode": "absolute"})
 

@@ -11,6 +11,7 @@
 | ``CrawlerGoalDictLoose-v0`` | ``goal`` | the same, 30 % of BL and 30° |
 | ``CrawlerStages-v1`` | ``control.stage_env`` | the goal task, a gait-block primitive per step |
 | ``CrawlerStagesResidual-v1`` | ``control.stage_env`` | the same, correcting a scripted choice |
+| ``CrawlerStagesResidualPlanned-v1`` | ``control.stage_env`` | the same, correcting the planner's |
 
 ``CrawlerReconfigure-v0`` stays registered with that version's defaults (absolute actions,
 no near term, a success bonus of 10), ``CrawlerStages-v0`` and ``CrawlerStagesResidual-v0``
@@ -39,6 +40,7 @@ ENVS: dict[str, tuple[str, int]] = {
     "CrawlerGoalDictLoose-v0": ("crawler_env.envs.goal:CrawlerGoalDictEnv", 3000),
     "CrawlerStages-v1": ("crawler_env.control.stage_env:CrawlerStagesEnv", 80),
     "CrawlerStagesResidual-v1": ("crawler_env.control.stage_env:CrawlerStagesEnv", 80),
+    "CrawlerStagesResidualPlanned-v1": ("crawler_env.control.stage_env:CrawlerStagesEnv", 80),
 }
 SPEC_KWARGS: dict[str, dict[str, Any]] = {
     # id: the arguments it is registered with (a task of a shared module)
@@ -47,6 +49,7 @@ SPEC_KWARGS: dict[str, dict[str, Any]] = {
     "CrawlerGoalDictMedium-v0": {"tolerance": "medium", "episode_time_s": 60.0},
     "CrawlerGoalDictLoose-v0": {"tolerance": "loose", "episode_time_s": 60.0},
     "CrawlerStagesResidual-v1": {"residual": True},
+    "CrawlerStagesResidualPlanned-v1": {"residual": True, "residual_base": "planned"},
 }
 LEGACY: dict[str, tuple[str, dict[str, Any]]] = {
     # id: (the id it is a version of, the defaults it keeps)

@@ -472,15 +472,22 @@ def random_goals(
     return out
 
 
+GOTO_GAITS = ("goto-planned", "goto", "goto-forward")
+"""The goal-seeking gaits of ``crawler goto`` on the open plane, the default first: the
+least-time planner over the primitives, goto's rules (the C library's gait block has these)
+and the rules without backward crawling."""
+
+
 def goto_item(
     goal: tuple[float, float, float],
     stage_time_s: float = STAGE_TIME_S,
     settle_s: float = SETTLE_S,
     max_time_s: float = 180.0,
+    gait: str = GOTO_GAITS[0],
 ) -> dict:
     """``crawler goto`` to one goal (a batch item): its JSON object."""
     return goto_summary(
         run_gait(
-            "goto", stage_time_s=stage_time_s, settle_s=settle_s, goal=goal, max_time_s=max_time_s
+            gait, stage_time_s=stage_time_s, settle_s=settle_s, goal=goal, max_time_s=max_time_s
         )
     )

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from crawler_env import ENV_ID, GOAL_ENV_ID, LOCOMOTION_ENV_ID
-from crawler_env.control.registry import GOAL_DICT, STAGES, STAGES_RESIDUAL
+from crawler_env.control.registry import GOAL_DICT, STAGE_ENVS
 from crawler_env.runs import evaluation as reconfigure
 from crawler_env.runs import locomotion_eval as locomotion
 
@@ -113,7 +113,7 @@ EVALUATIONS: dict[str, EnvEvaluation] = {
             locomotion.run_job,
             _locomotion_summary("goal"),
         )
-        for env_id in (GOAL_ENV_ID, *GOAL_DICT, STAGES, STAGES_RESIDUAL)
+        for env_id in (GOAL_ENV_ID, *GOAL_DICT, *STAGE_ENVS)
     },
     LOCOMOTION_ENV_ID: EnvEvaluation(
         LOCOMOTION_ENV_ID,
