@@ -157,6 +157,7 @@ def test_every_env_with_a_controller_has_one_evaluation():
     [
         ("CrawlerReconfigure-v1", "analytic", 4, 0.75),  # one task per region: 4 is singular
         ("CrawlerGoal-v0", "gait", 2, 1.0),
+        ("CrawlerGoal-v0", "goto-planned", 2, 1.0),  # the gait goto-planned
         ("CrawlerLocomotion-v0", "gait", 1, None),  # the forward task has no success
         ("CrawlerGoal-v0", "stages-scripted", 2, 1.0),  # primitives through StagePolicy
         ("CrawlerStages-v1", "stages-scripted", 2, 1.0),  # one decision per step

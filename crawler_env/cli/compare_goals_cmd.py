@@ -10,7 +10,7 @@ from pathlib import Path
 
 from crawler_env.control.registry import GOAL_DICT
 
-DEFAULT = ["gait", "stages-planned", "stages", "stages-scripted", "sac-her", "rl"]
+DEFAULT = ["gait", "goto-planned", "stages-planned", "stages", "stages-scripted", "sac-her", "rl"]
 GOAL_ENVS = ("CrawlerGoal-v0", *GOAL_DICT)
 BEHIND_GOAL = (-0.9, 0.3, 0.0)
 """The GIFs' goal: 1.6 BL behind the robot, a little to its left, the start's heading."""

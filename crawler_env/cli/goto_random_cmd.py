@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         json.dump(
             {"seed": args.seed, "gait": args.gait, "goals": goals, "results": results}, fh, indent=1
         )
-    _plot(goals, results, args.out / "goto_random.png")
+    _plot(goals, results, args.out / "goto_random.png", args.gait)
     reached = [r for r in results if r["reached"]]
     if args.json:
         print(
@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     return 0 if len(reached) == len(goals) else 1
 
 
-def _plot(goals, results, path: Path) -> None:
+def _plot(goals, results, path: Path, gait: str) -> None:
     import math
 
     import matplotlib
@@ -159,7 +159,10 @@ def _plot(goals, results, path: Path) -> None:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     reached = sum(r["reached"] for r in results)
-    ax.set_title(f"crawler goto: {reached} of {len(goals)} goals reached (green)", fontsize=10)
+    ax.set_title(
+        f"crawler goto --gait {gait}: {reached} of {len(goals)} goals reached (green)",
+        fontsize=10,
+    )
     ax.grid(alpha=0.3)
     fig.tight_layout()
     with atomic_path(path) as tmp:
