@@ -397,9 +397,39 @@ def test_shipped_optimised_gaits_keep_the_slip_bound_in_physics(name):
     assert s["max_slip_fixed_rel"] <= SLIP_BOUND
     if name.startswith("inchworm"):
         assert s["speed_body_lengths_per_s"] >= 0.25
+    elif name.startswith("caterpillar"):
+        assert s["speed_body_lengths_per_s"] >= 0.13
     else:
         rate = abs(s["heading_change_deg_per_cycle"]) * 3 / s["sim_time_s"]
         assert rate >= 15.0
+
+
+@pytest.mark.slow
+def test_the_robust_gait_keeps_its_speed_and_the_slip_bound_on_every_corner_and_floor():
+    """``caterpillar-robust`` (two neighbouring supports fixed in every phase) on the nominal
+    plant and the 8 corners ±30 % of f_max, f_min and the masses, each on the uneven floor
+    of ±10 %: at least 90 % of its nominal speed and every fixed support within 1 % of l^0
+    on each; ``inchworm-fast`` loses the slip bound there."""
+    from controllers.gait.templates import SHIPPED_DIR
+    from crawler_env.runs.gait_file import read_gait_file
+    from crawler_env.sweeps.optimize_gait import Candidate, measure, robust_plants
+
+    def on_plants(file: str) -> list[dict]:
+        found = json.loads((SHIPPED_DIR / file).read_text())["found"]
+        values = tuple(sorted(found["values"].items()))
+        robot = read_gait_file(SHIPPED_DIR / file).robot
+        return [
+            measure(Candidate(found["template"], values, robot, plant))
+            for plant in robust_plants(0.3, 0.1)
+        ]
+
+    robust = on_plants("caterpillar-robust.json")
+    nominal = robust[0]["speed"]
+    assert nominal >= 0.13 and robust[0]["slip"] <= SLIP_BOUND
+    for m in robust:
+        assert m["stopped"] is None
+        assert m["speed"] >= 0.9 * nominal and m["slip"] <= 0.01, m
+    assert max(m["slip"] for m in on_plants("inchworm-fast.json")) > 0.01
 
 
 # --- minimum-time goal seeking ------------------------------------------------------------------

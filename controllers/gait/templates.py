@@ -163,6 +163,16 @@ def _pairs(v: dict[str, float]) -> dict[str, Any]:
     )
 
 
+def _caterpillar(v: dict[str, float]) -> dict[str, Any]:
+    a, b = _strokes(v)
+    return _forward(
+        [
+            _phase((X, X, F, F), (0.5, b, 0.5), v, "head"),  # O1+O2 hold: link 2 pushes O3, O4
+            _phase((F, F, X, X), (0.5, a, 0.5), v, "tail"),  # O3+O4 hold: link 2 pulls O1, O2
+        ]
+    )
+
+
 def _turn(law: str) -> Callable[[dict[str, float]], dict[str, Any]]:
     def describe(v: dict[str, float]) -> dict[str, Any]:
         return {
@@ -214,6 +224,13 @@ TEMPLATES: dict[str, Template] = {
             *_timing("middle", "min-time"),
         ),
         _pairs,
+    ),
+    "caterpillar": Template(
+        "two neighbouring supports fixed in every phase, the link between them held: O1+O2 "
+        "(link 2 extends, O3 and O4 advance), then O3+O4 (link 2 retracts, O1 and O2 follow); "
+        "minimum-time",
+        (_STROKE, *_timing("head", "min-time"), *_timing("tail", "min-time")),
+        _caterpillar,
     ),
     "wave": Template(
         "three supports fixed, one advancing, head to tail; minimum-time",
@@ -349,6 +366,7 @@ def turn_rate_estimate(chain: LumpedChain, settings: GaitSettings) -> dict[str, 
 SHIPPED_DIR = Path(__file__).with_name("shipped")
 SHIPPED: dict[str, tuple[str, bool]] = {
     "inchworm-fast": ("inchworm-fast.json", False),
+    "caterpillar-robust": ("caterpillar-robust.json", False),
     "turn-left-fast": ("turn-left-fast.json", False),
     "turn-right-fast": ("turn-left-fast.json", True),
 }
