@@ -378,6 +378,34 @@ def test_the_planned_residual_env_at_zero_is_the_planner():
         crawler_env.make(STAGES_RESIDUAL_PLANNED, residual_base="nearest")
 
 
+def test_a_residual_reach_below_a_half_tunes_the_parameters_and_keeps_the_primitive():
+    """``residual_reach``: the correction's reach; at 0.25 no action changes the chooser's
+    primitive, and each parameter moves by at most a quarter of its range."""
+    from crawler_env.control.stage_env import ScriptedChooser, residual_action
+    from crawler_env.rl.train import TrainArgs, env_kwargs_of
+
+    chooser = ScriptedChooser()
+    obs = np.array([2.0, 0.0, 1.0, 0.0, 0, 0, 0, 0, 0, 0, 0.0])  # far ahead: crawl
+    base = chooser.predict(obs)[0]
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        a = rng.uniform(-1.0, 1.0, ACTION_SIZE)
+        out = residual_action(chooser, obs, a, 0.25)
+        assert decode(out, BL).kind == "crawl"
+        assert np.all(np.abs(out[3:] - base[3:]) <= 0.25 + 1e-12)
+    env = crawler_env.make(STAGES_RESIDUAL, residual_reach=0.25)
+    assert env.unwrapped.residual_reach == 0.25
+    env.close()
+    with pytest.raises(
+        ValueError, match=r"residual_reach=0.0 is outside the allowed range \(0, 1\]"
+    ):
+        crawler_env.make(STAGES_RESIDUAL, residual_reach=0.0)
+    args = TrainArgs(algo="sac", env=STAGES_RESIDUAL, action_mode="absolute", residual_reach=0.5)
+    assert env_kwargs_of(args)["residual_reach"] == 0.5
+    with pytest.raises(ValueError, match="--residual-reach applies to the residual stage envs"):
+        TrainArgs(algo="sac", env=STAGES, action_mode="absolute", residual_reach=0.5)
+
+
 def test_a_residual_policy_starts_at_no_correction_and_pays_for_one():
     """``crawler train`` on the residual env zeroes the mean's last layer (the policy starts
     as the scripted chooser); the reward charges ``w_residual`` · mean(a²)."""

@@ -224,6 +224,7 @@ class CrawlerStagesEnv(gym.Env):
     | scales | ``PrimitiveScales()`` | what the action's ±1 mean |
     | residual | False | the action corrects a chooser's choice (``residual_action``) |
     | residual_base | "scripted" | that chooser: ``RESIDUAL_BASES`` (goto's rules or the planner) |
+    | residual_reach | 1 | × ``RESIDUAL_SCALE``, in (0, 1]; below 0.5 only the parameters change |
     | render_mode, robot_params, goal, ... | | ``CrawlerLocomotionEnv``'s |
 
     ## Info
@@ -253,6 +254,7 @@ class CrawlerStagesEnv(gym.Env):
         residual: bool = False,
         stage_law: str = DEFAULT_STAGE_LAW,
         residual_base: str = "scripted",
+        residual_reach: float = 1.0,
         **kwargs: Any,
     ) -> None:
         check_choice("tolerance", tolerance, list(TOLERANCES))
@@ -261,6 +263,7 @@ class CrawlerStagesEnv(gym.Env):
         self.stage_law = stage_law
         self.residual = bool(residual)
         self.residual_base = residual_base
+        self.residual_reach = check_scalar("residual_reach", residual_reach, 0.0, 1.0, lo_open=True)
         check_choice("action_mode", action_mode, ["absolute"])  # the gait block's, always
         weights = {k: kwargs.pop(k) for k in list(kwargs) if k in STAGE_REWARD_FIELDS}
         self.rewards = rewards if rewards is not None else StageRewards(**weights)
@@ -329,7 +332,9 @@ class CrawlerStagesEnv(gym.Env):
         if self.residual:
             decode(action, self.body_length_m, self.scales)  # its bounds
             correction = float(np.mean(np.square(action)))
-            action = residual_action(self.base, self.runner.observation(self._obs), action)
+            action = residual_action(
+                self.base, self.runner.observation(self._obs), action, self.residual_reach
+            )
         primitive = self.runner.start(action)
         self._decisions += 1
         terminated = truncated = False
@@ -413,11 +418,13 @@ RESIDUAL_SCALE = np.array([2.0] * len(PRIMITIVES) + [1.0] * (ACTION_SIZE - len(P
 scripted one), ±1 on the parameters."""
 
 
-def residual_action(chooser: Chooser, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
+def residual_action(
+    chooser: Chooser, obs: np.ndarray, action: np.ndarray, reach: float = 1.0
+) -> np.ndarray:
     """The primitive action of a residual policy: ``chooser``'s for ``obs``, plus
-    ``action`` scaled by ``RESIDUAL_SCALE``, clipped to [-1, 1]."""
+    ``action`` scaled by ``reach`` · ``RESIDUAL_SCALE``, clipped to [-1, 1]."""
     base, _ = chooser.predict(obs)
-    out: np.ndarray = np.clip(base + RESIDUAL_SCALE * np.asarray(action), -1.0, 1.0)
+    out: np.ndarray = np.clip(base + reach * RESIDUAL_SCALE * np.asarray(action), -1.0, 1.0)
     return out
 
 
@@ -438,10 +445,12 @@ class StagePolicy:
         env: gym.Env,
         residual: bool = False,
         residual_base: str = "scripted",
+        residual_reach: float = 1.0,
         **runner_kwargs: Any,
     ) -> None:
         self.policy = policy
         self.residual = residual  # the policy corrects the base chooser's choice
+        self.residual_reach = residual_reach
         self.runner = PrimitiveRunner(env, **runner_kwargs)
         self.base = base_chooser(residual_base, self.runner)
         self.primitives: list[str] = []  # the kinds chosen this episode
@@ -461,7 +470,7 @@ class StagePolicy:
             choice, _ = self.policy.predict(decision_obs, deterministic=True)
             choice = np.clip(choice, -1.0, 1.0)
             if self.residual:
-                choice = residual_action(self.base, decision_obs, choice)
+                choice = residual_action(self.base, decision_obs, choice, self.residual_reach)
             self.primitives.append(self.runner.start(choice).kind)
         # every choice refused: hold the chain where it is
         assert self.runner.controller is not None
@@ -602,12 +611,14 @@ def spec(model: str | Path | None = None, env: str = "CrawlerGoal-v0") -> Contro
     trained = {**gym.spec(policy.env_id).kwargs, **policy.env_kwargs}
     residual = bool(trained.get("residual", False))
     base = str(trained.get("residual_base", "scripted"))
+    reach = float(trained.get("residual_reach", 1.0))
     law = str(trained.get("stage_law", DEFAULT_STAGE_LAW))
     if env in STAGE_ENVS:
         wanted = gym.spec(env).kwargs
         if (
             bool(wanted.get("residual", False)) != residual
             or (residual and wanted.get("residual_base", "scripted") != base)
+            or (residual and float(wanted.get("residual_reach", 1.0)) != reach)
             or law != DEFAULT_STAGE_LAW
         ):
             raise ValueError(
@@ -617,7 +628,12 @@ def spec(model: str | Path | None = None, env: str = "CrawlerGoal-v0") -> Contro
 
     def make(env) -> StagePolicy:
         return StagePolicy(
-            policy, env, residual=residual, residual_base=base, timing=STAGE_LAWS[law]
+            policy,
+            env,
+            residual=residual,
+            residual_base=base,
+            residual_reach=reach,
+            timing=STAGE_LAWS[law],
         )
 
     return ControllerSpec(make=make, env_kwargs={"action_mode": "absolute"})

@@ -249,6 +249,14 @@ class TrainArgs:
         "crawler_env.control.stage_env.StageRewards, e.g. w_time=0.3,slip_free_rel=0.006); "
         "empty: the env's defaults",
     )
+    residual_reach: float = _arg(
+        0.0,
+        "CrawlerStagesResidual*: the correction's reach, a share of stage_env.RESIDUAL_SCALE "
+        "(below 0.5 the policy tunes the chooser's parameters and cannot change its "
+        "primitive); 0 = the env's (1)",
+        lo=0.0,
+        hi=1.0,
+    )
     switch_from: str = _arg(
         "",
         "CrawlerReconfigure: the modes the pads rest in before each episode, comma-separated "
@@ -306,6 +314,8 @@ class TrainArgs:
         check_choice("randomize", self.randomize, list(RANDOMIZATIONS))
         if self.stage_rewards:
             stage_rewards_of(self.stage_rewards, self.env)
+        if self.residual_reach:
+            env_kwargs_of(self)  # the env takes it
         if self.switch_from:
             from controllers.gait.stages import parse_modes
 
@@ -567,6 +577,16 @@ def env_kwargs_of(args: TrainArgs) -> dict:
     config = getattr(env_class(args.env), "CONFIG", None)
     if args.stage_rewards:
         kwargs.update(stage_rewards_of(args.stage_rewards, args.env))
+    if args.residual_reach:
+        import gymnasium
+
+        import crawler_env  # noqa: F401  (registers the ids)
+
+        if not gymnasium.spec(args.env).kwargs.get("residual", False):
+            raise ValueError(
+                f"--residual-reach applies to the residual stage envs, not to {args.env}"
+            )
+        kwargs["residual_reach"] = args.residual_reach
     if args.switch_from:
         if config is None or "switch_from_modes" not in {
             f.name for f in dataclasses.fields(config)
