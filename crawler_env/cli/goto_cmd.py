@@ -31,7 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
             "block runs. A stage the corrector declares impossible goes back to the gait "
             "block, which offers a smaller one. The "
             "pose is the midpoint of O1 and O4 and the direction from O1 to O4. Reached: "
-            "within 1 %% of BL and 1°. With --scene the gait block reads the scene's walls "
+            "within 1 % of BL and 1°. With --scene the gait block reads the scene's walls "
             "and plans every stage clear of them (the passage planner: inchworm on straight "
             "stretches, the chain folded round corners with the rotary drives and shortened "
             "with the telescopic links where the passage is tight); without a goal the "
