@@ -74,8 +74,9 @@ class PlannedGoto(GaitBase):
 
     @staticmethod
     def least_time_s(settings: GaitSettings, distance_m: float, turn_rad: float) -> float:
-        """A lower bound of the time to the goal (the planner's heuristic): the distance at
-        the fastest crawl or the turn at the fastest turn, whichever takes longer."""
+        """A lower bound of the time the primitives need to the goal (the planner's
+        heuristic): the distance at the fastest crawl or the turn at the fastest turn,
+        whichever takes longer."""
         costs = PrimitiveCosts(settings, timing=GOTO_TIMING)
         return max(distance_m / costs.crawl_speed_m_s, abs(turn_rad) / costs.turn_rate_rad_s)
 
@@ -114,7 +115,7 @@ class PlannedGoto(GaitBase):
     def instead_of(self, stage: Stage, start: ChainState, message: str) -> Stage | None:
         """A step of a quarter of the remaining error in place of a refused stage (the
         paper's message module: the gait block chooses a new target); None for a refused
-        crawl, which ends the gait."""
+        crawl, a refused second stage or a smaller step refused too, which ends the gait."""
         if self._current is None or self._current.primitive.kind == "crawl":
             return None
         dx, dy, dpsi = self._rules().error(start)
