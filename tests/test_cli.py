@@ -162,7 +162,7 @@ def test_every_env_with_a_controller_has_one_evaluation():
         ("CrawlerGoal-v0", "stages-scripted", 2, 1.0),  # primitives through StagePolicy
         ("CrawlerStages-v1", "stages-scripted", 2, 1.0),  # one decision per step
         ("CrawlerStages-v1", "stages-planned", 1, 1.0),  # the lattice planner
-        ("CrawlerStagesResidual-v1", "stages", 1, 1.0),  # the shipped stage policy
+        ("CrawlerStagesResidualPlanned-v1", "stages", 1, 1.0),  # the shipped stage policy
         ("CrawlerGoalDictLoose-v0", "sac-her", 1, None),  # the shipped HER policy
     ],
 )

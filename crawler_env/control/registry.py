@@ -166,10 +166,11 @@ CONTROLLERS: dict[str, Entry] = {
     ),
     "stages": Entry(
         "crawler_env.control.stage_env:spec",
-        "the learner over the gait block's stages: a SAC policy of CrawlerStages-v1 choosing "
-        "each primitive (crawl, step, approach) that the gait block runs",
+        "the learner over the gait block's stages: a SAC policy choosing each primitive "
+        "(crawl, step, approach) that the gait block runs, by correcting the lattice "
+        "planner's choice (the shipped one; CrawlerStagesResidualPlanned-v1)",
         options=("model", "env"),
-        episode_s=2.0,
+        episode_s=8.0,
         memory_bytes=0.4e9,
         envs=("CrawlerGoal-v0", *STAGE_ENVS),
         policy_env=STAGES,

@@ -618,13 +618,15 @@ def spec(model: str | Path | None = None, env: str = "CrawlerGoal-v0") -> Contro
         if (
             bool(wanted.get("residual", False)) != residual
             or (residual and wanted.get("residual_base", "scripted") != base)
-            or (residual and float(wanted.get("residual_reach", 1.0)) != reach)
             or law != DEFAULT_STAGE_LAW
         ):
             raise ValueError(
                 f"the stage policy {str(model)!r} was trained on {policy.env_id}, not on {env}"
             )
-        return ControllerSpec(make=lambda env: policy, env_kwargs={})
+        # the env as trained: the correction's reach of the run
+        return ControllerSpec(
+            make=lambda env: policy, env_kwargs={"residual_reach": reach} if residual else {}
+        )
 
     def make(env) -> StagePolicy:
         return StagePolicy(
