@@ -205,7 +205,7 @@ class CrawlerStagesEnv(gym.Env):
     slip of a fixed support over the primitive [l^0] (``slip_free_rel`` 0 by default: every
     slip costs), refused 1 when the message module refused its first stage
     (nothing moved), and the last term only in the residual env (``residual=True``): the
-    correction's size, so that the policy departs from the scripted choice where that pays.
+    correction's size, so that the policy departs from its base chooser's choice where that pays.
 
     ## Episode end
     Terminates on success (the inner ``CrawlerGoal``'s: within the tolerance at any control
