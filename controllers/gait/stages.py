@@ -137,16 +137,12 @@ class ChainState:
         return chain_points(self.o1_m, self.l_m, self.phi_rad)
 
 
-def body_pose(points: np.ndarray) -> tuple[float, float, float]:
-    """The robot's pose (x, y, heading [rad]) from O1..O4, shape (4, 2): the midpoint of O1
-    and O4 and the direction from O1 to O4."""
-    p = np.asarray(points, dtype=float)
-    d = p[3] - p[0]
-    return (
-        float(0.5 * (p[0, 0] + p[3, 0])),
-        float(0.5 * (p[0, 1] + p[3, 1])),
-        float(np.arctan2(d[1], d[0])),
-    )
+def body_pose(points: Sequence[Sequence[float]] | np.ndarray) -> tuple[float, float, float]:
+    """The robot's pose (x, y, heading [rad]) from O1..O4, four rows (x, y, ...): the midpoint
+    of O1 and O4 and the direction from O1 to O4. Rows of Python floats keep numpy's per-call
+    cost out of the env's step."""
+    (x1, y1, *_), _, _, (x4, y4, *_) = points
+    return float(0.5 * (x1 + x4)), float(0.5 * (y1 + y4)), float(np.arctan2(y4 - y1, x4 - x1))
 
 
 @dataclass(frozen=True)

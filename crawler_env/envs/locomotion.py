@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces, utils
 
-from controllers.gait.stages import SupportMode
+from controllers.gait.stages import SupportMode, body_pose
 from controllers.validation import check_choice, check_scalar, check_vector
 from crawler_env.envs.base import CrawlerEnv, Measured, ResetSpec
 from crawler_env.model import physics, scenes
@@ -292,9 +292,7 @@ class CrawlerLocomotionEnv(CrawlerEnv, utils.EzPickle):
             self.set_support_modes(wanted)
 
     def _pose_of(self, supports) -> tuple[float, float, float]:
-        """``body_pose`` of the supports' rows (x, y, ...) on Python floats (the same values)."""
-        (x1, y1, *_), _, _, (x4, y4, *_) = supports
-        return 0.5 * (x1 + x4), 0.5 * (y1 + y4), float(np.arctan2(y4 - y1, x4 - x1))
+        return body_pose(supports)
 
     def _errors(self, pose: tuple[float, float, float]) -> tuple[float, float]:
         """(distance to the goal [BL], |heading error| [rad]); zeros for the forward task."""
