@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import json
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
 import crawler_env
 from crawler_env.control.registry import STAGES
 from crawler_env.control.stage_env import ScriptedChooser, StagePolicy
+from crawler_env.envs.goal import CrawlerGoalDictEnv
 from crawler_env.rl.train import TrainArgs, latest_checkpoint, train
 
 LOOSE = "CrawlerGoalDictLoose-v0"
@@ -301,3 +303,92 @@ def test_her_learns_the_goal_conditioned_value_a_reached_goal_above_a_far_one():
     model.learn(total_timesteps=1500)
     learned = gap()
     assert learned > untrained + 0.3 and learned > 10 * abs(untrained), (untrained, learned)
+
+
+def _se2(goals: np.ndarray, angle_rad: float, shift: tuple[float, float]) -> np.ndarray:
+    """Goals (..., 4) moved by a rotation of the plane and a shift [BL]."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    x, y, gc, gs = np.moveaxis(goals, -1, 0)
+    return np.stack(
+        (c * x - s * y + shift[0], s * x + c * y + shift[1], c * gc - s * gs, s * gc + c * gs),
+        axis=-1,
+    )
+
+
+def test_the_robot_frame_features_are_the_goal_seen_from_the_robot_whichever_way_it_faces():
+    """From a robot at (1, 0) heading +y, a goal at (1, 1) heading -x is 1 BL ahead and 90° to
+    the left; the features do not change when the plane turns and shifts under both goals,
+    nor with the world-frame link angles φ."""
+    import torch
+
+    from crawler_env.rl.goal_features import RobotFrameGoalExtractor, robot_frame_goal
+
+    achieved = torch.tensor([[1.0, 0.0, 0.0, 1.0]], dtype=torch.float64)
+    desired = torch.tensor([[1.0, 1.0, -1.0, 0.0]], dtype=torch.float64)
+    assert np.allclose(robot_frame_goal(achieved, desired).numpy(), [[1.0, 0.0, 0.0, 1.0]])
+
+    env = crawler_env.make(LOOSE)
+    extractor = RobotFrameGoalExtractor(env.observation_space)
+    rng = np.random.default_rng(0)
+    headings = rng.uniform(-np.pi, np.pi, (2, 64))
+    a = np.stack((*rng.uniform(-3, 3, (2, 64)), np.cos(headings[0]), np.sin(headings[0])), -1)
+    d = np.stack((*rng.uniform(-3, 3, (2, 64)), np.cos(headings[1]), np.sin(headings[1])), -1)
+    obs = rng.normal(size=(64, 35))
+
+    def features(a, d, obs):
+        batch = {"observation": obs, "achieved_goal": a, "desired_goal": d}
+        with torch.no_grad():
+            return extractor({k: torch.as_tensor(v, dtype=torch.float32) for k, v in batch.items()})
+
+    base = features(a, d, obs)
+    assert base.shape == (64, 35 - 3 + 4) and extractor.features_dim == 36
+    moved_obs = obs.copy()
+    moved_obs[:, CrawlerGoalDictEnv.observation_structure["phi"]] += 1.0
+    for angle, shift in ((0.7, (0.0, 0.0)), (-2.5, (1.5, -0.4)), (np.pi, (-2.0, 2.0))):
+        moved = features(_se2(a, angle, shift), _se2(d, angle, shift), moved_obs)
+        assert torch.allclose(moved, base, atol=2e-5), angle
+    # and they do change with the goal as the robot sees it
+    assert not torch.allclose(features(a, _se2(d, 0.3, (0.0, 0.0)), obs), base, atol=1e-3)
+    with pytest.raises(ValueError, match="needs the keys observation, achieved_goal"):
+        RobotFrameGoalExtractor(
+            gym.spaces.Dict({"observation": env.observation_space["observation"]})
+        )
+
+
+def test_goal_frame_robot_trains_saves_and_loads_an_equivariant_policy(tmp_path):
+    """``crawler train --goal-frame robot`` (here with SAC's gSDE, its noise drawn every 4
+    vector steps): config.json records it, the run's policy loads with its extractor and acts
+    the same for goals moved with the plane; a non-Dict env or an unknown frame is refused."""
+    from crawler_env.control.rl_policy import load_policy
+    from crawler_env.rl.goal_features import RobotFrameGoalExtractor
+
+    run = tmp_path / "her_robot"
+    args = _her_args(
+        run,
+        goal_frame="robot",
+        use_sde=True,
+        train_freq=4,
+        gradient_steps=2,
+        frame_skip=50,
+        total_timesteps=700,
+        checkpoint_freq=0,
+    )
+    train(args)
+    assert json.loads((run / "config.json").read_text())["goal_frame"] == "robot"
+    policy = load_policy(run)
+    assert isinstance(policy.model.policy.actor.features_extractor, RobotFrameGoalExtractor)
+    model = policy.model
+    assert model.use_sde and model.train_freq.frequency == 4 and model.gradient_steps == 8
+    env = crawler_env.make(LOOSE, frame_skip=50)
+    obs, _ = env.reset(seed=3)
+    action, _ = policy.predict(obs)
+    moved = dict(obs)
+    for key in ("achieved_goal", "desired_goal"):
+        moved[key] = _se2(obs[key], 1.1, (0.5, -0.7))
+    assert np.allclose(policy.predict(moved)[0], action, atol=1e-5)
+    with pytest.raises(ValueError, match="goal_frame='robot' needs a CrawlerGoalDict env"):
+        TrainArgs(env="CrawlerGoal-v0", goal_frame="robot")
+    with pytest.raises(
+        ValueError, match=r"goal_frame must be one of \['world', 'robot'\], got 'body'"
+    ):
+        TrainArgs(env=LOOSE, goal_frame="body")

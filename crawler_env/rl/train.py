@@ -31,6 +31,10 @@ from crawler_env.common.budget import CORES, add_bounded, format_megabytes
 from crawler_env.envs import ENVS
 from crawler_env.model.mismatch import RANDOMIZATIONS
 
+GOAL_FRAMES = ("world", "robot")
+"""``--goal-frame``: world (SB3's ``CombinedExtractor``, the keys flattened and joined) or robot
+(``crawler_env.rl.goal_features.RobotFrameGoalExtractor``)."""
+
 # Seeds of the training environments are ``seed * 1000 + rank``; the held-out evaluation set
 # (crawler_env.runs.evaluation) draws its tasks from its own generator, EVAL_SEED.
 TRAIN_SEED_STRIDE = 1000
@@ -172,7 +176,11 @@ class TrainArgs:
         lo=-20.0,
         hi=2.0,
     )
-    use_sde: bool = _arg(False, "PPO: state-dependent exploration (gSDE), smooth in time")
+    use_sde: bool = _arg(
+        False,
+        "state-dependent exploration (gSDE), smooth in time: PPO's noise drawn once per "
+        "rollout, SAC's once per --train-freq vector steps",
+    )
     action_mode: str = _arg(
         "delta",
         "env action mode: delta (rate-limited setpoints, smooth) or absolute",
@@ -216,6 +224,13 @@ class TrainArgs:
         lo=0,
         hi=16,
     )
+    goal_frame: str = _arg(
+        "world",
+        "CrawlerGoalDict: the frame the policy sees the goal in: world (the keys flattened, "
+        "as the replay buffer holds them) or robot (the offset and heading error in the "
+        "robot's frame, crawler_env.rl.goal_features)",
+        choices=GOAL_FRAMES,
+    )
     sac_ent_coef: str = _arg(
         "auto",
         "SAC: the entropy coefficient, a number, 'auto' (learned, from 1) or 'auto_X' (learned, "
@@ -223,6 +238,13 @@ class TrainArgs:
     )
     gradient_steps: int = _arg(
         1, "SAC: gradient steps per vector step (of n_envs transitions)", lo=1, hi=64
+    )
+    train_freq: int = _arg(
+        1,
+        "SAC: vector steps collected between gradient phases (each of train_freq x "
+        "gradient_steps steps; with --use-sde, the span one exploration noise lasts)",
+        lo=1,
+        hi=1000,
     )
     buffer_size: int = _arg(
         1_000_000, "SAC: transitions the replay buffer holds", lo=1000, hi=10_000_000
@@ -311,6 +333,15 @@ class TrainArgs:
                 f"sac_ent_coef={self.sac_ent_coef!r} must be a number, 'auto' or 'auto_X'"
             )
         check_choice("action_mode", self.action_mode, ("delta", "absolute"))
+        check_choice("goal_frame", self.goal_frame, GOAL_FRAMES)
+        if self.goal_frame == "robot":
+            from crawler_env.envs import env_class
+            from crawler_env.envs.goal import CrawlerGoalDictEnv
+
+            if not issubclass(env_class(self.env), CrawlerGoalDictEnv):
+                raise ValueError(
+                    f"goal_frame='robot' needs a CrawlerGoalDict env, got env={self.env!r}"
+                )
         check_choice("randomize", self.randomize, list(RANDOMIZATIONS))
         if self.stage_rewards:
             stage_rewards_of(self.stage_rewards, self.env)
@@ -692,7 +723,7 @@ def _model_and_normalized_env(args: TrainArgs, venv):
         batch_size=args.batch_size,
         device="cpu",
         verbose=0,
-        policy_kwargs=dict(net_arch=list(args.net_arch), log_std_init=args.log_std_init),
+        policy_kwargs=policy_kwargs(args),
     )
     if args.algo == "ppo":
         return PPO(
@@ -726,7 +757,9 @@ def _model_and_normalized_env(args: TrainArgs, venv):
         policy_name(venv.observation_space),
         venv,
         ent_coef=ent_coef,
-        gradient_steps=args.gradient_steps,
+        gradient_steps=args.gradient_steps * args.train_freq,
+        train_freq=args.train_freq,
+        use_sde=args.use_sde,
         buffer_size=args.buffer_size,
         **her_kwargs,
         **common,
@@ -739,6 +772,17 @@ def _model_and_normalized_env(args: TrainArgs, venv):
             mu.weight.zero_()
             mu.bias.zero_()
     return model, venv
+
+
+def policy_kwargs(args: TrainArgs) -> dict[str, Any]:
+    """The policy's network: ``net_arch`` and ``log_std_init``, and with ``goal_frame="robot"``
+    the features extractor that puts the goal in the robot's frame."""
+    kwargs: dict[str, Any] = dict(net_arch=list(args.net_arch), log_std_init=args.log_std_init)
+    if args.goal_frame == "robot":
+        from crawler_env.rl.goal_features import RobotFrameGoalExtractor
+
+        kwargs["features_extractor_class"] = RobotFrameGoalExtractor
+    return kwargs
 
 
 def goal_conditioned(space: Any) -> bool:
