@@ -163,7 +163,7 @@ def test_every_env_with_a_controller_has_one_evaluation():
         ("CrawlerStages-v1", "stages-scripted", 2, 1.0),  # one decision per step
         ("CrawlerStages-v1", "stages-planned", 1, 1.0),  # the lattice planner
         ("CrawlerStagesResidualPlanned-v1", "stages", 1, 1.0),  # the shipped stage policy
-        ("CrawlerGoalDictLoose-v0", "sac-her", 1, None),  # the shipped HER policy
+        ("CrawlerGoalDictLoose-v0", "sac-her", 2, 1.0),  # the shipped HER policy
     ],
 )
 def test_evaluate_runs_on_every_env_with_one_summary_shape(
@@ -187,10 +187,7 @@ def test_evaluate_runs_on_every_env_with_one_summary_shape(
     summary = json.loads(capsys.readouterr().out)
     assert summary["env_id"] == env_id and summary["controller"] == controller
     assert len(summary["episodes"]) == summary["overall"]["episodes"] == episodes
-    if success is not None or env_id != "CrawlerGoalDictLoose-v0":
-        assert summary["overall"].get("success_rate") == success
-    else:  # a learner's success is what it is; the summary has the same shape
-        assert 0.0 <= summary["overall"]["success_rate"] <= 1.0
+    assert summary["overall"].get("success_rate") == success
     if controller not in ("sac-her",):
         assert all(e["max_slip_fixed_rel"] < 0.01 for e in summary["episodes"])
 
