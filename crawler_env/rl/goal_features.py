@@ -25,7 +25,7 @@ import torch
 from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from crawler_env.envs.goal import GOAL_SIZE, CrawlerGoalDictEnv
+from crawler_env.envs.goal import GOAL_SIZE, OBS_SIZE, CrawlerGoalDictEnv
 
 _PHI = CrawlerGoalDictEnv.observation_structure["phi"]
 ROBOT_FEATURES = 4
@@ -57,10 +57,10 @@ class RobotFrameGoalExtractor(BaseFeaturesExtractor):
                 f"desired_goal; got {sorted(keys)}"
             )
         size = int(np.prod(observation_space["observation"].shape or (0,)))
-        if size != CrawlerGoalDictEnv.observation_structure["velocity"].stop:
+        if size != OBS_SIZE:
             raise ValueError(
-                f"RobotFrameGoalExtractor takes CrawlerGoalDict's observation of "
-                f"{CrawlerGoalDictEnv.observation_structure['velocity'].stop} entries, got {size}"
+                f"RobotFrameGoalExtractor takes CrawlerGoalDict's observation of {OBS_SIZE} "
+                f"entries, got {size}"
             )
         for key in ("achieved_goal", "desired_goal"):
             if observation_space[key].shape != (GOAL_SIZE,):
